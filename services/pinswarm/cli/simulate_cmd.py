@@ -1,0 +1,62 @@
+"""``pinswarm simulate SCENARIO``: run a scenario in-process and write OUT/run.npz and OUT/run.json."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from pinswarm.cli.errors import UsageError
+from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
+from pinswarm.engine import Engine
+from pinswarm.record import write_run
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="run a scenario in one process and write its run record",
+        description="Run SCENARIO (a bundled name or a TOML path) with the in-process engine and write "
+        "OUT/run.npz and OUT/run.json.",
+    )
+    add_scenario_arguments(p)
+    p.add_argument("--out", default=None, help="output folder (default: runs/<scenario name>)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    scenario = scenario_from_args(args)
+    out = args.out or f"runs/{scenario.name}"
+    progress = None
+    if not args.quiet and scenario.n_ticks * scenario.n_agents > 50_000:
+        from tqdm import tqdm
+
+        progress = tqdm(total=scenario.n_ticks, unit="tick", file=sys.stderr, leave=False)
+    started = time.perf_counter()
+    try:
+        engine = Engine(scenario, on_tick=(lambda _k: progress.update(1)) if progress else None)
+    except ValueError as exc:  # e.g. an initial graph with more components than operators
+        raise UsageError(str(exc)) from exc
+    result = engine.run()
+    wall = time.perf_counter() - started
+    if progress:
+        progress.close()
+    write_run(out, result.arrays, result.document())
+    s = result.summary
+    print(
+        f"{scenario.name}: {scenario.n_agents} agents, {scenario.n_ticks} ticks in {wall:.2f} s "
+        f"({scenario.n_agents * scenario.n_ticks / wall:,.0f} agent-steps/s)"
+    )
+    print(
+        f"  splits {s['splits']}, max groups {s['max_groups']} (operators {scenario.operators}), "
+        f"min group size {s['min_group_size']} (N_min {s['n_min']})"
+    )
+    print(
+        f"  min obstacle clearance {s['min_obstacle_clearance']}, penetrations {s['obstacle_penetrations']}"
+    )
+    print(
+        f"  max final distance to goal {s['max_final_distance_to_goal']:.3f} m, arrival time "
+        f"{s['arrival_time']}"
+    )
+    print(f"  wrote {out}/run.npz and {out}/run.json")
+    return 0

@@ -1,0 +1,36 @@
+"""The four components of DESIGN §2, each a deterministic ``step`` over tick-stamped messages."""
+
+from pinswarm.components.controller import AgentController, ControlTerms, compute_terms
+from pinswarm.components.messages import (
+    Assignment,
+    Command,
+    Event,
+    GroupInfo,
+    Reference,
+    SenseFrame,
+    TableMessage,
+    WorldState,
+)
+from pinswarm.components.monitor import MonitorOutput, NetworkMonitor
+from pinswarm.components.operator import Operator, OperatorConfig
+from pinswarm.components.world import World, sense
+
+__all__ = [
+    "AgentController",
+    "Assignment",
+    "Command",
+    "ControlTerms",
+    "Event",
+    "GroupInfo",
+    "MonitorOutput",
+    "NetworkMonitor",
+    "Operator",
+    "OperatorConfig",
+    "Reference",
+    "SenseFrame",
+    "TableMessage",
+    "World",
+    "WorldState",
+    "compute_terms",
+    "sense",
+]

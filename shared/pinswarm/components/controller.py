@@ -1,0 +1,202 @@
+"""AgentController: the control law of eq 17, vectorised over a shard of agents (one agent or all of them).
+
+u_i = u_i^α + u_i^β + u_i^γ + u_i^c  (eq 17), with
+
+* u^α over the α-neighbours: sensed within r, minus the edges broken by splits (eq 3, 6, 7, 10);
+* u^β over the β-agents within r' (eq 3, 8, 10);
+* u^γ only for the pin (g_i = 1; every agent when ``informed``), eq 16 (or eq 3 by ``Params.gamma_form``);
+  in a minimal group it steers the pin's own virtual-node estimate (eq 16, first case);
+* u^c for every member of a minimal group, towards its own virtual-node estimate (eq 15).
+
+The controller is a deterministic ``step`` over tick-stamped inputs and does no I/O.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pinswarm.components.messages import Assignment, Command, Reference, SenseFrame, TableMessage, WorldState
+from pinswarm.components.state_table import StateTables
+from pinswarm.model import (
+    alpha_pairs,
+    beta_pairs,
+    cohesion_term,
+    gamma_term,
+    gamma_term_minimal,
+    sum_by_owner,
+)
+from pinswarm.params import Params
+
+
+@dataclass(frozen=True)
+class ControlTerms:
+    """Eq 17's terms for a shard, each (n, 2)."""
+
+    alpha: np.ndarray
+    beta: np.ndarray
+    gamma: np.ndarray
+    cohesion: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        return self.alpha + self.beta + self.gamma + self.cohesion
+
+
+def alpha_neighbour_mask(sense: SenseFrame, assignment: Assignment, n_total: int) -> np.ndarray:
+    """True for the sensed pairs that are α-edges: not broken by a split."""
+    if len(assignment.broken_keys) == 0 or len(sense.nbr_id) == 0:
+        return np.ones(len(sense.nbr_id), dtype=bool)
+    i = sense.ids[sense.nbr_owner]
+    j = sense.nbr_id
+    keys = np.minimum(i, j).astype(np.int64) * n_total + np.maximum(i, j)
+    return ~np.isin(keys, assignment.broken_keys)
+
+
+def compute_terms(
+    sense: SenseFrame,
+    assignment: Assignment,
+    refs_q: np.ndarray,
+    refs_p: np.ndarray,
+    gains: np.ndarray,
+    q_vn: np.ndarray,
+    p_vn: np.ndarray,
+    params: Params,
+    n_total: int,
+) -> ControlTerms:
+    """Eq 17 for the shard. ``gains`` is g_i (0/1); ``q_vn``/``p_vn`` are NaN outside minimal groups."""
+    n = len(sense.ids)
+    mask = alpha_neighbour_mask(sense, assignment, n_total)
+    a_pairs = alpha_pairs(sense.nbr_dq[mask], sense.nbr_dp[mask], params)
+    u_alpha = sum_by_owner(a_pairs, sense.nbr_owner[mask], n)
+    b_pairs = beta_pairs(sense.beta_dq, sense.beta_dp, params)
+    u_beta = sum_by_owner(b_pairs, sense.beta_owner, n)
+    minimal = assignment.minimal[sense.ids]
+    u_gamma = np.zeros((n, 2))
+    pinned = gains > 0
+    plain = pinned & ~minimal
+    if plain.any():
+        u_gamma[plain] = gamma_term(sense.q[plain], sense.p[plain], refs_q[plain], refs_p[plain], params)
+    mini_pin = pinned & minimal
+    if mini_pin.any():
+        u_gamma[mini_pin] = gamma_term_minimal(
+            q_vn[mini_pin], p_vn[mini_pin], refs_q[mini_pin], refs_p[mini_pin], params
+        )
+    u_coh = np.zeros((n, 2))
+    if minimal.any():
+        u_coh[minimal] = cohesion_term(
+            sense.q[minimal], sense.p[minimal], q_vn[minimal], p_vn[minimal], params
+        )
+    failed = sense.failed
+    if failed.any():
+        for arr in (u_alpha, u_beta, u_gamma, u_coh):
+            arr[failed] = 0.0
+    return ControlTerms(alpha=u_alpha, beta=u_beta, gamma=u_gamma, cohesion=u_coh)
+
+
+class AgentController:
+    """Controllers of the agents ``ids``; ``step`` computes u[k] and the table messages sent at k."""
+
+    def __init__(self, ids, n_total: int, params: Params, delay_ticks: int, informed: bool = False):
+        self.ids = np.asarray(sorted(int(i) for i in ids), dtype=np.int64)
+        self.n_total = int(n_total)
+        self.params = params
+        self.delay_ticks = int(delay_ticks)
+        self.informed = bool(informed)
+        self.tables = StateTables(self.n_total)
+        self.last_terms: ControlTerms | None = None
+
+    def expected_senders(self, sense: SenseFrame, assignment: Assignment) -> dict[int, list[int]]:
+        """For each own relaying agent, the neighbours whose tables it receives ``c`` ticks later."""
+        out: dict[int, list[int]] = {}
+        mask = alpha_neighbour_mask(sense, assignment, self.n_total)
+        relaying = assignment.minimal[self.ids] & ~sense.failed
+        for row in np.flatnonzero(relaying):
+            agent = int(self.ids[row])
+            sel = mask & (sense.nbr_owner == row)
+            gid = assignment.group[agent]
+            nbrs = [int(j) for j in sense.nbr_id[sel] if assignment.group[j] == gid and assignment.minimal[j]]
+            out[int(agent)] = nbrs
+        return out
+
+    def _references(self, sense: SenseFrame, assignment: Assignment, references: dict[int, Reference]):
+        """g_i and the navigation reference (q_goal, p_goal of eq 16) of every shard agent."""
+        n = len(self.ids)
+        gains = np.zeros(n)
+        refs_q = np.full((n, 2), np.nan)
+        refs_p = np.zeros((n, 2))
+        groups = assignment.group[self.ids]
+        candidates = (groups >= 0) & ~sense.failed
+        if not self.informed:
+            candidates &= assignment.pin[self.ids]
+        for r in np.flatnonzero(candidates):
+            ref = references.get(int(groups[r]))
+            if ref is None or ref.status in ("idle", "no_path"):
+                continue
+            gains[r] = 1.0
+            refs_q[r] = ref.q_ref
+            refs_p[r] = ref.p_ref
+        return gains, refs_q, refs_p
+
+    def step(
+        self,
+        sense: SenseFrame,
+        assignment: Assignment,
+        references: dict[int, Reference],
+        inbox: list[TableMessage],
+        exact_state: WorldState | None = None,
+    ) -> tuple[Command, list[TableMessage]]:
+        """Tick k = ``sense.tick``: merge tables sent at k - c, compute eq 17, send tables for k + c.
+
+        ``references`` maps group id -> operator reference in force at k. ``exact_state`` is used only
+        when c = 0 (no delay: eq 13's exact centroid).
+        """
+        k = sense.tick
+        n = len(self.ids)
+        group = assignment.group
+        minimal_rows = assignment.minimal[self.ids] & ~sense.failed
+        # Agents that stopped relaying forget their tables.
+        for agent in self.tables.active_agents():
+            if not assignment.minimal[agent]:
+                self.tables.drop(agent)
+        q_vn = np.full((n, 2), np.nan)
+        p_vn = np.full((n, 2), np.nan)
+        if self.delay_ticks > 0:
+            row_of = {int(a): r for r, a in enumerate(self.ids)}
+            for msg in inbox:
+                for rec in msg.recipients:
+                    r = row_of.get(int(rec))
+                    if r is not None and minimal_rows[r]:
+                        self.tables.merge(int(rec), msg)
+        for r in np.flatnonzero(minimal_rows):
+            agent = int(self.ids[r])
+            members = _members_of(group, group[agent])
+            if self.delay_ticks > 0:
+                self.tables.set_own(agent, k, sense.q[r], sense.p[r])
+                q_vn[r], p_vn[r], _ = self.tables.virtual_node(agent, members)
+            else:
+                assert exact_state is not None, "c = 0 needs the exact state (eq 13)"
+                q_vn[r] = exact_state.q[members].mean(axis=0)
+                p_vn[r] = exact_state.p[members].mean(axis=0)
+        gains, refs_q, refs_p = self._references(sense, assignment, references)
+        terms = compute_terms(sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total)
+        self.last_terms = terms
+        outbox: list[TableMessage] = []
+        if self.delay_ticks > 0:
+            for agent, nbrs in self.expected_senders(sense, assignment).items():
+                members = _members_of(group, group[agent])
+                outbox.append(self.tables.message(agent, k, members, tuple(nbrs)))
+        cmd = Command(
+            tick=k,
+            ids=self.ids,
+            u=terms.total,
+            q_ref=np.where(gains[:, None] > 0, refs_q, np.nan),
+            q_vn=q_vn,
+            p_vn=p_vn,
+        )
+        return cmd, outbox
+
+
+def _members_of(group: np.ndarray, gid: int) -> np.ndarray:
+    return np.flatnonzero(group == gid)

@@ -1,0 +1,151 @@
+"""Messages exchanged by the components, each stamped with the tick it belongs to.
+
+Fixed latencies (identical in every wiring; DESIGN §3):
+
+* ``WorldState`` for tick k is published after integrating ``u[k-1]``.
+* ``Assignment`` decided by the monitor at tick k applies at tick k+1 (``tick`` = k+1).
+* ``Reference`` computed by an operator at tick k applies at tick k+1.
+* ``TableMessage`` sent by agent l at tick k is merged by its recipients at tick k + c, c = Δt/dt.
+* ``Command`` (u for a shard) computed at tick k is integrated by the world from k to k+1.
+
+The dataclasses hold numpy arrays; ``pinswarm.protocol`` turns them into versioned payloads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Physical state at ``tick`` and what the sensors see (proximity within r, active agents only)."""
+
+    tick: int
+    q: np.ndarray  # (N, 2)
+    p: np.ndarray  # (N, 2)
+    failed: np.ndarray  # (N,) bool
+    edges: np.ndarray  # (E, 2) proximity pairs i<j with |q_i - q_j| < r among active agents
+
+
+@dataclass(frozen=True)
+class SenseFrame:
+    """What the agents of one shard sense at ``tick`` (DESIGN §2: agents get only their sensors' data).
+
+    Pair arrays are indexed by ``owner``, a row index into ``ids``.
+    """
+
+    tick: int
+    ids: np.ndarray  # (n,) global agent ids of the shard
+    q: np.ndarray  # (n, 2) own positions
+    p: np.ndarray  # (n, 2) own velocities
+    failed: np.ndarray  # (n,) bool
+    nbr_owner: np.ndarray  # (E,) int
+    nbr_id: np.ndarray  # (E,) int, global id of the sensed neighbour
+    nbr_dq: np.ndarray  # (E, 2) q_j - q_i
+    nbr_dp: np.ndarray  # (E, 2) p_j - p_i
+    beta_owner: np.ndarray  # (K,) int
+    beta_dq: np.ndarray  # (K, 2) q_hat - q_i
+    beta_dp: np.ndarray  # (K, 2) p_hat - p_i
+    beta_inside: np.ndarray  # (K,) bool
+
+
+@dataclass(frozen=True)
+class GroupInfo:
+    """One group of the logical network."""
+
+    gid: int
+    members: tuple[int, ...]
+    pin: int  # -1 when the group has no live pin
+    minimal: bool
+    operator: int
+    goal: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """The monitor's decision, in force from ``tick`` on.
+
+    ``group[i]`` is the group id of agent i (-1 failed), ``pin`` / ``minimal`` per agent, ``broken`` the
+    edges removed by splits (kept broken for the rest of the run), ``groups`` per group details.
+    """
+
+    tick: int
+    group: np.ndarray  # (N,) int
+    pin: np.ndarray  # (N,) bool
+    minimal: np.ndarray  # (N,) bool
+    broken: np.ndarray  # (B, 2) int
+    groups: tuple[GroupInfo, ...]
+    broken_keys: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        n = len(self.group)
+        keys = (
+            np.sort(self.broken[:, 0].astype(np.int64) * n + self.broken[:, 1])
+            if len(self.broken)
+            else (np.zeros(0, dtype=np.int64))
+        )
+        object.__setattr__(self, "broken_keys", keys)
+
+    def group_by_id(self, gid: int) -> GroupInfo | None:
+        for g in self.groups:
+            if g.gid == gid:
+                return g
+        return None
+
+
+@dataclass(frozen=True)
+class Reference:
+    """An operator's navigation reference for its group, in force from ``tick`` on (eq 16: q_goal, p_goal).
+
+    ``status`` is "ok", "arrived", "no_path", "idle" or "external" (an external operator holds the group).
+    """
+
+    tick: int
+    operator: int
+    gid: int
+    q_ref: tuple[float, float]
+    p_ref: tuple[float, float]
+    waypoint_index: int
+    status: str
+
+
+@dataclass(frozen=True)
+class TableMessage:
+    """An agent's freshest-state table (DESIGN §4), sent at ``sent_tick`` to ``recipients``.
+
+    Entries: the agent ids ``ids`` with the tick ``stamps`` of the state ``q``, ``p`` they carry.
+    """
+
+    sent_tick: int
+    sender: int
+    recipients: tuple[int, ...]
+    ids: np.ndarray  # (M,) int
+    stamps: np.ndarray  # (M,) int
+    q: np.ndarray  # (M, 2)
+    p: np.ndarray  # (M, 2)
+
+
+@dataclass(frozen=True)
+class Command:
+    """Control inputs of one shard for tick ``tick`` (applied from k to k+1), with the parts of eq 17."""
+
+    tick: int
+    ids: np.ndarray  # (n,)
+    u: np.ndarray  # (n, 2)
+    q_ref: np.ndarray  # (n, 2), NaN where g_i = 0
+    q_vn: np.ndarray  # (n, 2), NaN outside minimal groups
+    p_vn: np.ndarray  # (n, 2)
+
+
+@dataclass(frozen=True)
+class Event:
+    """A logged event: splits, pin changes, plans, goals, faults."""
+
+    tick: int
+    kind: str
+    data: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"tick": self.tick, "kind": self.kind, **self.data}

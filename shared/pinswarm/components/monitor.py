@@ -1,0 +1,329 @@
+"""NetworkMonitor: the logical network. Proximity graph, connectivity metric (eq 11), active splitting
+(§3.2), groups and minimal groups, pin selection (eq 12, §3.3) and operator assignment (§3.1).
+
+Rules (documented choices where the paper is silent; DESIGN §5):
+
+* Graph: proximity pairs within r among live agents, minus every edge a split has broken (kept broken).
+* N_min = floor(N / operators) with the initial N; a group is minimal when |S| < 2 N_min.
+* A non-minimal group is split when some member's metric m_i >= threshold has held for ``debounce``
+  consecutive ticks, a free operator exists, and a cut exists that leaves both parts connected and
+  >= N_min (``find_split``). Attempts are retried at most every ``debounce`` ticks. Minimal groups
+  are never split. So groups never outnumber operators.
+* After a split both parts get a pin by the scenario's method; the part holding the old pin keeps the
+  group id, the operator and the goal; the other part gets a new id and the lowest free operator, and
+  inherits the goal.
+* A failed agent leaves its group; if it was the pin, the group gets a new pin by the same method.
+* Decisions taken at tick k apply from tick k+1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pinswarm.components.messages import Assignment, Event, GroupInfo, WorldState
+from pinswarm.network import (
+    adjacency_matrix,
+    components,
+    connectivity_metric,
+    find_split,
+    is_minimal,
+    n_min,
+    remove_edges,
+    select_pin,
+)
+from pinswarm.params import Params
+from pinswarm.seeding import child_rng
+
+
+@dataclass
+class _Group:
+    gid: int
+    members: np.ndarray
+    pin: int
+    operator: int
+    goal: tuple[float, float]
+    fire_count: int = 0
+    last_attempt: int = -(10**9)
+    fragmented: bool = False
+
+
+@dataclass(frozen=True)
+class MonitorOutput:
+    assignment: Assignment  # in force from tick k+1
+    metric: np.ndarray  # (N,) eq 11 at tick k, NaN when isolated
+    stranded: np.ndarray  # (N,) bool: live agents in a graph component that holds no pin
+    events: list[Event] = field(default_factory=list)
+
+
+class NetworkMonitor:
+    def __init__(
+        self,
+        n_agents: int,
+        operators: int,
+        params: Params,
+        seed: int,
+        goal: tuple[float, float],
+        pin_selection: str = "gramian",
+        gramian_horizon: int | None = None,
+        split: bool = True,
+        debounce_ticks: int = 10,
+    ):
+        self.n = int(n_agents)
+        self.operators = int(operators)
+        self.params = params
+        self.nmin = n_min(self.n, self.operators)
+        self.pin_selection = pin_selection
+        self.gramian_horizon = gramian_horizon
+        self.split_enabled = bool(split)
+        self.debounce = max(1, int(debounce_ticks))
+        self.default_goal = (float(goal[0]), float(goal[1]))
+        self.rng = child_rng(seed, "monitor", "pins")
+        self.groups: dict[int, _Group] = {}
+        self.broken = np.zeros((0, 2), dtype=np.int64)
+        self.next_gid = 0
+        self.failed = np.zeros(self.n, dtype=bool)
+        self._assignment: Assignment | None = None
+        self._pending_goals: list[tuple[int | None, tuple[float, float]]] = []
+
+    # ------------------------------------------------------------------ helpers
+    def _graph(self, state: WorldState) -> np.ndarray:
+        return remove_edges(state.edges, self.broken) if len(self.broken) else state.edges
+
+    def _choose_pin(self, members: np.ndarray, graph: np.ndarray) -> int:
+        adj = adjacency_matrix(members, graph)
+        return int(select_pin(self.pin_selection, adj, members, rng=self.rng, horizon=self.gramian_horizon))
+
+    def _free_operator(self) -> int | None:
+        used = {g.operator for g in self.groups.values()}
+        for op in range(self.operators):
+            if op not in used:
+                return op
+        return None
+
+    def _assignment_for(self, tick: int) -> Assignment:
+        group = np.full(self.n, -1, dtype=np.int64)
+        pin = np.zeros(self.n, dtype=bool)
+        minimal = np.zeros(self.n, dtype=bool)
+        infos = []
+        for gid in sorted(self.groups):
+            g = self.groups[gid]
+            group[g.members] = gid
+            mini = is_minimal(len(g.members), self.nmin)
+            minimal[g.members] = mini
+            if g.pin >= 0:
+                pin[g.pin] = True
+            infos.append(
+                GroupInfo(
+                    gid=gid,
+                    members=tuple(int(m) for m in g.members),
+                    pin=int(g.pin),
+                    minimal=bool(mini),
+                    operator=int(g.operator),
+                    goal=g.goal,
+                )
+            )
+        return Assignment(
+            tick=tick, group=group, pin=pin, minimal=minimal, broken=self.broken.copy(), groups=tuple(infos)
+        )
+
+    # ------------------------------------------------------------------ API
+    def initial(self, state: WorldState) -> tuple[Assignment, list[Event]]:
+        """Groups at tick 0: the connected components of the initial graph, one pin each."""
+        graph = self._graph(state)
+        live = np.flatnonzero(~state.failed)
+        labels = components(self.n, graph, live)
+        comps = [np.flatnonzero(labels == lab) for lab in np.unique(labels[labels >= 0])]
+        if len(comps) > self.operators:
+            raise ValueError(
+                f"agents: the initial proximity graph has {len(comps)} components but only "
+                f"{self.operators} operators"
+            )
+        events = []
+        for op, members in enumerate(comps):
+            gid = self.next_gid
+            self.next_gid += 1
+            pin = self._choose_pin(members, graph)
+            self.groups[gid] = _Group(gid=gid, members=members, pin=pin, operator=op, goal=self.default_goal)
+            events.append(
+                Event(
+                    0,
+                    "group_created",
+                    {
+                        "group": gid,
+                        "members": members.tolist(),
+                        "pin": pin,
+                        "operator": op,
+                        "method": self.pin_selection,
+                    },
+                )
+            )
+        self.failed = state.failed.copy()
+        self._assignment = self._assignment_for(0)
+        return self._assignment, events
+
+    def set_goal(self, gid: int | None, goal: tuple[float, float]) -> None:
+        """Queue a goal for group ``gid`` (None: every group); it takes effect with the next decision."""
+        self._pending_goals.append((gid, (float(goal[0]), float(goal[1]))))
+
+    def step(self, state: WorldState) -> MonitorOutput:
+        """Observe tick k; decide the assignment in force from k+1."""
+        k = state.tick
+        events: list[Event] = []
+        # Goals queued since the last tick.
+        for gid, goal in self._pending_goals:
+            if gid is None:
+                self.default_goal = goal
+            for t in list(self.groups) if gid is None else [gid]:
+                if t in self.groups:
+                    self.groups[t].goal = goal
+                    events.append(Event(k + 1, "goal", {"group": t, "goal": list(goal)}))
+        self._pending_goals = []
+        # Faults.
+        newly_failed = np.flatnonzero(state.failed & ~self.failed)
+        self.failed = state.failed.copy()
+        graph = self._graph(state)
+        for agent in newly_failed:
+            agent = int(agent)
+            for g in list(self.groups.values()):
+                if agent in g.members:
+                    g.members = g.members[g.members != agent]
+                    events.append(
+                        Event(k, "fault", {"agent": agent, "group": g.gid, "was_pin": agent == g.pin})
+                    )
+                    if len(g.members) == 0:
+                        del self.groups[g.gid]
+                        events.append(Event(k + 1, "group_removed", {"group": g.gid}))
+                    elif agent == g.pin:
+                        g.pin = self._choose_pin(g.members, graph)
+                        events.append(
+                            Event(
+                                k + 1,
+                                "pin_change",
+                                {
+                                    "group": g.gid,
+                                    "old": agent,
+                                    "new": g.pin,
+                                    "reason": "fault",
+                                    "method": self.pin_selection,
+                                },
+                            )
+                        )
+        metric = connectivity_metric(state.q, graph, self.n)
+        if self.split_enabled:
+            events.extend(self._consider_splits(k, state, graph, metric))
+        stranded = self._stranded_and_fragments(k, graph, events)
+        self._assignment = self._assignment_for(k + 1)
+        return MonitorOutput(assignment=self._assignment, metric=metric, stranded=stranded, events=events)
+
+    def _consider_splits(
+        self, k: int, state: WorldState, graph: np.ndarray, metric: np.ndarray
+    ) -> list[Event]:
+        events: list[Event] = []
+        thr = self.params.connectivity_threshold
+        for gid in sorted(self.groups):
+            g = self.groups[gid]
+            if is_minimal(len(g.members), self.nmin):
+                g.fire_count = 0
+                continue
+            m = metric[g.members]
+            fire = bool(np.any(m[~np.isnan(m)] >= thr))
+            g.fire_count = g.fire_count + 1 if fire else 0
+            if g.fire_count < self.debounce or k - g.last_attempt < self.debounce:
+                continue
+            op = self._free_operator()
+            if op is None:
+                continue
+            g.last_attempt = k
+            in_group = np.zeros(self.n, dtype=bool)
+            in_group[g.members] = True
+            g_edges = graph[in_group[graph[:, 0]] & in_group[graph[:, 1]]] if len(graph) else graph
+            split = find_split(g.members, g_edges, state.q, self.nmin, self.params)
+            if split is None:
+                continue
+            part_a, part_b = np.asarray(split.part_a), np.asarray(split.part_b)
+            keep, other = (part_a, part_b) if g.pin in part_a else (part_b, part_a)
+            if (
+                g.pin not in keep
+            ):  # the pin failed earlier and left no trace: keep the part with the lowest id
+                keep, other = (part_a, part_b) if part_a.min() < part_b.min() else (part_b, part_a)
+            crossing = np.asarray(split.crossing, dtype=np.int64).reshape(-1, 2)
+            self.broken = np.unique(np.vstack([self.broken, crossing]), axis=0)
+            graph = remove_edges(graph, crossing)
+            old_pin = g.pin
+            g.members = np.sort(keep)
+            g.pin = self._choose_pin(g.members, graph)
+            g.fire_count = 0
+            new_gid = self.next_gid
+            self.next_gid += 1
+            new = _Group(gid=new_gid, members=np.sort(other), pin=-1, operator=op, goal=g.goal)
+            new.pin = self._choose_pin(new.members, graph)
+            new.last_attempt = k
+            self.groups[new_gid] = new
+            events.append(
+                Event(
+                    k + 1,
+                    "split",
+                    {
+                        "group": gid,
+                        "new_group": new_gid,
+                        "members": g.members.tolist(),
+                        "new_members": new.members.tolist(),
+                        "broken_edges": crossing.tolist(),
+                        "cut_weight": float(split.weight),
+                        "trigger_metric": float(np.nanmax(m)) if np.any(~np.isnan(m)) else None,
+                        "operator": g.operator,
+                        "new_operator": op,
+                    },
+                )
+            )
+            events.append(
+                Event(
+                    k + 1,
+                    "pin_change",
+                    {
+                        "group": gid,
+                        "old": int(old_pin),
+                        "new": int(g.pin),
+                        "reason": "split",
+                        "method": self.pin_selection,
+                    },
+                )
+            )
+            events.append(
+                Event(
+                    k + 1,
+                    "pin_change",
+                    {
+                        "group": new_gid,
+                        "old": -1,
+                        "new": int(new.pin),
+                        "reason": "split",
+                        "method": self.pin_selection,
+                    },
+                )
+            )
+        return events
+
+    def _stranded_and_fragments(self, k: int, graph: np.ndarray, events: list[Event]) -> np.ndarray:
+        live = np.flatnonzero(~self.failed)
+        labels = components(self.n, graph, live)
+        pinned_labels = {int(labels[g.pin]) for g in self.groups.values() if g.pin >= 0}
+        stranded = np.zeros(self.n, dtype=bool)
+        stranded[live] = ~np.isin(labels[live], list(pinned_labels))
+        # A group whose own induced graph falls apart is fragmented (not by a split).
+        if len(graph):
+            group = np.full(self.n, -1, dtype=np.int64)
+            for g in self.groups.values():
+                group[g.members] = g.gid
+            same = group[graph[:, 0]] == group[graph[:, 1]]
+            intra = components(self.n, graph[same], live)
+        else:
+            intra = np.arange(self.n)
+        for g in self.groups.values():
+            frag = len(np.unique(intra[g.members])) > 1
+            if frag != g.fragmented:
+                g.fragmented = frag
+                events.append(Event(k, "fragmented" if frag else "reconnected", {"group": g.gid}))
+        return stranded

@@ -1,0 +1,124 @@
+"""World: double-integrator physics (eq 1), integration and sensing.
+
+Integrator: semi-implicit (symplectic) Euler, ``p[k+1] = p[k] + u[k] dt`` then ``q[k+1] = q[k] + p[k+1] dt``.
+A failed agent stops actuating and stands still (``p = 0``) where it failed; it is removed from sensing,
+so it leaves the network.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pinswarm.components.messages import SenseFrame, WorldState
+from pinswarm.geometry import ObstacleSet
+from pinswarm.model import beta_agents_for_params
+from pinswarm.network import proximity_edges
+from pinswarm.params import Params
+
+
+class World:
+    """Owns q, p for all agents. ``state()`` publishes tick k; ``step(u)`` integrates to k+1."""
+
+    def __init__(
+        self,
+        q0: np.ndarray,
+        p0: np.ndarray,
+        obstacles: ObstacleSet,
+        params: Params,
+        dt: float,
+        faults: tuple[tuple[int, int], ...] = (),
+    ):
+        self.q = np.array(q0, dtype=float).reshape(-1, 2).copy()
+        self.p = np.array(p0, dtype=float).reshape(-1, 2).copy()
+        self.n = len(self.q)
+        self.obstacles = obstacles
+        self.params = params
+        self.dt = float(dt)
+        self.tick = 0
+        self.failed = np.zeros(self.n, dtype=bool)
+        self._fault_schedule: dict[int, list[int]] = {}
+        for agent, tick in faults:
+            self._fault_schedule.setdefault(int(tick), []).append(int(agent))
+        self._apply_faults()
+        self._state = self._make_state()
+
+    def fail(self, agent: int) -> None:
+        """Mark ``agent`` failed from the current tick on (an injected fault)."""
+        self.failed[agent] = True
+        self.p[agent] = 0.0
+
+    def _apply_faults(self) -> list[int]:
+        newly = [a for a in self._fault_schedule.get(self.tick, []) if not self.failed[a]]
+        for a in newly:
+            self.fail(a)
+        return newly
+
+    def _make_state(self) -> WorldState:
+        active = ~self.failed
+        edges = proximity_edges(self.q, self.params.r, active)
+        return WorldState(
+            tick=self.tick, q=self.q.copy(), p=self.p.copy(), failed=self.failed.copy(), edges=edges
+        )
+
+    def state(self) -> WorldState:
+        return self._state
+
+    def refresh(self) -> WorldState:
+        """Recompute the published state after an out-of-band change (a fault injected at this tick)."""
+        self._state = self._make_state()
+        return self._state
+
+    def step(self, u: np.ndarray) -> WorldState:
+        """Integrate u[k] from tick k to k+1 (semi-implicit Euler) and publish the state of k+1."""
+        u = np.where(self.failed[:, None], 0.0, np.asarray(u, dtype=float))
+        self.p = self.p + u * self.dt
+        self.p[self.failed] = 0.0
+        self.q = self.q + self.p * self.dt
+        self.tick += 1
+        self._apply_faults()
+        self._state = self._make_state()
+        return self._state
+
+
+def sense(state: WorldState, ids: np.ndarray, obstacles: ObstacleSet, params: Params) -> SenseFrame:
+    """The sense frame of the shard ``ids`` (sorted global ids) at ``state.tick``.
+
+    Neighbours are the active agents within r (strict); β-agents are the obstacle projections within r'.
+    """
+    ids = np.asarray(ids, dtype=np.int64)
+    n_total = len(state.q)
+    row_of = np.full(n_total, -1, dtype=np.int64)
+    row_of[ids] = np.arange(len(ids))
+    e = state.edges
+    if len(e):
+        # Both directions of every edge that touches the shard.
+        src = np.concatenate([e[:, 0], e[:, 1]])
+        dst = np.concatenate([e[:, 1], e[:, 0]])
+        keep = row_of[src] >= 0
+        src, dst = src[keep], dst[keep]
+        order = np.lexsort((dst, src))
+        src, dst = src[order], dst[order]
+    else:
+        src = dst = np.zeros(0, dtype=np.int64)
+    q_own = state.q[ids]
+    p_own = state.p[ids]
+    owner = row_of[src]
+    active_rows = ~state.failed[ids]
+    ba = beta_agents_for_params(q_own, p_own, obstacles, params)
+    keep_b = active_rows[ba.agent]
+    b_owner = ba.agent[keep_b]
+    return SenseFrame(
+        tick=state.tick,
+        ids=ids,
+        q=q_own,
+        p=p_own,
+        failed=state.failed[ids].copy(),
+        nbr_owner=owner,
+        nbr_id=dst,
+        nbr_dq=state.q[dst] - state.q[src],
+        nbr_dp=state.p[dst] - state.p[src],
+        beta_owner=b_owner,
+        beta_dq=ba.q_hat[keep_b] - q_own[b_owner],
+        beta_dp=ba.p_hat[keep_b] - p_own[b_owner],
+        beta_inside=ba.inside[keep_b],
+    )

@@ -1,0 +1,235 @@
+"""In-process engine: the four components wired over an in-memory bus with the distributed latencies.
+
+Per tick k (DESIGN §3):
+
+1. the world publishes ``WorldState(k)`` (after integrating u[k-1]) and the shard's sense frame;
+2. the controller merges the tables sent at k - c, computes u[k] (eq 17) with the assignment and the
+   references in force at k, and sends its tables for k + c;
+3. the monitor observes k and decides the assignment for k + 1;
+4. each operator observes k and the new assignment and serves its reference for k + 1;
+5. the world integrates u[k] (semi-implicit Euler) to k + 1.
+
+All agents sit in one vectorised shard. Determinism: every random draw comes from the scenario seed.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pinswarm.components import (
+    AgentController,
+    Assignment,
+    Command,
+    Event,
+    MonitorOutput,
+    NetworkMonitor,
+    Operator,
+    OperatorConfig,
+    Reference,
+    TableMessage,
+    World,
+    WorldState,
+    sense,
+)
+from pinswarm.engine.summary import summarize
+from pinswarm.scenario import Scenario
+
+EXTRA_TERMS: tuple[str, ...] = ()  # terms beyond eq 17 (none: the recorded u is exactly eq 17)
+
+
+class DelayLine:
+    """The in-memory bus for agent-to-agent messages: a message sent at k is delivered at k + c."""
+
+    def __init__(self, delay_ticks: int):
+        self.delay = int(delay_ticks)
+        self._queue: dict[int, list[TableMessage]] = defaultdict(list)
+
+    def send(self, messages: list[TableMessage]) -> None:
+        for m in messages:
+            self._queue[m.sent_tick + self.delay].append(m)
+
+    def deliver(self, tick: int) -> list[TableMessage]:
+        return self._queue.pop(tick, [])
+
+
+def build_components(scenario: Scenario):
+    """World, monitor and operators for ``scenario`` (shared by both wirings)."""
+    world = World(
+        scenario.initial_q,
+        scenario.initial_p,
+        scenario.obstacles,
+        scenario.params,
+        scenario.dt,
+        faults=scenario.faults,
+    )
+    monitor = NetworkMonitor(
+        n_agents=scenario.n_agents,
+        operators=scenario.operators,
+        params=scenario.params,
+        seed=scenario.seed,
+        goal=scenario.goal,
+        pin_selection=scenario.pin_selection,
+        gramian_horizon=scenario.gramian_horizon,
+        split=scenario.split,
+        debounce_ticks=scenario.split_debounce_ticks,
+    )
+    operators = [Operator(i, operator_config(scenario)) for i in range(scenario.operators)]
+    return world, monitor, operators
+
+
+def operator_config(scenario: Scenario) -> OperatorConfig:
+    return OperatorConfig(
+        obstacles=scenario.obstacles,
+        bounds=scenario.bounds,
+        inflate=scenario.params.r_prime,
+        planner=scenario.planner,
+        max_iterations=scenario.planner_max_iterations,
+        spacing=scenario.waypoint_spacing,
+        acceptance_radius=scenario.acceptance_radius,
+        seed=scenario.seed,
+        explicit_waypoints=scenario.explicit_waypoints,
+    )
+
+
+def serve_references(operators: list[Operator], state: WorldState, assignment: Assignment):
+    refs: dict[int, Reference] = {}
+    events: list[Event] = []
+    for op in operators:
+        ref, ev = op.step(state, assignment)
+        events.extend(ev)
+        if ref is not None:
+            refs[ref.gid] = ref
+    return refs, events
+
+
+@dataclass
+class Recorder:
+    """Collects one row per recorded tick (see ``pinswarm.record`` for the arrays)."""
+
+    n: int
+    every: int = 1
+    rows: dict[str, list] = field(default_factory=lambda: defaultdict(list))
+
+    def add(self, dt: float, state: WorldState, cmd: Command, assignment: Assignment, mon: MonitorOutput):
+        k = state.tick
+        if k % self.every:
+            return
+        r = self.rows
+        r["t"].append(k * dt)
+        r["tick"].append(k)
+        r["q"].append(state.q)
+        r["p"].append(state.p)
+        u = np.zeros((self.n, 2))
+        u[cmd.ids] = cmd.u
+        r["u"].append(u)
+        r["group"].append(np.where(state.failed, -1, assignment.group))
+        r["pin"].append(assignment.pin & ~state.failed)
+        r["minimal"].append(assignment.minimal & ~state.failed)
+        r["metric"].append(mon.metric)
+        for name, val in (("q_ref", cmd.q_ref), ("q_vn", cmd.q_vn), ("p_vn", cmd.p_vn)):
+            full = np.full((self.n, 2), np.nan)
+            full[cmd.ids] = val
+            r[name].append(full)
+        r["stranded"].append(mon.stranded)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        dtypes = {"tick": np.int64, "group": np.int64, "pin": bool, "minimal": bool, "stranded": bool}
+        return {k: np.asarray(v, dtype=dtypes.get(k, np.float64)) for k, v in self.rows.items()}
+
+
+@dataclass
+class RunResult:
+    arrays: dict[str, np.ndarray]
+    events: list[dict]
+    summary: dict
+    scenario: dict
+    final_q: np.ndarray
+    final_p: np.ndarray
+
+    def document(self) -> dict:
+        return {
+            "scenario": self.scenario,
+            "events": self.events,
+            "summary": self.summary,
+            "wiring_independent": True,
+            "extra_terms": list(EXTRA_TERMS),
+            "integrator": "semi-implicit Euler: p += u dt; q += p dt",
+        }
+
+
+class Engine:
+    """Runs a scenario in one process. ``on_tick(k)`` is called after each tick (progress bars)."""
+
+    def __init__(
+        self, scenario: Scenario, *, record: bool = True, on_tick: Callable[[int], None] | None = None
+    ):
+        self.scenario = scenario
+        self.record = record
+        self.on_tick = on_tick
+        self.world, self.monitor, self.operators = build_components(scenario)
+        self.controller = AgentController(
+            range(scenario.n_agents),
+            scenario.n_agents,
+            scenario.params,
+            scenario.delay_ticks,
+            informed=scenario.informed,
+        )
+        self.bus = DelayLine(scenario.delay_ticks)
+        self.recorder = Recorder(scenario.n_agents, scenario.record_every)
+        self.events: list[Event] = []
+        state = self.world.state()
+        self.assignment, ev = self.monitor.initial(state)
+        self.events.extend(ev)
+        self.references, ev = serve_references(self.operators, state, self.assignment)
+        self.events.extend(ev)
+        for agent, tick in scenario.faults:
+            if tick == 0:
+                self.events.append(Event(0, "fault_injected", {"agent": int(agent)}))
+        self.tick = 0
+
+    def step(self) -> None:
+        sc = self.scenario
+        state = self.world.state()
+        k = state.tick
+        frame = sense(state, self.controller.ids, sc.obstacles, sc.params)
+        cmd, outbox = self.controller.step(
+            frame, self.assignment, self.references, self.bus.deliver(k), exact_state=state
+        )
+        self.bus.send(outbox)
+        mon = self.monitor.step(state)
+        self.events.extend(mon.events)
+        refs, ev = serve_references(self.operators, state, mon.assignment)
+        self.events.extend(ev)
+        if self.record:
+            self.recorder.add(sc.dt, state, cmd, self.assignment, mon)
+        self.world.step(cmd.u)
+        for agent, tick in sc.faults:
+            if tick == k + 1:
+                self.events.append(Event(k + 1, "fault_injected", {"agent": int(agent)}))
+        self.assignment, self.references = mon.assignment, refs
+        self.tick = k + 1
+
+    def run(self) -> RunResult:
+        for _ in range(self.tick, self.scenario.n_ticks):
+            self.step()
+            if self.on_tick is not None:
+                self.on_tick(self.tick)
+        return self.result()
+
+    def result(self) -> RunResult:
+        arrays = self.recorder.arrays() if self.record else {}
+        events = [e.to_dict() for e in sorted(self.events, key=lambda e: e.tick)]
+        final = self.world.state()
+        summary = summarize(self.scenario, arrays, events, final) if self.record else {}
+        return RunResult(
+            arrays=arrays,
+            events=events,
+            summary=summary,
+            scenario=self.scenario.to_dict(),
+            final_q=final.q,
+            final_p=final.p,
+        )

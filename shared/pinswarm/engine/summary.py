@@ -1,0 +1,64 @@
+"""Summary of a run, computed from the recorded arrays and events (no wall-clock content)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pinswarm.components import WorldState
+from pinswarm.scenario import Scenario
+
+ARRIVAL_RADIUS = 2.0  # m: an agent has arrived when it is this close to the goal
+
+
+def group_sizes(group_row: np.ndarray) -> np.ndarray:
+    live = group_row[group_row >= 0]
+    if len(live) == 0:
+        return np.zeros(0, dtype=np.int64)
+    _, counts = np.unique(live, return_counts=True)
+    return counts
+
+
+def summarize(
+    scenario: Scenario, arrays: dict[str, np.ndarray], events: list[dict], final: WorldState
+) -> dict:
+    goal = np.asarray(scenario.goal, dtype=float)
+    group = arrays["group"]
+    n_groups = np.array([len(group_sizes(row)) for row in group])
+    min_size = min((int(group_sizes(row).min()) for row in group if (row >= 0).any()), default=0)
+    q = arrays["q"]
+    live = group >= 0
+    clearance = scenario.obstacles.clearance(q.reshape(-1, 2)).reshape(q.shape[:2])
+    clearance_live = np.where(live, clearance, np.inf)
+    final_dist = np.linalg.norm(final.q - goal, axis=1)
+    dist = np.linalg.norm(q - goal, axis=2)
+    arrived_rows = np.flatnonzero(np.all((dist <= ARRIVAL_RADIUS) | ~live, axis=1))
+    arrival = float(arrays["t"][arrived_rows[0]]) if len(arrived_rows) else None
+    min_pair = _min_pair_distance(q[-1][~final.failed]) if len(q) else None
+    return {
+        "ticks": int(scenario.n_ticks),
+        "splits": sum(1 for e in events if e["kind"] == "split"),
+        "pin_changes": sum(1 for e in events if e["kind"] == "pin_change"),
+        "faults": sum(1 for e in events if e["kind"] == "fault"),
+        "max_groups": int(n_groups.max()) if len(n_groups) else 0,
+        "min_group_size": min_size,
+        "n_min": int(scenario.n_agents // scenario.operators),
+        "min_obstacle_clearance": float(clearance_live.min()) if np.isfinite(clearance_live).any() else None,
+        "obstacle_penetrations": int((clearance_live < 0).sum()),
+        "final_distance_to_goal": final_dist.tolist(),
+        "max_final_distance_to_goal": float(final_dist[~final.failed].max())
+        if (~final.failed).any()
+        else None,
+        "arrival_radius": ARRIVAL_RADIUS,
+        "arrival_time": arrival,
+        "max_stranded": int(arrays["stranded"].sum(axis=1).max()) if len(q) else 0,
+        "final_min_inter_agent_distance": min_pair,
+    }
+
+
+def _min_pair_distance(q: np.ndarray) -> float | None:
+    if len(q) < 2:
+        return None
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(q).query(q, k=2)
+    return float(d[:, 1].min())

@@ -1,0 +1,103 @@
+"""Obstacle geometry shared by the model (β-agents), the planner and the scenarios.
+
+Obstacles are circles (centre, radius) and walls. A wall is a finite segment from ``start`` to ``end``
+(Olfati-Saber's hyperplane is the limit of a long segment). ``ObstacleSet`` packs them as arrays for
+vectorised code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Circle:
+    center: tuple[float, float]
+    radius: float
+
+
+@dataclass(frozen=True)
+class Wall:
+    start: tuple[float, float]
+    end: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Axis-aligned rectangle [xmin, xmax] x [ymin, ymax] in metres."""
+
+    xmin: float
+    xmax: float
+    ymin: float
+    ymax: float
+
+    def contains(self, x: float, y: float) -> bool:
+        return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
+
+
+@dataclass(frozen=True)
+class ObstacleSet:
+    circles: tuple[Circle, ...] = ()
+    walls: tuple[Wall, ...] = ()
+    # Packed arrays, built once.
+    circle_centers: np.ndarray = field(init=False, repr=False, compare=False)
+    circle_radii: np.ndarray = field(init=False, repr=False, compare=False)
+    wall_starts: np.ndarray = field(init=False, repr=False, compare=False)
+    wall_ends: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        centers = np.array([c.center for c in self.circles], dtype=float).reshape(-1, 2)
+        radii = np.array([c.radius for c in self.circles], dtype=float).reshape(-1)
+        starts = np.array([w.start for w in self.walls], dtype=float).reshape(-1, 2)
+        ends = np.array([w.end for w in self.walls], dtype=float).reshape(-1, 2)
+        for name, arr in (
+            ("circle_centers", centers),
+            ("circle_radii", radii),
+            ("wall_starts", starts),
+            ("wall_ends", ends),
+        ):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def n_circles(self) -> int:
+        return len(self.circles)
+
+    @property
+    def n_walls(self) -> int:
+        return len(self.walls)
+
+    def clearance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance from each point (n, 2) to the nearest obstacle surface; negative inside."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        best = np.full(len(pts), np.inf)
+        if self.n_circles:
+            dist = np.linalg.norm(pts[:, None, :] - self.circle_centers[None, :, :], axis=2)
+            best = np.minimum(best, (dist - self.circle_radii[None, :]).min(axis=1))
+        if self.n_walls:
+            best = np.minimum(best, segment_distance(pts, self.wall_starts, self.wall_ends).min(axis=1))
+        return best
+
+
+def closest_point_on_segments(points: np.ndarray, starts: np.ndarray, ends: np.ndarray):
+    """Closest point on each segment to each point.
+
+    Returns ``(closest (n, m, 2), t (n, m))`` where ``t`` in [0, 1] is the segment parameter.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    seg = ends - starts  # (m, 2)
+    length2 = np.einsum("md,md->m", seg, seg)
+    length2 = np.where(length2 > 0.0, length2, 1.0)
+    rel = pts[:, None, :] - starts[None, :, :]  # (n, m, 2)
+    t = np.clip(np.einsum("nmd,md->nm", rel, seg) / length2[None, :], 0.0, 1.0)
+    closest = starts[None, :, :] + t[..., None] * seg[None, :, :]
+    return closest, t
+
+
+def segment_distance(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Euclidean distance (n, m) from each point to each segment."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    closest, _ = closest_point_on_segments(pts, starts, ends)
+    return np.linalg.norm(pts[:, None, :] - closest, axis=2)

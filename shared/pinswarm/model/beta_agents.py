@@ -1,0 +1,226 @@
+"""β-agents: the obstacle's virtual agents of Olfati-Saber (2006, §VII), used by u^β in eq 3.
+
+For each agent i and obstacle k the β-agent (q̂_ik, p̂_ik) is the obstacle's point nearest to q_i, moving
+with the projection of p_i onto the obstacle's tangent (DESIGN §5):
+
+* circle (centre y, radius R): μ = R/‖q - y‖, a = (q - y)/‖q - y‖, P = I - a aᵀ,
+  q̂ = μ q + (1 - μ) y (computed as the equal y + R a), p̂ = μ P p;
+* wall (finite segment): q̂ is the closest point of the segment. If that point is interior (0 < t < 1),
+  with the segment's unit normal a and P = I - a aᵀ, p̂ = P p. If it is an endpoint the wall acts as a
+  circle of radius 0 there: q̂ = endpoint, p̂ = 0 (μ = 0).
+
+A pair is kept only when ‖q̂ - q_i‖ < r' (strict; the β-neighbourhood N_i^β of eq 3).
+
+Inside-obstacle rule (``inside=True``). For an agent inside a circle (‖q - y‖ < R) the formula above puts
+q̂ on the surface *outside* q, and φ_β ≤ 0 would then pull the agent further in (μ > 1 also amplifies p̂).
+Instead the β-agent is mirrored through q: with penetration depth δ = R - ‖q - y‖ and outward unit a,
+
+    q̂ = q - min(δ, s_in) a,        p̂ = P p + max(p·a, 0) a.
+
+Mirroring makes q̂ - q point inward, so u^β's position term points outward; the distance grows with the
+depth (continuous with the outside case at the surface, where both give q̂ = q) and saturates at
+``s_in``, by default the distance at which the repulsion ‖φ_β(‖s‖_σ) n̂‖ is largest
+(:func:`inside_push_distance`), so a deeply embedded agent is pushed out at full strength. p̂ keeps the
+tangential velocity and the outward normal velocity, so the damping term c₂^β b_ik (p̂ - p) opposes only
+inward motion and never holds the agent in. Inside pairs are always kept (s_in < r').
+
+Degenerate cases, deterministic: an agent within ``COINCIDENT_TOL`` (1e-12 m) of a circle's centre uses
+the outward direction a = (1, 0). An agent within ``COINCIDENT_TOL`` of a wall segment (on it, endpoints
+included) is treated as inside the (zero-thickness) wall and pushed to the positive side of the wall
+normal a = rot90(end - start) / ‖end - start‖ (the left normal; (0, 1) for a zero-length wall), with the
+same formulas and depth s_in.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pinswarm.geometry import ObstacleSet, closest_point_on_segments
+from pinswarm.model.functions import phi_beta, sigma_norm_of_distance
+from pinswarm.params import Params
+
+__all__ = [
+    "CIRCLE",
+    "COINCIDENT_TOL",
+    "WALL",
+    "BetaAgents",
+    "beta_agents",
+    "beta_agents_for_params",
+    "inside_push_distance",
+]
+
+CIRCLE = 0
+WALL = 1
+COINCIDENT_TOL = 1e-12
+_OUTWARD_DEFAULT = np.array([1.0, 0.0])
+
+
+@dataclass(frozen=True, eq=False)
+class BetaAgents:
+    """β-agents of a set of agents, one row per kept (agent, obstacle) pair, K rows.
+
+    Rows are sorted by (agent, obstacle_kind, obstacle_index).
+    """
+
+    agent: np.ndarray  # (K,) int: row index into the q passed to beta_agents
+    obstacle_kind: np.ndarray  # (K,) int: CIRCLE = 0, WALL = 1
+    obstacle_index: np.ndarray  # (K,) int: index into ObstacleSet.circles or .walls
+    q_hat: np.ndarray  # (K, 2)
+    p_hat: np.ndarray  # (K, 2)
+    inside: np.ndarray  # (K,) bool: the inside-obstacle rule was applied
+
+    def __len__(self) -> int:
+        return len(self.agent)
+
+
+@functools.lru_cache(maxsize=64)
+def _push_peak(epsilon: float, h: float, d_prime: float) -> float:
+    params = Params(epsilon=epsilon, h=h, d_prime=d_prime, r_prime=2.0 * d_prime)
+
+    def strength(s: np.ndarray) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        return -phi_beta(sigma_norm_of_distance(s, epsilon), params) * s / np.sqrt(1.0 + epsilon * s * s)
+
+    grid = np.linspace(0.0, d_prime, 2049)
+    k = int(np.argmax(strength(grid)))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(60):  # golden-section refinement inside the bracketing grid cells
+        x1, x2 = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+        if strength(x1) >= strength(x2):
+            hi = x2
+        else:
+            lo = x1
+    return float(0.5 * (lo + hi))
+
+
+def inside_push_distance(params: Params) -> float:
+    """Distance s in (0, d') maximising the β repulsion ``-φ_β(‖s‖_σ) · s / sqrt(1 + ε s²)`` (eqs 3, 6, 8).
+
+    Used as the saturation depth ``s_in`` of the inside-obstacle rule. About 0.435 m for Table 1.
+    """
+    return _push_peak(float(params.epsilon), float(params.h), float(params.d_prime))
+
+
+def _empty() -> BetaAgents:
+    i = np.zeros(0, dtype=np.int64)
+    v = np.zeros((0, 2))
+    return BetaAgents(i, i.copy(), i.copy(), v, v.copy(), np.zeros(0, dtype=bool))
+
+
+def _circle_part(q, p, centers, radii, r_prime, s_in):
+    diff = q[:, None, :] - centers[None, :, :]  # (n, m, 2)
+    dist = np.sqrt(np.einsum("nmd,nmd->nm", diff, diff))
+    inside_all = dist < radii[None, :]
+    rows, cols = np.nonzero(inside_all | (dist - radii[None, :] < r_prime))
+    d = diff[rows, cols]
+    dd = dist[rows, cols]
+    R = radii[cols]
+    y = centers[cols]
+    qi, pi = q[rows], p[rows]
+    inside = inside_all[rows, cols]
+
+    coincident = dd <= COINCIDENT_TOL
+    safe = np.where(coincident, 1.0, dd)
+    a = np.where(coincident[:, None], _OUTWARD_DEFAULT, d / safe[:, None])
+    pn = np.einsum("kd,kd->k", pi, a)
+    p_tan = pi - pn[:, None] * a  # P p
+    # Outside: q̂ = μ q + (1 - μ) y = y + R a, p̂ = μ P p. A coincident outside agent means R = 0: μ = 0.
+    mu = np.where(coincident, 0.0, R / safe)
+    q_out = y + R[:, None] * a
+    p_out = mu[:, None] * p_tan
+    # Inside: mirror through q, depth clamped at s_in.
+    depth = np.minimum(R - dd, s_in)
+    q_in = qi - depth[:, None] * a
+    p_in = p_tan + np.maximum(pn, 0.0)[:, None] * a
+    q_hat = np.where(inside[:, None], q_in, q_out)
+    p_hat = np.where(inside[:, None], p_in, p_out)
+    return rows, cols, q_hat, p_hat, inside
+
+
+def _wall_part(q, p, starts, ends, r_prime, s_in):
+    closest, t = closest_point_on_segments(q, starts, ends)  # (n, m, 2), (n, m)
+    diff = q[:, None, :] - closest
+    dist = np.sqrt(np.einsum("nmd,nmd->nm", diff, diff))
+    rows, cols = np.nonzero(dist < r_prime)
+    seg = ends - starts
+    length = np.sqrt(np.einsum("md,md->m", seg, seg))
+    u = np.where(length[:, None] > 0.0, seg / np.where(length > 0.0, length, 1.0)[:, None], _OUTWARD_DEFAULT)
+    normals = np.stack([-u[:, 1], u[:, 0]], axis=1)  # left normal, unit
+
+    c = closest[rows, cols]
+    tt = t[rows, cols]
+    a = normals[cols]
+    qi, pi = q[rows], p[rows]
+    on = dist[rows, cols] <= COINCIDENT_TOL
+    interior = (tt > 0.0) & (tt < 1.0)
+    pn = np.einsum("kd,kd->k", pi, a)
+    p_tan = pi - pn[:, None] * a  # P p
+    p_off = np.where(interior[:, None], p_tan, 0.0)  # endpoint: circle of radius 0, μ = 0
+    q_on = qi - s_in * a
+    p_on = p_tan + np.maximum(pn, 0.0)[:, None] * a
+    q_hat = np.where(on[:, None], q_on, c)
+    p_hat = np.where(on[:, None], p_on, p_off)
+    return rows, cols, q_hat, p_hat, on
+
+
+def beta_agents(
+    q, p, obstacles: ObstacleSet, r_prime: float, *, inside_distance: float | None = None
+) -> BetaAgents:
+    """β-agents of agents ``q``, ``p`` (n, 2) for every obstacle within ``r_prime`` (Olfati-Saber §VII).
+
+    ``inside_distance`` is the saturation depth s_in of the inside-obstacle rule (module docstring); it
+    must lie in (0, r_prime). Pass ``inside_push_distance(params)``, or call
+    :func:`beta_agents_for_params`. Default: ``inside_push_distance(Params())`` (Table 1, ≈ 0.435 m),
+    lowered to ``r_prime / 2`` if that is not below ``r_prime``.
+
+    Vectorised over agents x obstacles; memory O(n m).
+    """
+    q = np.asarray(q, dtype=float).reshape(-1, 2)
+    p = np.asarray(p, dtype=float).reshape(-1, 2)
+    if q.shape != p.shape:
+        raise ValueError(f"q and p must have the same shape, got {q.shape} and {p.shape}")
+    r_prime = float(r_prime)
+    if not (math.isfinite(r_prime) and r_prime > 0.0):
+        raise ValueError(f"r_prime must be a finite positive number, got {r_prime!r}")
+    if inside_distance is None:
+        s_in = inside_push_distance(Params())
+        if s_in >= r_prime:
+            s_in = 0.5 * r_prime
+    else:
+        s_in = float(inside_distance)
+        if not 0.0 < s_in < r_prime:
+            raise ValueError(f"inside_distance must lie in (0, r_prime={r_prime}), got {inside_distance!r}")
+
+    parts = []
+    if obstacles.n_circles and len(q):
+        rows, cols, qh, ph, ins = _circle_part(
+            q, p, obstacles.circle_centers, obstacles.circle_radii, r_prime, s_in
+        )
+        parts.append((rows, np.full(len(rows), CIRCLE), cols, qh, ph, ins))
+    if obstacles.n_walls and len(q):
+        rows, cols, qh, ph, ins = _wall_part(q, p, obstacles.wall_starts, obstacles.wall_ends, r_prime, s_in)
+        parts.append((rows, np.full(len(rows), WALL), cols, qh, ph, ins))
+    if not parts:
+        return _empty()
+    agent, kind, index, q_hat, p_hat, inside = (np.concatenate(col) for col in zip(*parts, strict=True))
+    # Each part is already in (agent, index) order and circles precede walls: a stable sort on the agent
+    # gives (agent, kind, index).
+    order = np.argsort(agent, kind="stable")
+    return BetaAgents(
+        agent=agent[order].astype(np.int64),
+        obstacle_kind=kind[order].astype(np.int64),
+        obstacle_index=index[order].astype(np.int64),
+        q_hat=q_hat[order],
+        p_hat=p_hat[order],
+        inside=inside[order].astype(bool),
+    )
+
+
+def beta_agents_for_params(q, p, obstacles: ObstacleSet, params: Params) -> BetaAgents:
+    """:func:`beta_agents` with r' and the inside saturation depth taken from ``params``."""
+    return beta_agents(q, p, obstacles, params.r_prime, inside_distance=inside_push_distance(params))

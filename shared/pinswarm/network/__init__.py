@@ -1,0 +1,66 @@
+"""Network layer: proximity graph (§2.2), connectivity metric (eq 11), group split (§3.2) and pin
+selection (§3.3, eq 12). Pure, vectorised, no I/O."""
+
+from .graph import (
+    canonical_edges,
+    components,
+    connectivity_metric,
+    degree,
+    edge_lengths,
+    edges_within,
+    hop_counts,
+    proximity_edges,
+    remove_edges,
+    restrict_edges,
+)
+from .pins import (
+    PIN_METHODS,
+    PIN_TIE_RTOL,
+    adjacency_matrix,
+    gramian_log_traces,
+    gramian_traces,
+    gramian_traces_exact,
+    select_pin,
+)
+from .split import (
+    DENSE_MAX,
+    EXHAUSTIVE_MAX,
+    TIE_RTOL,
+    WEIGHT_FLOOR,
+    Split,
+    closeness_weights,
+    exhaustive_split,
+    find_split,
+    is_minimal,
+    n_min,
+)
+
+__all__ = [
+    "DENSE_MAX",
+    "EXHAUSTIVE_MAX",
+    "PIN_METHODS",
+    "PIN_TIE_RTOL",
+    "TIE_RTOL",
+    "WEIGHT_FLOOR",
+    "Split",
+    "adjacency_matrix",
+    "canonical_edges",
+    "closeness_weights",
+    "components",
+    "connectivity_metric",
+    "degree",
+    "edge_lengths",
+    "edges_within",
+    "exhaustive_split",
+    "find_split",
+    "gramian_log_traces",
+    "gramian_traces",
+    "gramian_traces_exact",
+    "hop_counts",
+    "is_minimal",
+    "n_min",
+    "proximity_edges",
+    "remove_edges",
+    "restrict_edges",
+    "select_pin",
+]

@@ -1,0 +1,216 @@
+"""Selection of a group's pin (§3.3): controllability-Gramian trace (eq 12), random, or max degree.
+
+Eq 12 with the erratum of DESIGN §5 (``B_j B_K^T`` is ``B_j B_j^T``): for the group adjacency ``A``
+(raw 0/1, used as the dynamics matrix) and the input ``B_j = e_j``,
+
+    trace W_j = sum_{tau=0}^{T-1} || A^tau e_j ||^2.
+
+For symmetric ``A = V diag(l) V^T`` this is ``sum_k V_jk^2 s_k`` with the geometric series
+``s_k = sum_{tau<T} l_k^(2 tau)``, evaluated here in the log domain so no horizon overflows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.special import logsumexp
+
+__all__ = [
+    "PIN_METHODS",
+    "PIN_TIE_RTOL",
+    "adjacency_matrix",
+    "gramian_log_traces",
+    "gramian_traces",
+    "gramian_traces_exact",
+    "select_pin",
+]
+
+PIN_METHODS = ("gramian", "random", "degree")
+PIN_TIE_RTOL = 1e-9
+"""Gramian traces within this relative tolerance of the maximum are ties (lowest id wins)."""
+
+_LOG_MAX = 700.0  # exp(700) ~ 1e304: largest log-trace returned unscaled by ``gramian_traces``
+
+FloatArray = NDArray[np.float64]
+
+
+def _check_square(A: ArrayLike) -> FloatArray:
+    a = np.asarray(A, dtype=np.float64)
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise ValueError(f"A must be a square matrix, got shape {a.shape}")
+    if not np.array_equal(a, a.T):
+        raise ValueError("A must be symmetric (undirected group graph)")
+    return a
+
+
+def _check_horizon(T: int) -> int:
+    T = int(T)
+    if T < 1:
+        raise ValueError(f"horizon T must be >= 1, got {T}")
+    return T
+
+
+def _log_geometric(x: FloatArray, T: int) -> FloatArray:
+    """``log sum_{tau<T} x^tau`` for ``x = l^2 >= 0``, exact at ``x = 0`` (0^0 = 1) and ``x = 1``."""
+    out = np.empty_like(x)
+    zero = x == 0.0
+    one = x == 1.0
+    lt = (x < 1.0) & ~zero
+    gt = x > 1.0
+    out[zero] = 0.0
+    out[one] = np.log(T)
+    lx = np.log(x[lt])  # (1 - x^T) / (1 - x), no overflow for x < 1
+    out[lt] = np.log(-np.expm1(T * lx)) - np.log1p(-x[lt])
+    lx = np.log(x[gt])  # x^T (1 - x^-T) / (x - 1), in logs
+    out[gt] = T * lx + np.log(-np.expm1(-T * lx)) - np.log(x[gt] - 1.0)
+    return out
+
+
+def gramian_log_traces(A: ArrayLike, T: int) -> FloatArray:
+    """Natural log of ``trace W_j`` (eq 12) for every node ``j``; finite for any horizon ``T >= 1``.
+
+    Closed form via ``numpy.linalg.eigh``: ``trace_j = sum_k V_jk^2 s_k``, evaluated as
+    ``logsumexp_k (2 log|V_jk| + log s_k)`` once some ``s_k`` exceeds ``exp(700)``; computed per
+    connected component of ``A`` (``trace_j`` depends on ``j``'s component only), so
+    rounding noise of one component's eigenvectors cannot leak into another's traces.
+    Accuracy: relative ~1e-13 for traces within a few orders of magnitude of their component's largest.
+    """
+    a = _check_square(A)
+    T = _check_horizon(T)
+    s = a.shape[0]
+    out = np.zeros(s)  # an isolated node's trace is exactly 1 (tau = 0 only)
+    if s == 0:
+        return out
+    ncomp, labels = connected_components(csr_matrix(a), directed=False)
+    for c in range(ncomp):
+        idx = np.flatnonzero(labels == c)
+        if idx.size == 1:
+            continue
+        lam, vec = np.linalg.eigh(a[np.ix_(idx, idx)])
+        log_s = _log_geometric(lam * lam, T)
+        if log_s.max() < _LOG_MAX:  # the series fit in float64: one matrix-vector product
+            out[idx] = np.log((vec * vec) @ np.exp(log_s))
+            continue
+        with np.errstate(divide="ignore"):
+            log_v2 = 2.0 * np.log(np.abs(vec))
+        out[idx] = logsumexp(log_v2 + log_s[None, :], axis=1)
+    return out
+
+
+def gramian_traces(A: ArrayLike, T: int) -> FloatArray:
+    """``trace W_j = sum_{tau<T} ||A^tau e_j||^2`` (eq 12, erratum ``B_j B_j^T``), shape ``(s,)``.
+
+    Parameters
+    ----------
+    A : (s, s) symmetric
+        Raw 0/1 adjacency of the group, the dynamics matrix of eq 12.
+    T : int
+        Control horizon (>= 1).
+
+    Returns
+    -------
+    The traces. While the largest trace is below ``exp(700)`` (about ``1e304``) the values are
+    absolute (accurate to rounding; e.g. ``1 + degree`` at ``T = 2``). Beyond that (raw powers of
+    ``A`` overflow float64 from ``T ~ 230`` on dense groups) every trace is divided by the largest,
+    so the values are **relative** (max = 1) and the ordering, hence the argmax, is preserved. Use
+    ``gramian_log_traces`` for absolute values at any horizon.
+    """
+    log_t = gramian_log_traces(A, T)
+    if log_t.size and log_t.max() > _LOG_MAX:
+        log_t = log_t - log_t.max()
+    return np.exp(log_t)
+
+
+def gramian_traces_exact(A: ArrayLike, T: int) -> NDArray:
+    """Reference ``trace W_j`` by repeated matrix products ``A^tau`` (tests, small groups).
+
+    If every entry of ``A`` is an integer the computation uses Python ints (object array, exact at
+    any horizon); otherwise float64 (may overflow for large ``T``).
+    """
+    a = _check_square(A)
+    T = _check_horizon(T)
+    s = a.shape[0]
+    if np.all(a == np.round(a)):
+        m = np.array([[int(v) for v in row] for row in a], dtype=object).reshape(s, s)
+        power = np.identity(s, dtype=np.int64).astype(object)
+        total = np.zeros(s, dtype=object)
+    else:
+        m = a
+        power = np.identity(s)
+        total = np.zeros(s)
+    for _ in range(T):
+        total = total + (power * power).sum(axis=0)  # column j of A^tau is A^tau e_j
+        power = m @ power
+    return total
+
+
+def adjacency_matrix(members: ArrayLike, edges: ArrayLike) -> FloatArray:
+    """Dense 0/1 adjacency (float) of the graph induced by ``members``, rows ordered as ``members``.
+
+    Edges with an end outside ``members`` are ignored.
+    """
+    ids = np.asarray(members, dtype=np.int64).ravel()
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    s = ids.size
+    out = np.zeros((s, s))
+    if s == 0 or e.shape[0] == 0:
+        return out
+    order = np.argsort(ids, kind="stable")
+    sorted_ids = ids[order]
+    pos = np.searchsorted(sorted_ids, e)
+    pos = np.minimum(pos, s - 1)
+    inside = np.all(sorted_ids[pos] == e, axis=1)
+    loc = order[pos[inside]]
+    out[loc[:, 0], loc[:, 1]] = 1.0
+    out[loc[:, 1], loc[:, 0]] = 1.0
+    np.fill_diagonal(out, 0.0)
+    return out
+
+
+def _lowest_id(members: NDArray[np.int64], candidates: NDArray[np.intp]) -> int:
+    return int(members[candidates].min())
+
+
+def select_pin(
+    method: str,
+    A: ArrayLike,
+    members: ArrayLike,
+    *,
+    rng: np.random.Generator | None = None,
+    horizon: int | None = None,
+) -> int:
+    """Choose a group's pin (§3.3) and return its global id.
+
+    Parameters
+    ----------
+    method : {"gramian", "random", "degree"}
+        ``"gramian"``: argmax of ``trace W_j`` (eq 12) over the group, horizon ``T = |S|`` unless
+        ``horizon`` is given; traces within ``PIN_TIE_RTOL`` relative of the maximum tie and the lowest
+        member id wins. ``"random"``: uniform over the members with ``rng.integers`` (``rng`` required).
+        ``"degree"``: maximum degree, ties to the lowest id.
+    A : (s, s)
+        Raw 0/1 adjacency of the group's induced graph, ordered as ``members`` (``adjacency_matrix``).
+    members : (s,) int
+        Global ids of the group.
+    """
+    ids = np.asarray(members, dtype=np.int64).ravel()
+    if ids.size == 0:
+        raise ValueError("cannot select a pin in an empty group")
+    if method not in PIN_METHODS:
+        raise ValueError(f"unknown pin selection method {method!r}; expected one of {PIN_METHODS}")
+    if method == "random":
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError("method 'random' needs rng, a numpy.random.Generator")
+        return int(ids[rng.integers(ids.size)])
+    a = _check_square(A)
+    if a.shape[0] != ids.size:
+        raise ValueError(f"A is {a.shape[0]}x{a.shape[0]} but the group has {ids.size} members")
+    if method == "degree":
+        deg = a.sum(axis=1)
+        return _lowest_id(ids, np.flatnonzero(deg == deg.max()))
+    T = ids.size if horizon is None else horizon
+    log_t = gramian_log_traces(a, T)
+    tied = np.flatnonzero(log_t >= log_t.max() + np.log1p(-PIN_TIE_RTOL))
+    return _lowest_id(ids, tied)

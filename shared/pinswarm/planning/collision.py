@@ -1,0 +1,222 @@
+"""Exact collision checking for the planner: points and straight segments against inflated obstacles.
+
+A configuration (a point) is *valid* when it is
+
+* inside the closed ``Bounds`` rectangle,
+* outside every circle inflated by ``inflate`` (distance to the centre ``>= radius + inflate``),
+* at distance ``>= inflate`` from every wall segment.
+
+A motion (a straight segment) is valid when every point of it is valid. This is decided exactly, not by
+sampling points along the segment: the segment–circle test uses the distance from the centre to the
+segment, the segment–wall test uses the segment–segment distance (zero when they cross), and the bounds
+test only needs the two endpoints because the rectangle is convex. All tests are vectorised over
+obstacles and over segments.
+
+Determinism: only ``+ - * /``, ``min``/``max``/``clip`` and comparisons of squared distances are used (no
+``sqrt``, no transcendental functions, no ``einsum``/BLAS reductions whose summation order or use of FMA
+could vary between CPUs), each as a separate elementwise numpy operation, so results are bit-identical
+on every IEEE-754 machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pinswarm.geometry import Bounds, ObstacleSet
+
+__all__ = [
+    "CollisionChecker",
+    "point_segment_distance2",
+    "points_valid",
+    "segment_segment_distance2",
+    "segments_valid",
+]
+
+
+def point_segment_distance2(px, py, ax, ay, bx, by) -> np.ndarray:
+    """Squared distance from points ``(px, py)`` to segments ``(ax, ay)-(bx, by)``.
+
+    All arguments broadcast against each other (numpy broadcasting). A zero-length segment is its
+    start point.
+    """
+    dx = bx - ax
+    dy = by - ay
+    length2 = dx * dx + dy * dy
+    rx = px - ax
+    ry = py - ay
+    dot = rx * dx + ry * dy
+    safe = np.where(length2 > 0.0, length2, 1.0)
+    t = np.where(length2 > 0.0, np.minimum(np.maximum(dot / safe, 0.0), 1.0), 0.0)
+    ex = rx - t * dx
+    ey = ry - t * dy
+    return ex * ex + ey * ey
+
+
+def _orient(ax, ay, bx, by, cx, cy):
+    """Twice the signed area of triangle abc (> 0 when c is left of a->b)."""
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+def segment_segment_distance2(ax, ay, bx, by, cx, cy, dx, dy) -> np.ndarray:
+    """Squared distance between segments ``a-b`` and ``c-d`` (0 when they cross). Broadcasts."""
+    o1 = _orient(ax, ay, bx, by, cx, cy)
+    o2 = _orient(ax, ay, bx, by, dx, dy)
+    o3 = _orient(cx, cy, dx, dy, ax, ay)
+    o4 = _orient(cx, cy, dx, dy, bx, by)
+    # Proper crossing: each segment's endpoints lie strictly on opposite sides of the other's line.
+    # Touching / collinear-overlap cases give a zero endpoint distance below, so they are covered too.
+    crossing = (((o1 > 0.0) & (o2 < 0.0)) | ((o1 < 0.0) & (o2 > 0.0))) & (
+        ((o3 > 0.0) & (o4 < 0.0)) | ((o3 < 0.0) & (o4 > 0.0))
+    )
+    d2 = np.minimum(
+        np.minimum(
+            point_segment_distance2(ax, ay, cx, cy, dx, dy), point_segment_distance2(bx, by, cx, cy, dx, dy)
+        ),
+        np.minimum(
+            point_segment_distance2(cx, cy, ax, ay, bx, by), point_segment_distance2(dx, dy, ax, ay, bx, by)
+        ),
+    )
+    return np.where(crossing, 0.0, d2)
+
+
+class CollisionChecker:
+    """Exact validity tests for one obstacle set, bounds and inflation radius.
+
+    Build once per planning problem (it pre-packs the obstacle arrays); all methods are pure.
+    ``inflate`` is the safe distance r' (>= 0).
+    """
+
+    def __init__(self, obstacles: ObstacleSet, bounds: Bounds, inflate: float):
+        if not inflate >= 0.0:
+            raise ValueError(f"inflate must be >= 0, got {inflate!r}")
+        self.obstacles = obstacles
+        self.bounds = bounds
+        self.inflate = float(inflate)
+        cc = np.asarray(obstacles.circle_centers, dtype=float).reshape(-1, 2)
+        self._cx = cc[:, 0].copy()[None, :]
+        self._cy = cc[:, 1].copy()[None, :]
+        rr = np.asarray(obstacles.circle_radii, dtype=float).reshape(-1) + self.inflate
+        self._r2 = (rr * rr)[None, :]
+        ws = np.asarray(obstacles.wall_starts, dtype=float).reshape(-1, 2)
+        we = np.asarray(obstacles.wall_ends, dtype=float).reshape(-1, 2)
+        self._wsx = ws[:, 0].copy()[None, :]
+        self._wsy = ws[:, 1].copy()[None, :]
+        self._wex = we[:, 0].copy()[None, :]
+        self._wey = we[:, 1].copy()[None, :]
+        self._w2 = self.inflate * self.inflate
+        self._has_circles = cc.shape[0] > 0
+        self._has_walls = ws.shape[0] > 0
+        # 1-D copies for the single-point / single-segment fast paths (same formulas, same bits).
+        self._cx1, self._cy1, self._r21 = self._cx[0], self._cy[0], self._r2[0]
+        self._wall1 = (self._wsx[0], self._wsy[0], self._wex[0], self._wey[0])
+
+    def _scalar_in_bounds(self, x: float, y: float) -> bool:
+        b = self.bounds
+        return b.xmin <= x <= b.xmax and b.ymin <= y <= b.ymax
+
+    # ------------------------------------------------------------------ points
+    def _in_bounds(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        b = self.bounds
+        return (x >= b.xmin) & (x <= b.xmax) & (y >= b.ymin) & (y <= b.ymax)
+
+    def points_valid(self, points) -> np.ndarray:
+        """Validity (n,) of points (n, 2)."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        x = pts[:, 0:1]
+        y = pts[:, 1:2]
+        ok = self._in_bounds(x[:, 0], y[:, 0])
+        if self._has_circles:
+            ex = x - self._cx
+            ey = y - self._cy
+            ok &= np.all(ex * ex + ey * ey >= self._r2, axis=1)
+        if self._has_walls:
+            d2 = point_segment_distance2(x, y, self._wsx, self._wsy, self._wex, self._wey)
+            ok &= np.all(d2 >= self._w2, axis=1)
+        return ok
+
+    def point_valid(self, point) -> bool:
+        """Validity of a single point (x, y) (fast path of :meth:`points_valid`)."""
+        x, y = float(point[0]), float(point[1])
+        if not self._scalar_in_bounds(x, y):
+            return False
+        if self._has_circles:
+            ex = x - self._cx1
+            ey = y - self._cy1
+            if not (ex * ex + ey * ey >= self._r21).all():
+                return False
+        if self._has_walls:
+            d2 = point_segment_distance2(x, y, *self._wall1)
+            if not (d2 >= self._w2).all():
+                return False
+        return True
+
+    # ---------------------------------------------------------------- segments
+    def segment_distance2(self, a, b) -> tuple[np.ndarray, np.ndarray]:
+        """Squared distances of segments a (n, 2) -> b (n, 2) to raw (non-inflated) obstacles.
+
+        Returns ``(circle_centre_d2 (n, n_circles), wall_d2 (n, n_walls))``: squared distance from each
+        circle *centre* to each segment, and squared segment–wall distance.
+        """
+        a = np.asarray(a, dtype=float).reshape(-1, 2)
+        b = np.asarray(b, dtype=float).reshape(-1, 2)
+        ax, ay = a[:, 0:1], a[:, 1:2]
+        bx, by = b[:, 0:1], b[:, 1:2]
+        n = a.shape[0]
+        if self._has_circles:
+            cd2 = point_segment_distance2(self._cx, self._cy, ax, ay, bx, by)
+        else:
+            cd2 = np.zeros((n, 0))
+        if self._has_walls:
+            wd2 = segment_segment_distance2(ax, ay, bx, by, self._wsx, self._wsy, self._wex, self._wey)
+        else:
+            wd2 = np.zeros((n, 0))
+        return cd2, wd2
+
+    def segments_valid(self, a, b) -> np.ndarray:
+        """Exact validity (n,) of the straight motions a[i] -> b[i] (arrays (n, 2))."""
+        a = np.asarray(a, dtype=float).reshape(-1, 2)
+        b = np.asarray(b, dtype=float).reshape(-1, 2)
+        ok = self._in_bounds(a[:, 0], a[:, 1]) & self._in_bounds(b[:, 0], b[:, 1])
+        cd2, wd2 = self.segment_distance2(a, b)
+        if self._has_circles:
+            ok &= np.all(cd2 >= self._r2, axis=1)
+        if self._has_walls:
+            ok &= np.all(wd2 >= self._w2, axis=1)
+        return ok
+
+    def segment_valid(self, a, b) -> bool:
+        """Exact validity of one straight motion a -> b (fast path of :meth:`segments_valid`)."""
+        ax, ay = float(a[0]), float(a[1])
+        bx, by = float(b[0]), float(b[1])
+        if not (self._scalar_in_bounds(ax, ay) and self._scalar_in_bounds(bx, by)):
+            return False
+        if self._has_circles:
+            # point_segment_distance2 specialised to one segment (identical operations).
+            dx = bx - ax
+            dy = by - ay
+            length2 = dx * dx + dy * dy
+            rx = self._cx1 - ax
+            ry = self._cy1 - ay
+            if length2 > 0.0:
+                t = np.minimum(np.maximum((rx * dx + ry * dy) / length2, 0.0), 1.0)
+                ex = rx - t * dx
+                ey = ry - t * dy
+            else:
+                ex, ey = rx, ry
+            if not (ex * ex + ey * ey >= self._r21).all():
+                return False
+        if self._has_walls:
+            d2 = segment_segment_distance2(ax, ay, bx, by, *self._wall1)
+            if not (d2 >= self._w2).all():
+                return False
+        return True
+
+
+def points_valid(points, obstacles: ObstacleSet, bounds: Bounds, inflate: float) -> np.ndarray:
+    """Convenience wrapper: ``CollisionChecker(obstacles, bounds, inflate).points_valid(points)``."""
+    return CollisionChecker(obstacles, bounds, inflate).points_valid(points)
+
+
+def segments_valid(a, b, obstacles: ObstacleSet, bounds: Bounds, inflate: float) -> np.ndarray:
+    """Convenience wrapper: ``CollisionChecker(obstacles, bounds, inflate).segments_valid(a, b)``."""
+    return CollisionChecker(obstacles, bounds, inflate).segments_valid(a, b)

@@ -1,0 +1,67 @@
+"""Waypoint following for the pin (or, in a minimal group, the virtual node).
+
+The paper's trajectory is a sequence of waypoints about 1 m apart (§4) that the tracked point must
+follow. :class:`WaypointFollower` decides *which* waypoint is the current reference: the index advances
+while the tracked position is within ``acceptance_radius`` of the current waypoint, and the last
+waypoint (the goal) is held forever.
+
+``acceptance_radius`` (default 0.5 m, half the default 1 m waypoint spacing) is the distance at which
+the current waypoint counts as reached (``<=``). Large enough that a tracked point that lags, or is
+pushed aside by the obstacle term, still advances; at most half the spacing, so one position is within
+the radius of two consecutive waypoints only where they are closer than 1 m (the short pieces next to
+path corners), and then skipping ahead is harmless. One call may advance several indices.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["DEFAULT_ACCEPTANCE_RADIUS", "WaypointFollower"]
+
+DEFAULT_ACCEPTANCE_RADIUS = 0.5
+
+
+@dataclass(frozen=True, eq=False)
+class WaypointFollower:
+    """Pure index-advancing rule over fixed waypoints (K, 2), K >= 1."""
+
+    waypoints: np.ndarray
+    acceptance_radius: float = DEFAULT_ACCEPTANCE_RADIUS
+    _r2: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        wps = np.array(self.waypoints, dtype=float).reshape(-1, 2)
+        if wps.shape[0] == 0:
+            raise ValueError("WaypointFollower needs at least one waypoint")
+        if not self.acceptance_radius >= 0.0:
+            raise ValueError(f"acceptance_radius must be >= 0, got {self.acceptance_radius!r}")
+        wps.setflags(write=False)
+        object.__setattr__(self, "waypoints", wps)
+        object.__setattr__(self, "_r2", float(self.acceptance_radius) ** 2)
+
+    @property
+    def last_index(self) -> int:
+        return self.waypoints.shape[0] - 1
+
+    def advance(self, index: int, tracked_position) -> int:
+        """New current index: step forward while ``tracked_position`` is within the acceptance radius
+        of the current waypoint; never beyond the last one, never backwards."""
+        i = min(max(int(index), 0), self.last_index)
+        px, py = float(tracked_position[0]), float(tracked_position[1])
+        while i < self.last_index:
+            dx = px - float(self.waypoints[i, 0])
+            dy = py - float(self.waypoints[i, 1])
+            if dx * dx + dy * dy > self._r2:
+                break
+            i += 1
+        return i
+
+    def target(self, index: int) -> np.ndarray:
+        """The waypoint (2,) at ``index`` (clamped to the valid range)."""
+        return self.waypoints[min(max(int(index), 0), self.last_index)].copy()
+
+    def is_final(self, index: int) -> bool:
+        """True when ``index`` is the held last waypoint."""
+        return int(index) >= self.last_index

@@ -1,0 +1,217 @@
+"""Public entry point of the planning module: :class:`PlanRequest` -> :func:`plan` -> :class:`PlanResult`.
+
+Pipeline: validate the goal (``goal_invalid`` if it lies in an inflated obstacle or out of bounds) ->
+recover an invalid start (below) -> tree search (``planner`` on ``backend``) -> deterministic shortcut
+(:func:`.path.shortcut`) -> resampling into waypoints at most ``spacing`` apart, the last being exactly
+the goal (:func:`.path.resample`).
+
+Start recovery. A pin inside the r' band of an obstacle is normal during avoidance, so an invalid start
+does not fail the plan: :func:`.recovery.recover_start` finds the nearest valid point within
+``RECOVERY_RADIUS`` (2 m, 5 cm grid, straight-line reachable without crossing a physical obstacle),
+the search runs from there and the real start is prepended to the path (``status="ok"``, the message
+says so; that first segment is the only one that is not collision-free, by construction). Only when no
+such point exists is the status ``"start_invalid"``.
+
+Determinism. Everything is bounded by ``max_iterations`` (no wall clock); the numpy planners draw from
+``PCG64(seed)`` and use elementwise IEEE arithmetic, so the same request gives the same result bit for
+bit in any process on any machine. That is why the DEFAULT backend is ``"numpy"``.
+
+Backend choice (determinism first, then speed). Measured with :mod:`.benchmark` (20 x 20 m, 8 circles
+of radius 0.8-1.8 m, r' = 0.78, start (1, 1), goal (19, 19), straight line blocked; 5 maps x 10 seeds
+= 50 runs each; median time of the whole :func:`plan` call, median length of the raw search path and
+of the final simplified path; this machine, 2 cores)::
+
+    backend  planner      solved  median ms  raw len m  final len m   iters
+    -----------------------------------------------------------------------
+    numpy    rrt          50/50        1.91      28.88        27.01      83
+    numpy    rrtconnect   50/50        4.47      30.84        26.95     101
+    numpy    rrtstar      50/50       63.03      26.52        26.34    1083
+    ompl     rrt          50/50        1.36      28.93        27.26      82
+    ompl     rrtconnect   50/50        1.96      30.84        27.00      85
+    ompl     rrtstar      50/50       45.55      31.53        26.75    1344
+
+(RRT* runs ``refine_iterations = 1000`` iterations past its first solution on both backends.) OMPL
+is ~1.4x faster for RRT and ~2.3x for RRT-Connect here (its C++ loop still calls our Python
+validity/motion checkers), and final lengths after the shared shortcut step are within 1 %. The numpy
+RRT costs about 2 ms per plan, negligible next to the simulation; the whole no-path case (walled-off
+goal, 20000 iterations) takes about 2 s.
+
+OMPL is deterministic only through process-global seeding and a lock, with weaker cross-machine
+guarantees (see :mod:`.ompl_backend`), so determinism decides for ``"numpy"`` before speed is
+considered; ``backend="ompl"`` remains available.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pinswarm.geometry import Bounds, ObstacleSet
+
+from .collision import CollisionChecker
+from .path import path_length, resample, shortcut
+from .recovery import RECOVERY_RADIUS, RECOVERY_RESOLUTION, recover_start
+from .rrt import SearchResult, rrt, rrt_connect, rrt_star
+
+__all__ = ["BACKENDS", "DEFAULT_BACKEND", "PLANNERS", "STATUSES", "PlanRequest", "PlanResult", "plan"]
+
+PLANNERS = ("rrt", "rrtconnect", "rrtstar")
+BACKENDS = ("numpy", "ompl")
+DEFAULT_BACKEND = "numpy"
+STATUSES = ("ok", "no_path", "start_invalid", "goal_invalid")
+
+
+def _point(name: str, value) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a pair of numbers, got {value!r}") from exc
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return x, y
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """One planning problem. Malformed values raise ``ValueError``; infeasible problems do not.
+
+    ``inflate`` is r' (the safe distance to obstacles, Table 1); ``step`` is Δq; ``max_iterations``
+    bounds the samples drawn; ``spacing`` is the waypoint spacing; ``backend`` is ``"numpy"`` (own
+    planners, default) or ``"ompl"``. ``start``/``goal`` are normalised to ``(float, float)``.
+    """
+
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    obstacles: ObstacleSet
+    bounds: Bounds
+    inflate: float = 0.78
+    planner: str = "rrt"
+    seed: int = 0
+    max_iterations: int = 20000
+    step: float = 0.5
+    goal_bias: float = 0.05
+    spacing: float = 1.0
+    backend: str = DEFAULT_BACKEND
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _point("start", self.start))
+        object.__setattr__(self, "goal", _point("goal", self.goal))
+        if not isinstance(self.obstacles, ObstacleSet):
+            raise ValueError(f"obstacles must be an ObstacleSet, got {type(self.obstacles).__name__}")
+        if not isinstance(self.bounds, Bounds):
+            raise ValueError(f"bounds must be a Bounds, got {type(self.bounds).__name__}")
+        b = self.bounds
+        if not (b.xmin < b.xmax and b.ymin < b.ymax):
+            raise ValueError(f"bounds must have xmin < xmax and ymin < ymax, got {b!r}")
+        if not (math.isfinite(self.inflate) and self.inflate >= 0.0):
+            raise ValueError(f"inflate must be finite and >= 0, got {self.inflate!r}")
+        if self.planner not in PLANNERS:
+            raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        for name in ("seed", "max_iterations"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+                raise ValueError(f"{name} must be a non-negative int, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        for name in ("step", "spacing"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if not 0.0 <= self.goal_bias <= 1.0:
+            raise ValueError(f"goal_bias must lie in [0, 1], got {self.goal_bias!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    """Outcome of :func:`plan`.
+
+    ``status`` in ``STATUSES``. When ``"ok"``: ``waypoints`` (K, 2) start at the request's start and
+    end exactly at its goal, consecutive ones at most ``spacing`` apart; ``raw_path`` (L, 2) is the
+    unsimplified search path (with the real start prepended after a start recovery); ``length`` is the
+    length of the waypoint polyline. Otherwise both arrays are empty (0, 2) and ``length`` is 0.
+    ``iterations`` is the number of samples drawn; ``message`` explains the outcome. Arrays are
+    read-only.
+    """
+
+    status: str
+    waypoints: np.ndarray
+    raw_path: np.ndarray
+    length: float
+    iterations: int
+    message: str
+
+    def __post_init__(self) -> None:
+        for name in ("waypoints", "raw_path"):
+            arr = np.array(getattr(self, name), dtype=float).reshape(-1, 2)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+def _failure(status: str, iterations: int, message: str) -> PlanResult:
+    return PlanResult(status, np.zeros((0, 2)), np.zeros((0, 2)), 0.0, iterations, message)
+
+
+def _search(request: PlanRequest, start, checker: CollisionChecker) -> SearchResult:
+    kwargs = {
+        "seed": request.seed,
+        "step": request.step,
+        "goal_bias": request.goal_bias,
+        "max_iterations": request.max_iterations,
+    }
+    if request.backend == "ompl":
+        from .ompl_backend import solve_ompl
+
+        return solve_ompl(request.planner, start, request.goal, checker, **kwargs)
+    fn = {"rrt": rrt, "rrtconnect": rrt_connect, "rrtstar": rrt_star}[request.planner]
+    return fn(start, request.goal, checker, **kwargs)
+
+
+def plan(request: PlanRequest) -> PlanResult:
+    """Plan a collision-free path for ``request`` (see the module docstring). Never raises for an
+    infeasible problem: the status and message say what happened."""
+    checker = CollisionChecker(request.obstacles, request.bounds, request.inflate)
+    goal = request.goal
+    if not checker.point_valid(goal):
+        where = "outside the bounds" if not request.bounds.contains(*goal) else "inside an inflated obstacle"
+        return _failure("goal_invalid", 0, f"goal {goal} is {where} (inflate={request.inflate})")
+    start = request.start
+    notes = []
+    recovered = False
+    if not checker.point_valid(start):
+        found = recover_start(start, checker, radius=RECOVERY_RADIUS, resolution=RECOVERY_RESOLUTION)
+        if found is None:
+            return _failure(
+                "start_invalid",
+                0,
+                f"start {start} is within inflate={request.inflate} of an obstacle or out of bounds, and "
+                f"no reachable valid point lies within {RECOVERY_RADIUS} m",
+            )
+        recovered = True
+        notes.append(f"start {start} was invalid; planned from the nearest valid point {found}")
+        start = found
+    result = _search(request, start, checker)
+    label = f"{request.backend}/{request.planner}"
+    if result.path is None:
+        why = {
+            "exhausted": f"no path found within max_iterations={request.max_iterations}",
+            "timeout": "wall-clock safety net hit (no path reported, to stay deterministic)",
+            "rejected": "the backend's path failed the exact collision re-check",
+        }.get(result.status, result.status)
+        return _failure("no_path", result.iterations, f"{label}: {why}")
+    simplified = shortcut(result.path, checker)
+    raw = result.path
+    if recovered:
+        head = np.array([request.start])
+        raw = np.vstack([head, raw])
+        simplified = np.vstack([head, simplified])
+    waypoints = resample(simplified, request.spacing)
+    length = path_length(waypoints)
+    notes.insert(0, f"{label}: path found after {result.iterations} iterations")
+    return PlanResult("ok", waypoints, raw, length, result.iterations, "; ".join(notes))

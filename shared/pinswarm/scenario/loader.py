@@ -1,0 +1,73 @@
+"""Load scenarios: bundled by name (``bundled/NAME.toml``), from a TOML file, or from a mapping.
+
+A bundled scenario's ``source`` is ``"bundled:NAME"``; a file's is its path as given. A name containing a
+path separator or ending in ``.toml`` is always a path; a bare name is looked up among the bundled
+scenarios first, then as a file.
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from pinswarm.scenario.schema import Scenario, ScenarioError, parse_scenario
+
+__all__ = ["BUNDLED_PREFIX", "bundled_names", "list_bundled", "load_scenario", "parse_scenario"]
+
+BUNDLED_PREFIX = "bundled:"
+
+
+def _bundled_dir():
+    return resources.files("pinswarm.scenario").joinpath("bundled")
+
+
+def bundled_names() -> list[str]:
+    """Names of the bundled scenarios, sorted."""
+    return sorted(p.name[: -len(".toml")] for p in _bundled_dir().iterdir() if p.name.endswith(".toml"))
+
+
+def _parse_toml(text: str, label: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:  # the message carries "(at line L, column C)"
+        raise ScenarioError(label, f"TOML syntax error: {exc}") from None
+
+
+def _read(name_or_path: str | os.PathLike) -> tuple[str, str]:
+    """(text, source) of a bundled name or a file path."""
+    raw = os.fspath(name_or_path)
+    is_path = isinstance(name_or_path, os.PathLike) or raw.endswith(".toml") or "/" in raw or os.sep in raw
+    if not is_path and raw in bundled_names():
+        return _bundled_dir().joinpath(f"{raw}.toml").read_text(encoding="utf-8"), BUNDLED_PREFIX + raw
+    path = Path(raw)
+    if not path.is_file():
+        hint = "" if is_path else f" (bundled: {', '.join(bundled_names())})"
+        raise ScenarioError(raw, f"no such bundled scenario or file{hint}")
+    try:
+        return path.read_text(encoding="utf-8"), raw
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(raw, f"not UTF-8 text ({exc})") from None
+    except OSError as exc:
+        raise ScenarioError(raw, f"cannot read ({exc.strerror})") from None
+
+
+def load_scenario(name_or_path: str | os.PathLike, *, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """Load a bundled scenario by name or a TOML file, apply dotted-key ``overrides``, validate.
+
+    Raises :class:`ScenarioError` (a TOML syntax error names the file and the line).
+    """
+    text, source = _read(name_or_path)
+    return parse_scenario(_parse_toml(text, source), source, overrides=overrides)
+
+
+def list_bundled() -> list[tuple[str, str]]:
+    """``(name, description)`` of every bundled scenario, sorted by name."""
+    out = []
+    for name in bundled_names():
+        mapping = _parse_toml(_bundled_dir().joinpath(f"{name}.toml").read_text(encoding="utf-8"), name)
+        out.append((name, str(mapping.get("scenario", {}).get("description", ""))))
+    return out

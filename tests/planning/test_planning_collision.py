@@ -1,0 +1,123 @@
+"""Exact collision checks against an independent dense-sampling oracle."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from planning_helpers import BOUNDS, INFLATE, dense_min_clearance, mixed_map
+
+from pinswarm.geometry import Bounds, Circle, ObstacleSet, Wall
+from pinswarm.planning import CollisionChecker, points_valid, segments_valid
+from pinswarm.planning.collision import point_segment_distance2, segment_segment_distance2
+
+coord = st.floats(min_value=-1.0, max_value=21.0, allow_nan=False)
+point = st.tuples(coord, coord)
+
+
+def test_point_validity_basic_cases():
+    obs = ObstacleSet(circles=(Circle((5.0, 5.0), 1.0),), walls=(Wall((10.0, 0.0), (10.0, 8.0)),))
+    chk = CollisionChecker(obs, BOUNDS, 0.5)
+    assert chk.point_valid((5.0, 6.5))  # exactly on the inflated circle: valid (closed free space)
+    assert not chk.point_valid((5.0, 6.49))
+    assert not chk.point_valid((9.6, 4.0))  # 0.4 from the wall
+    assert chk.point_valid((9.5, 4.0))  # exactly inflate from the wall
+    assert chk.point_valid((10.0, 8.5))  # beyond the wall's end, 0.5 from its end point
+    assert not chk.point_valid((10.0, 8.4))
+    assert not chk.point_valid((-0.1, 3.0))  # out of bounds
+    assert chk.point_valid((0.0, 0.0))  # bounds are closed
+    assert list(points_valid([(5.0, 6.5), (5.0, 5.0)], obs, BOUNDS, 0.5)) == [True, False]
+
+
+def test_segment_grazing_and_crossing():
+    obs = ObstacleSet(circles=(Circle((5.0, 5.0), 1.0),), walls=(Wall((10.0, 2.0), (10.0, 8.0)),))
+    chk = CollisionChecker(obs, BOUNDS, 0.5)
+    # Endpoints far away and valid, the middle passes through the inflated circle: sampled endpoint
+    # checks would accept it, the exact test must not.
+    assert chk.point_valid((0.0, 6.4)) and chk.point_valid((9.0, 6.4))
+    assert not chk.segment_valid((0.0, 6.4), (9.0, 6.4))
+    assert chk.segment_valid((0.0, 6.5), (9.0, 6.5))  # tangent to the inflated circle
+    # Crossing a wall, both endpoints clear of it.
+    assert not chk.segment_valid((8.0, 5.0), (12.0, 5.0))
+    # Passing the wall's end with 0.5 m to spare / 0.4 m.
+    assert chk.segment_valid((8.0, 8.5), (12.0, 8.5))
+    assert not chk.segment_valid((8.0, 8.4), (12.0, 8.4))
+    # Leaving the bounds.
+    assert not chk.segment_valid((1.0, 1.0), (21.0, 1.0))
+    # Degenerate segment == point test.
+    assert chk.segment_valid((1.0, 1.0), (1.0, 1.0)) == chk.point_valid((1.0, 1.0))
+
+
+def test_segment_segment_distance_cases():
+    d2 = segment_segment_distance2(0.0, 0.0, 2.0, 0.0, 1.0, -1.0, 1.0, 1.0)
+    assert d2 == 0.0  # proper crossing
+    d2 = segment_segment_distance2(0.0, 0.0, 2.0, 0.0, 3.0, 0.0, 4.0, 0.0)
+    assert d2 == 1.0  # collinear, disjoint
+    d2 = segment_segment_distance2(0.0, 0.0, 2.0, 0.0, 1.0, 0.0, 5.0, 0.0)
+    assert d2 == 0.0  # collinear overlap
+    d2 = segment_segment_distance2(0.0, 0.0, 2.0, 0.0, 1.0, 0.5, 1.0, 3.0)
+    assert d2 == 0.25  # T above the segment
+    assert point_segment_distance2(1.0, 1.0, 0.0, 0.0, 0.0, 0.0) == 2.0
+
+
+@settings(max_examples=200)
+@given(point, point, point, point)
+def test_segment_segment_distance_matches_sampling(a, b, c, d):
+    got = float(np.sqrt(segment_segment_distance2(*a, *b, *c, *d)))
+    t = np.linspace(0.0, 1.0, 401)[:, None]
+    p = np.array(a) * (1 - t) + np.array(b) * t
+    q = np.array(c) * (1 - t) + np.array(d) * t
+    pq = np.sqrt(point_segment_distance2(p[:, :1], p[:, 1:], *c, *d)).min()
+    qp = np.sqrt(point_segment_distance2(q[:, :1], q[:, 1:], *a, *b)).min()
+    sampled = min(pq, qp)
+    step = max(np.hypot(*np.subtract(b, a)), np.hypot(*np.subtract(d, c))) / 400
+    assert got <= sampled + 1e-9
+    assert sampled <= got + step + 1e-9
+
+
+@settings(max_examples=150)
+@given(point, point, st.sampled_from([0.0, 0.3, INFLATE]))
+def test_segments_valid_agrees_with_dense_sampling(a, b, inflate):
+    obs = mixed_map()
+    chk = CollisionChecker(obs, BOUNDS, inflate)
+    exact = chk.segment_valid(a, b)
+    h = 0.005
+    clearance, inside = dense_min_clearance(a, b, obs, BOUNDS, h=h)
+    if exact:
+        # Soundness: an exactly-valid segment has no sampled point closer than inflate.
+        assert inside and clearance >= inflate - 1e-9
+    else:
+        # Completeness: clearance is 1-Lipschitz, so a truly invalid segment shows up within h/2.
+        assert (not inside) or clearance < inflate + h
+    # Fast single-segment path and vectorised path agree bit for bit on the decision.
+    assert exact == bool(chk.segments_valid(np.array([a]), np.array([b]))[0])
+    assert exact == bool(segments_valid([a], [b], obs, BOUNDS, inflate)[0])
+
+
+@settings(max_examples=100)
+@given(point, st.sampled_from([0.0, INFLATE]))
+def test_point_valid_agrees_with_geometry_clearance(p, inflate):
+    obs = mixed_map()
+    chk = CollisionChecker(obs, BOUNDS, inflate)
+    expected = BOUNDS.contains(*p) and float(obs.clearance(np.array([p]))[0]) >= inflate
+    margin = abs(float(obs.clearance(np.array([p]))[0]) - inflate)
+    if margin > 1e-9:
+        assert chk.point_valid(p) == expected
+        assert bool(chk.points_valid([p])[0]) == expected
+
+
+def test_vectorised_over_many_segments():
+    rng = np.random.default_rng(0)
+    a = rng.uniform(0, 20, size=(500, 2))
+    b = rng.uniform(0, 20, size=(500, 2))
+    chk = CollisionChecker(mixed_map(), BOUNDS, INFLATE)
+    vec = chk.segments_valid(a, b)
+    one = np.array([chk.segment_valid(p, q) for p, q in zip(a, b, strict=True)])
+    assert vec.shape == (500,)
+    assert np.array_equal(vec, one)
+    assert 0 < vec.sum() < 500
+
+
+def test_empty_obstacles_and_bounds_only():
+    chk = CollisionChecker(ObstacleSet(), Bounds(0.0, 1.0, 0.0, 1.0), 0.78)
+    assert chk.segment_valid((0.0, 0.0), (1.0, 1.0))
+    assert not chk.segment_valid((0.0, 0.0), (1.0, 1.1))
+    assert chk.points_valid(np.zeros((0, 2))).shape == (0,)
