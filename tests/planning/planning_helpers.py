@@ -53,9 +53,10 @@ def dense_min_clearance(a, b, obstacles: ObstacleSet, bounds: Bounds, h: float =
     n = max(2, int(np.ceil(np.linalg.norm(b - a) / h)) + 1)
     t = np.linspace(0.0, 1.0, n)[:, None]
     pts = a[None, :] * (1.0 - t) + b[None, :] * t
+    tol = 1e-9  # interpolation rounding (e.g. a segment lying on the boundary)
     inside = bool(
-        np.all((pts[:, 0] >= bounds.xmin) & (pts[:, 0] <= bounds.xmax))
-        and np.all((pts[:, 1] >= bounds.ymin) & (pts[:, 1] <= bounds.ymax))
+        np.all((pts[:, 0] >= bounds.xmin - tol) & (pts[:, 0] <= bounds.xmax + tol))
+        and np.all((pts[:, 1] >= bounds.ymin - tol) & (pts[:, 1] <= bounds.ymax + tol))
     )
     if obstacles.n_circles == 0 and obstacles.n_walls == 0:
         return float("inf"), inside

@@ -85,8 +85,10 @@ def test_segments_valid_agrees_with_dense_sampling(a, b, inflate):
         # Soundness: an exactly-valid segment has no sampled point closer than inflate.
         assert inside and clearance >= inflate - 1e-9
     else:
-        # Completeness: clearance is 1-Lipschitz, so a truly invalid segment shows up within h/2.
-        assert (not inside) or clearance < inflate + h
+        # Completeness: clearance is 1-Lipschitz, so a truly invalid segment shows up within h/2
+        # (bounds are convex: out of bounds means an endpoint is out).
+        in_bounds = BOUNDS.contains(*a) and BOUNDS.contains(*b)
+        assert (not in_bounds) or clearance < inflate + h
     # Fast single-segment path and vectorised path agree bit for bit on the decision.
     assert exact == bool(chk.segments_valid(np.array([a]), np.array([b]))[0])
     assert exact == bool(segments_valid([a], [b], obs, BOUNDS, inflate)[0])

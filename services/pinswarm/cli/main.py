@@ -8,10 +8,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from pinswarm.cli import scenarios_cmd, simulate_cmd
+import importlib
 from pinswarm.cli.errors import UsageError
 
-COMMANDS = (scenarios_cmd, simulate_cmd)
+# Sub-command modules of ``pinswarm.cli``, in help order; each has ``register(subparsers)``.
+COMMANDS = ("scenarios_cmd", "simulate_cmd", "experiment_cmd", "view_cmd")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -27,7 +28,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="Swarm navigation among obstacles under pinning control (Cabral, Givigi, Jardine).",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for module in COMMANDS:
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"pinswarm.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"pinswarm.cli.{name}":
+                raise
+            continue  # a sub-command still being written
         module.register(sub)
     return parser
 

@@ -56,7 +56,8 @@ def shortcut(path, checker: CollisionChecker) -> np.ndarray:
 def resample(path, spacing: float = 1.0) -> np.ndarray:
     """Waypoints (K, 2) along ``path`` with consecutive spacing ``<= spacing`` (see module docstring).
 
-    Zero-length segments are skipped; a path that is a single point gives that one waypoint.
+    Zero-length segments (identical consecutive vertices) are skipped; a path that is a single point
+    gives that one waypoint.
     """
     if not (spacing > 0.0 and math.isfinite(spacing)):
         raise ValueError(f"spacing must be a positive finite number, got {spacing!r}")
@@ -67,9 +68,9 @@ def resample(path, spacing: float = 1.0) -> np.ndarray:
     for a, b in zip(pts[:-1], pts[1:], strict=True):
         dx = b[0] - a[0]
         dy = b[1] - a[1]
-        length = math.sqrt(dx * dx + dy * dy)
-        if length == 0.0:
+        if dx == 0.0 and dy == 0.0:
             continue
+        length = math.sqrt(dx * dx + dy * dy)  # may underflow to 0 for tiny segments: one piece
         pieces = max(1, math.ceil(length / spacing))
         if pieces > 1:
             frac = np.arange(1, pieces, dtype=float) / pieces

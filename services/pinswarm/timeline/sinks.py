@@ -1,0 +1,374 @@
+"""Where recordings go: a ``.rrd`` file next to ``run.npz``, a native viewer, or a loopback server.
+
+Every server binds 127.0.0.1 only. Serving uses the ``rerun`` executable shipped with ``rerun-sdk``
+(``--bind 127.0.0.1``): the Python SDK's own web-viewer server binds every interface.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pinswarm.timeline import entities as ent
+
+LOOPBACK = "127.0.0.1"
+
+
+# ------------------------------------------------------------------------------------------------- files
+
+
+def rrd_path_for(run_dir: str | os.PathLike) -> Path:
+    return Path(run_dir) / ent.RRD_NAME
+
+
+def write_rrd(
+    path: str | os.PathLike,
+    arrays: Mapping[str, np.ndarray],
+    doc: Mapping[str, Any],
+    *,
+    arrows: bool = False,
+    tick_latency: np.ndarray | None = None,
+) -> Path:
+    """Write the recording of a run record to ``path`` (atomically: a temporary file, then a rename)."""
+    import rerun as rr
+
+    from pinswarm.timeline.logger import default_blueprint, log_run, new_recording, scenario_from_doc
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    sc = scenario_from_doc(doc)
+    rec = new_recording(sc)
+    try:
+        blueprint = default_blueprint(sc, tick_latency=tick_latency is not None)
+        rec.set_sinks(rr.FileSink(str(tmp)), default_blueprint=blueprint)
+        log_run(rec, arrays, doc, arrows=arrows, tick_latency=tick_latency, scenario=sc)
+        rec.flush()
+    finally:
+        rec.disconnect()
+    os.replace(tmp, path)
+    return path
+
+
+def convert_run(
+    run_dir: str | os.PathLike, *, out: str | os.PathLike | None = None, arrows: bool = False
+) -> Path:
+    """``RUN_DIR/run.npz`` + ``run.json`` -> ``RUN_DIR/run.rrd`` (or ``out``)."""
+    from pinswarm.record import load_run
+
+    arrays, doc = load_run(run_dir)
+    return write_rrd(out or rrd_path_for(run_dir), arrays, doc, arrows=arrows)
+
+
+def rrd_is_current(run_dir: str | os.PathLike) -> bool:
+    """True when ``run.rrd`` exists and is newer than ``run.npz`` and ``run.json``."""
+    d = Path(run_dir)
+    rrd = rrd_path_for(d)
+    if not rrd.exists():
+        return False
+    m = rrd.stat().st_mtime_ns
+    return all(not (d / f).exists() or (d / f).stat().st_mtime_ns <= m for f in ("run.npz", "run.json"))
+
+
+# ------------------------------------------------------------------------------------------------ viewer
+
+
+def rerun_executable() -> str:
+    """The ``rerun`` viewer/CLI binary of the installed ``rerun-sdk`` (``RERUN_CLI_PATH`` overrides)."""
+    if os.environ.get("RERUN_CLI_PATH"):
+        return os.environ["RERUN_CLI_PATH"]
+    try:
+        import rerun_cli
+
+        base = Path(rerun_cli.__file__).parent
+        suffix = ".exe" if sys.platform.startswith("win") else ""
+        candidates = [base / "Rerun.app" / "Contents" / "MacOS" / "Rerun", base / f"rerun{suffix}"]
+        for c in candidates:
+            if c.exists():
+                return str(c)
+    except ImportError:
+        pass
+    found = shutil.which("rerun")
+    if found:
+        return found
+    raise FileNotFoundError("the rerun executable was not found (install rerun-sdk, or set RERUN_CLI_PATH)")
+
+
+def has_display() -> bool:
+    """Whether a native viewer window can open (an X11 / Wayland display on Linux; always on macOS/Windows)."""
+    if sys.platform.startswith("linux") or "bsd" in sys.platform:
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((LOOPBACK, 0))
+        return int(s.getsockname()[1])
+
+
+def _wait_listening(port: int, proc: subprocess.Popen, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(
+                f"the rerun server exited with code {proc.returncode} (is port {port} in use?)"
+            )
+        try:
+            with socket.create_connection((LOOPBACK, port), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)
+    raise TimeoutError(f"the rerun server did not listen on {LOOPBACK}:{port} within {timeout:g} s")
+
+
+def grpc_url(port: int) -> str:
+    return f"rerun+http://{LOOPBACK}:{int(port)}/proxy"
+
+
+def web_url(web_port: int, grpc_port: int) -> str:
+    return (
+        f"http://{LOOPBACK}:{int(web_port)}/?url=rerun%2Bhttp%3A%2F%2F{LOOPBACK}%3A{int(grpc_port)}%2Fproxy"
+    )
+
+
+@dataclass
+class Served:
+    """A running loopback server (a ``rerun`` process); ``stop()`` ends it (also on ``with`` exit)."""
+
+    processes: list[subprocess.Popen]
+    grpc_url: str | None
+    web_url: str | None
+    extra: dict = field(default_factory=dict)
+
+    def stop(self, timeout: float = 5.0) -> None:
+        for p in self.processes:
+            if p.poll() is None:
+                p.terminate()
+        for p in self.processes:
+            try:
+                p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout)
+
+    def wait(self) -> None:
+        """Block until the server ends or Ctrl-C (then stop it)."""
+        try:
+            while all(p.poll() is None for p in self.processes):
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.stop()
+
+    def __enter__(self) -> Served:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def _server_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env.setdefault("RUST_LOG", "warn")
+    return env
+
+
+def serve_rrd(
+    path: str | os.PathLike,
+    *,
+    grpc_port: int | None = None,
+    web_port: int | None = None,
+    web: bool = True,
+    timeout: float = 20.0,
+) -> Served:
+    """Serve a ``.rrd`` on 127.0.0.1: gRPC on ``grpc_port`` and, with ``web``, the web viewer on
+    ``web_port`` (free ports when None). Returns at once; the caller prints the URLs and stops it."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(path)
+    grpc_port = free_port() if grpc_port is None else int(grpc_port)
+    cmd = [rerun_executable(), "--bind", LOOPBACK, "--port", str(grpc_port)]
+    if web:
+        web_port = free_port() if web_port is None else int(web_port)
+        cmd += ["--serve-web", "--web-viewer-port", str(web_port)]
+    else:
+        cmd += ["--serve-grpc"]
+    cmd.append(str(path))
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, env=_server_env())
+    served = Served([proc], grpc_url(grpc_port), web_url(web_port, grpc_port) if web else None)
+    try:
+        _wait_listening(grpc_port, proc, timeout)
+        if web:
+            _wait_listening(int(web_port), proc, timeout)
+    except BaseException:
+        served.stop()
+        raise
+    return served
+
+
+def spawn_viewer(path: str | os.PathLike) -> subprocess.Popen:
+    """Open a ``.rrd`` in a native viewer (detached; its own server binds 127.0.0.1)."""
+    cmd = [rerun_executable(), "--bind", LOOPBACK, str(path)]
+    return subprocess.Popen(
+        cmd,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+        env=_server_env(),
+    )
+
+
+def print_served(served: Served, out=None) -> None:
+    out = out or sys.stdout
+    if served.web_url:
+        print(f"  web viewer: {served.web_url}", file=out)
+    if served.grpc_url:
+        print(f"  native viewer: rerun {served.grpc_url}", file=out)
+    print("  serving on 127.0.0.1 only; Ctrl-C to stop", file=out, flush=True)
+
+
+# ---------------------------------------------------------------------------------------- live streams
+
+
+def attach_sinks(
+    rec,
+    scenario,
+    *,
+    rrd_path: str | os.PathLike | None = None,
+    serve_port: int | None = None,
+    web_port: int | None = None,
+    spawn: bool = False,
+    tick_latency: bool = False,
+) -> Served | None:
+    """Give a live stream its sinks (for a recorder that logs tick by tick with ``TickLogger``).
+
+    ``rrd_path``: a file. ``serve_port``: a gRPC server on 127.0.0.1:``serve_port`` inside this process,
+    plus a loopback web viewer on ``web_port`` when given. ``spawn``: a native viewer streamed to over
+    loopback (needs a display). Returns the helper processes to stop (None when there are none).
+    """
+    import rerun as rr
+
+    from pinswarm.timeline.logger import default_blueprint
+
+    sinks = []
+    procs: list[subprocess.Popen] = []
+    url = None
+    if rrd_path is not None:
+        Path(rrd_path).parent.mkdir(parents=True, exist_ok=True)
+        sinks.append(rr.FileSink(str(rrd_path)))
+    if serve_port is not None:
+        sinks.append(rr.GrpcServerSink(bind_ip=LOOPBACK, port=int(serve_port)))
+        url = grpc_url(serve_port)
+    if spawn:
+        port = free_port()
+        procs.append(
+            subprocess.Popen(
+                [rerun_executable(), "--bind", LOOPBACK, "--port", str(port)],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+                env=_server_env(),
+            )
+        )
+        _wait_listening(port, procs[-1], 20.0)
+        sinks.append(rr.GrpcSink(grpc_url(port)))
+    if not sinks:
+        raise ValueError("attach_sinks: no sink asked for")
+    rec.set_sinks(*sinks, default_blueprint=default_blueprint(scenario, tick_latency=tick_latency))
+    wurl = None
+    if serve_port is not None and web_port is not None:
+        proc = subprocess.Popen(
+            [rerun_executable(), "--bind", LOOPBACK, "--serve-web", "--web-viewer-port", str(web_port), url],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            env=_server_env(),
+        )
+        procs.append(proc)
+        _wait_listening(int(web_port), proc, 20.0)
+        wurl = web_url(web_port, serve_port)
+    if not procs and url is None:
+        return None
+    return Served(procs, url, wurl)
+
+
+# ------------------------------------------------------------------------------- pinswarm simulate --rerun
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 1 <= port <= 65534:
+        raise argparse.ArgumentTypeError(f"port must be in 1..65534, got {port}")
+    return port
+
+
+def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--rerun``, ``--rerun-serve PORT``, ``--rerun-spawn``, ``--rerun-arrows`` for ``pinswarm simulate``."""
+    g = parser.add_argument_group("rerun recording")
+    g.add_argument(
+        "--rerun", action="store_true", help="also write OUT/run.rrd, a rerun recording of the run"
+    )
+    g.add_argument(
+        "--rerun-serve",
+        type=_port,
+        metavar="PORT",
+        default=None,
+        help="after the run, serve the recording on 127.0.0.1 (gRPC on PORT, web viewer on PORT+1), print "
+        "the URL and wait for Ctrl-C (implies --rerun)",
+    )
+    g.add_argument(
+        "--rerun-spawn",
+        action="store_true",
+        help="after the run, open the recording in a native rerun viewer (needs a display; implies --rerun)",
+    )
+    g.add_argument(
+        "--rerun-arrows", action="store_true", help="add velocity and control arrows to the recording"
+    )
+
+
+def write_rerun_for_run(
+    out_dir: str | os.PathLike,
+    arrays: Mapping[str, np.ndarray],
+    doc: Mapping[str, Any],
+    args: argparse.Namespace,
+) -> Path | None:
+    """After ``write_run``: write ``OUT/run.rrd`` if asked, then spawn a viewer or serve it (blocking
+    until Ctrl-C). Returns the ``.rrd`` path (None when no rerun option was given)."""
+    serve = getattr(args, "rerun_serve", None)
+    spawn = bool(getattr(args, "rerun_spawn", False))
+    if not (getattr(args, "rerun", False) or serve is not None or spawn):
+        return None
+    path = write_rrd(rrd_path_for(out_dir), arrays, doc, arrows=bool(getattr(args, "rerun_arrows", False)))
+    print(f"  wrote {path} (open it with: pinswarm view {out_dir})", flush=True)
+    if spawn:
+        if has_display():
+            spawn_viewer(path)
+            print("  opened a rerun viewer", flush=True)
+        else:
+            print(
+                "pinswarm: no display for a viewer; use --rerun-serve PORT or `pinswarm view --serve`",
+                file=sys.stderr,
+            )
+    if serve is not None:
+        served = serve_rrd(path, grpc_port=serve, web_port=serve + 1)
+        print_served(served)
+        served.wait()
+    return path

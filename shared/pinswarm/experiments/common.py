@@ -1,0 +1,194 @@
+"""Shared machinery of the studies: seeds, the parallel runner, measuring a run, writing the output folder.
+
+* Seeds: run ``i`` of a study draws everything from ``iteration_seed(seed, study, i)``, a child stream of
+  the study seed (:func:`pinswarm.seeding.child_seed`), so a run's numbers depend on ``(seed, i)`` only —
+  never on ``--jobs``, the order runs finish in, or which other runs were asked for.
+* Runner: :func:`run_tasks` maps a top-level function over task descriptions, in this process
+  (``jobs = 1``) or in a ``spawn`` pool of ``jobs`` workers with one BLAS thread each, with a tqdm bar on
+  stderr; results come back in task order.
+* Output: ``results.json`` (sorted keys, no wall-clock content: same seed, same bytes), PNG figures,
+  ``report.md``; the wall time goes to ``timing.json`` and the terminal only.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import os
+import shlex
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pinswarm.record import dumps_json
+from pinswarm.seeding import child_seed
+
+__all__ = [
+    "BLAS_ENV",
+    "StudyOutput",
+    "TaskError",
+    "default_jobs",
+    "fmt",
+    "fmt_ci",
+    "iteration_seed",
+    "render_command",
+    "run_tasks",
+    "write_output",
+]
+
+BLAS_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def default_jobs() -> int:
+    """Every core this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def iteration_seed(seed: int, study: str, i: int) -> int:
+    """The scenario seed of run ``i`` of ``study`` under the study seed (a 32-bit int, readable in reports)."""
+    return child_seed(int(seed), "experiment", study, int(i)) % (2**32)
+
+
+class TaskError(RuntimeError):
+    """A run of a study failed; the message names the task."""
+
+
+@contextlib.contextmanager
+def _single_threaded_blas() -> Iterator[None]:
+    """Spawned workers inherit ``os.environ``: set one BLAS thread for them, restore the parent's after."""
+    saved = {k: os.environ.get(k) for k in BLAS_ENV}
+    for k in BLAS_ENV:
+        os.environ[k] = "1"
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _call(item: tuple[int, Callable[[Any], Any], Any]) -> tuple[int, Any]:
+    idx, func, task = item
+    try:
+        return idx, func(task)
+    except Exception as exc:  # re-raised in the parent with the task that failed
+        raise TaskError(f"run {idx} ({task!r}) failed: {type(exc).__name__}: {exc}") from None
+
+
+def run_tasks(
+    func: Callable[[Any], Any],
+    tasks: Sequence[Any],
+    *,
+    jobs: int = 1,
+    desc: str = "runs",
+    progress: bool = True,
+) -> list[Any]:
+    """``[func(t) for t in tasks]``, in ``jobs`` worker processes, with a progress bar on stderr.
+
+    ``func`` must be a module-level function and the tasks picklable. Results are returned in task order
+    whatever order the workers finish in; a failing task raises :class:`TaskError`.
+    """
+    tasks = list(tasks)
+    results: list[Any] = [None] * len(tasks)
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=len(tasks), desc=desc, unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True
+    )
+    try:
+        if jobs <= 1 or len(tasks) <= 1:
+            for i, task in enumerate(tasks):
+                results[i] = _call((i, func, task))[1]
+                bar.update(1)
+        else:
+            ctx = mp.get_context("spawn")
+            with _single_threaded_blas(), ctx.Pool(processes=min(jobs, len(tasks))) as pool:
+                items = [(i, func, t) for i, t in enumerate(tasks)]
+                for idx, res in pool.imap_unordered(_call, items, chunksize=1):
+                    results[idx] = res
+                    bar.update(1)
+    finally:
+        bar.close()
+    return results
+
+
+def render_command(study: str, options: Sequence[tuple[str, Any]]) -> str:
+    """``pinswarm experiment STUDY --opt value ...`` for the options that change the numbers."""
+    parts = ["pinswarm", "experiment", study]
+    for flag, value in options:
+        if value is None or value is False:
+            continue
+        parts.append(flag)
+        if value is not True:
+            if isinstance(value, list | tuple):
+                value = ",".join(str(v) for v in value)
+            parts.append(str(value))
+    return shlex.join(parts)
+
+
+@dataclass
+class StudyOutput:
+    """What a study produced: the JSON document, the figure writers, the report text."""
+
+    results: dict
+    figures: dict[str, Callable[[Path], None]] = field(default_factory=dict)  # file name -> writer(path)
+    report: str = ""
+
+
+def write_output(out: str | Path, output: StudyOutput, wall_time: float) -> list[Path]:
+    """Write ``results.json``, the figures, ``report.md`` and ``timing.json`` into ``out``."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    path = folder / "results.json"
+    path.write_text(dumps_json(output.results))
+    written.append(path)
+    for name, writer in output.figures.items():
+        fig_path = folder / name
+        writer(fig_path)
+        written.append(fig_path)
+    path = folder / "report.md"
+    path.write_text(output.report)
+    written.append(path)
+    path = folder / "timing.json"
+    path.write_text(dumps_json({"wall_time_s": round(wall_time, 3), "finished_unix": round(time.time())}))
+    written.append(path)
+    return written
+
+
+# ------------------------------------------------------------------------------------ number formatting
+
+
+def fmt(x: Any, digits: int = 4) -> str:
+    """A number for a Markdown table (``—`` for missing)."""
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int):
+        return str(x)
+    x = float(x)
+    if x != x:
+        return "—"
+    if x != 0 and (abs(x) < 10 ** -(digits - 1) or abs(x) >= 10**6):
+        return f"{x:.{max(1, digits - 1)}e}"
+    return f"{x:.{digits}f}"
+
+
+def fmt_ci(ci: Sequence[Any], digits: int = 4) -> str:
+    return f"[{fmt(ci[0], digits)}, {fmt(ci[1], digits)}]"
+
+
+def fmt_p(p: Any) -> str:
+    if p is None:
+        return "—"
+    p = float(p)
+    return f"{p:.2e}" if p < 1e-3 else f"{p:.3f}"

@@ -1,0 +1,139 @@
+"""End to end: `pinswarm simulate paper-navigation` in a real process, checked against §4.1 and eq 17."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pinswarm.model import alpha_pairs, beta_agents_for_params, beta_pairs, gamma_term, sum_by_owner
+from pinswarm.record import load_run
+from pinswarm.scenario import parse_scenario
+
+
+def simulate(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "pinswarm.cli.main", "simulate", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+@pytest.fixture(scope="module")
+def nav_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("nav")
+    proc = simulate("paper-navigation", "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    arrays, doc = load_run(out)
+    return out, arrays, doc
+
+
+def test_splits_at_least_once(nav_run):
+    _, arrays, doc = nav_run
+    assert doc["summary"]["splits"] >= 1
+    assert any(e["kind"] == "split" for e in doc["events"])
+
+
+def test_groups_never_outnumber_operators_nor_fall_below_n_min(nav_run):
+    _, arrays, doc = nav_run
+    operators = doc["scenario"]["control"]["operators"]
+    n_min = len(arrays["q"][0]) // operators
+    for row in arrays["group"]:
+        ids, counts = np.unique(row[row >= 0], return_counts=True)
+        assert len(ids) <= operators
+        assert counts.min() >= n_min
+
+
+def test_no_agent_enters_an_obstacle(nav_run):
+    _, arrays, doc = nav_run
+    sc = parse_scenario(doc["scenario"])
+    q = arrays["q"]
+    clearance = sc.obstacles.clearance(q.reshape(-1, 2))
+    assert clearance.min() > 0.0
+
+
+def test_every_agent_ends_within_2_m_of_the_goal(nav_run):
+    _, _, doc = nav_run
+    assert max(doc["summary"]["final_distance_to_goal"]) <= 2.0
+
+
+def test_one_pin_per_group_and_minimal_flag_consistent(nav_run):
+    _, arrays, doc = nav_run
+    n_min = len(arrays["q"][0]) // doc["scenario"]["control"]["operators"]
+    for k in range(0, len(arrays["t"]), 25):
+        group, pin, minimal = arrays["group"][k], arrays["pin"][k], arrays["minimal"][k]
+        for gid in np.unique(group[group >= 0]):
+            members = group == gid
+            assert pin[members].sum() == 1
+            assert (minimal[members] == (members.sum() < 2 * n_min)).all()
+
+
+def _broken_edges_in_force(events, tick):
+    broken = set()
+    for e in events:
+        if e["kind"] == "split" and e["tick"] <= tick:
+            broken |= {tuple(sorted(pair)) for pair in e["broken_edges"]}
+    return broken
+
+
+def test_recorded_u_is_exactly_eq_17_for_agents_without_delayed_terms(nav_run):
+    """Recompute eq 17 independently (brute-force neighbours, β-agents, γ) for non-minimal agents."""
+    _, arrays, doc = nav_run
+    sc = parse_scenario(doc["scenario"])
+    params = sc.params
+    q, p, u = arrays["q"], arrays["p"], arrays["u"]
+    n = q.shape[1]
+    checked = 0
+    for k in range(0, len(arrays["t"]), 7):
+        broken = _broken_edges_in_force(doc["events"], k)
+        qk, pk = q[k], p[k]
+        rows = [i for i in range(n) if arrays["group"][k, i] >= 0 and not arrays["minimal"][k, i]]
+        for i in rows:
+            nbrs = [
+                j
+                for j in range(n)
+                if j != i and np.linalg.norm(qk[j] - qk[i]) < params.r and tuple(sorted((i, j))) not in broken
+            ]
+            ua = alpha_pairs(qk[nbrs] - qk[i], pk[nbrs] - pk[i], params).sum(axis=0) if nbrs else np.zeros(2)
+            ba = beta_agents_for_params(qk[i : i + 1], pk[i : i + 1], sc.obstacles, params)
+            ub = sum_by_owner(beta_pairs(ba.q_hat - qk[i], ba.p_hat - pk[i], params), ba.agent, 1)[0]
+            ug = np.zeros(2)
+            if arrays["pin"][k, i]:
+                ref = arrays["q_ref"][k, i]
+                assert np.isfinite(ref).all()
+                ug = gamma_term(qk[i : i + 1], pk[i : i + 1], ref[None], np.zeros((1, 2)), params)[0]
+            np.testing.assert_allclose(u[k, i], ua + ub + ug, rtol=0, atol=1e-9)
+            checked += 1
+    assert checked > 1000
+
+
+def test_references_are_waypoints_of_the_logged_plans(nav_run):
+    _, arrays, doc = nav_run
+    waypoints = {tuple(np.round(w, 12)) for e in doc["events"] if e["kind"] == "plan" for w in e["waypoints"]}
+    refs = arrays["q_ref"][np.isfinite(arrays["q_ref"][..., 0])]
+    assert len(refs) > 0
+    assert all(tuple(np.round(r, 12)) in waypoints for r in refs[::50])
+
+
+def test_same_seed_same_files_byte_for_byte(nav_run, tmp_path):
+    out_a, _, _ = nav_run
+    proc = simulate("paper-navigation", "--out", str(tmp_path), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    for name in ("run.npz", "run.json"):
+        assert (out_a / name).read_bytes() == (tmp_path / name).read_bytes(), name
+
+
+def test_run_json_holds_resolved_scenario_events_and_summary(nav_run):
+    _, _, doc = nav_run
+    assert doc["scenario"]["seed"] == 1
+    assert doc["scenario"]["params"]["c1_alpha"] == 2.0
+    assert len(doc["scenario"]["agents"]["positions"]) == 10
+    kinds = {e["kind"] for e in doc["events"]}
+    assert {"group_created", "plan", "split", "pin_change"} <= kinds
+    for key in ("splits", "max_groups", "min_group_size", "min_obstacle_clearance", "final_distance_to_goal",
+                "arrival_time"):
+        assert key in doc["summary"]
+    assert doc["extra_terms"] == []
+    json.dumps(doc)

@@ -1,0 +1,172 @@
+"""``pinswarm view``, the ``simulate --rerun`` hooks, and the loopback-only servers."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import socket
+from pathlib import Path
+
+import pytest
+import rerun as rr
+from timeline_rrd_reader import read_rrd
+
+from pinswarm.cli.errors import UsageError
+from pinswarm.cli.main import main
+from pinswarm.cli.view_cmd import choose_mode
+from pinswarm.engine import Engine
+from pinswarm.record import write_run
+from pinswarm.scenario import load_scenario
+from pinswarm.timeline import entities as ent
+from pinswarm.timeline import sinks
+
+
+@pytest.fixture
+def short_run(tmp_path):
+    sc = load_scenario("paper-navigation", overrides={"world.duration": 1.0})
+    result = Engine(sc).run()
+    out = tmp_path / "run"
+    write_run(out, result.arrays, result.document())
+    return out, result
+
+
+def test_view_convert_writes_the_rrd_once(short_run, capsys):
+    run_dir, result = short_run
+    assert main(["view", str(run_dir), "--convert"]) == 0
+    rrd = run_dir / ent.RRD_NAME
+    assert rrd.exists() and "wrote" in capsys.readouterr().out
+    rec = read_rrd(rrd)
+    assert len(rec.entities[ent.metric_path(0)].series("Scalars:scalars")[0]) == len(result.arrays["tick"])
+    mtime = rrd.stat().st_mtime_ns
+    assert main(["view", str(run_dir), "--convert"]) == 0  # up to date: not rewritten
+    assert rrd.stat().st_mtime_ns == mtime and "wrote" not in capsys.readouterr().out
+    assert main(["view", str(run_dir), "--convert", "--force", "--arrows"]) == 0
+    assert ent.VELOCITY in read_rrd(rrd).entities
+    assert main(["view", str(rrd), "--convert"]) == 0  # a .rrd file is accepted as is
+    assert not list(run_dir.glob(".*tmp*"))  # no temporary file left
+
+
+def test_view_bad_input_exits_2(tmp_path, capsys):
+    assert main(["view", str(tmp_path / "nothing"), "--convert"]) == 2
+    (tmp_path / "half").mkdir()
+    (tmp_path / "half" / "run.json").write_text("{}")
+    assert main(["view", str(tmp_path / "half"), "--convert"]) == 2
+    assert "run.npz" in capsys.readouterr().err
+
+
+def test_view_mode_follows_the_display():
+    ns = argparse.Namespace(convert=False, serve=None, spawn=False)
+    assert choose_mode(ns, display=True) == "spawn"
+    assert choose_mode(ns, display=False) == "serve"
+    assert choose_mode(argparse.Namespace(convert=False, serve=9000, spawn=False), display=True) == "serve"
+    with pytest.raises(UsageError):
+        choose_mode(argparse.Namespace(convert=False, serve=None, spawn=True), display=False)
+
+
+def test_simulate_hooks_write_the_rrd(short_run, capsys):
+    run_dir, result = short_run
+    parser = argparse.ArgumentParser()
+    sinks.add_rerun_arguments(parser)
+    assert sinks.write_rerun_for_run(run_dir, result.arrays, result.document(), parser.parse_args([])) is None
+    assert not (run_dir / ent.RRD_NAME).exists()
+    args = parser.parse_args(["--rerun"])
+    path = sinks.write_rerun_for_run(run_dir, result.arrays, result.document(), args)
+    assert path == run_dir / ent.RRD_NAME and path.exists()
+    assert "pinswarm view" in capsys.readouterr().out
+    assert parser.parse_args(["--rerun-serve", "9100"]).rerun_serve == 9100
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--rerun-serve", "0"])
+
+
+def _listening_addresses(port: int) -> set[str]:
+    """Local addresses listening on ``port`` (Linux /proc/net/tcp{,6})."""
+    found = set()
+    for name in ("tcp", "tcp6"):
+        table = Path("/proc/net") / name
+        if not table.exists():
+            continue
+        for line in table.read_text().splitlines()[1:]:
+            parts = line.split()
+            local, state = parts[1], parts[3]
+            addr, p = local.rsplit(":", 1)
+            if state == "0A" and int(p, 16) == port:  # 0A = LISTEN
+                found.add(addr)
+    return found
+
+
+def _connectable(port: int) -> bool:
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+            return True
+    except OSError:
+        return False
+
+
+needs_proc = pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc/net/tcp")
+
+
+@needs_proc
+def test_serve_binds_loopback_only_and_stops(short_run):
+    run_dir, _ = short_run
+    rrd = sinks.convert_run(run_dir)
+    served = sinks.serve_rrd(rrd)  # free ports, gRPC + web viewer
+    try:
+        grpc_port = int(served.grpc_url.rsplit(":", 1)[1].split("/")[0])
+        web_port = int(served.web_url.split(":")[2].split("/")[0])
+        assert served.grpc_url == f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+        assert served.web_url.startswith(f"http://127.0.0.1:{web_port}/?url=")
+        for port in (grpc_port, web_port):
+            assert _listening_addresses(port) == {"0100007F"}  # 127.0.0.1, nothing else
+    finally:
+        served.stop()
+    assert all(p.poll() is not None for p in served.processes)
+    assert not _connectable(grpc_port) and not _connectable(web_port)
+
+
+@needs_proc
+def test_live_grpc_sink_binds_loopback(short_run, tmp_path):
+    _, result = short_run
+    from pinswarm.timeline.logger import TickLogger, new_recording, scenario_from_doc
+
+    sc = scenario_from_doc(result.document())
+    rec = new_recording(sc)
+    port = sinks.free_port()
+    served = sinks.attach_sinks(rec, sc, rrd_path=tmp_path / "live.rrd", serve_port=port)
+    try:
+        logger = TickLogger(rec, sc)
+        row = {k: v[0] for k, v in result.arrays.items()}
+        logger.log_tick(row, [e for e in result.events if e["tick"] <= 1])
+        rec.flush()
+        assert _listening_addresses(port) == {"0100007F"}
+        assert served is not None and served.grpc_url == sinks.grpc_url(port)
+    finally:
+        rec.disconnect()
+        if served is not None:
+            served.stop()
+    assert ent.AGENTS in read_rrd(tmp_path / "live.rrd").entities
+
+
+def test_rerun_executable_is_found():
+    exe = sinks.rerun_executable()
+    assert os.access(exe, os.X_OK) or shutil.which(exe)
+
+
+def test_has_display_reads_the_environment(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if os.sys.platform.startswith("linux"):
+        assert not sinks.has_display()
+        monkeypatch.setenv("DISPLAY", ":0")
+        assert sinks.has_display()
+
+
+def test_recording_stream_is_deterministic_by_default():
+    from pinswarm.timeline.logger import new_recording
+
+    sc = load_scenario("paper-navigation", overrides={"world.duration": 0.1})
+    rec = new_recording(sc)
+    assert isinstance(rec, rr.RecordingStream)
+    assert rec.get_recording_id() == new_recording(sc).get_recording_id()
+    other = load_scenario("paper-navigation", overrides={"world.duration": 0.1, "seed": 2})
+    assert new_recording(other).get_recording_id() != rec.get_recording_id()
