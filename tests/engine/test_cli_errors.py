@@ -23,18 +23,23 @@ operators = {operators}
 """
 
 CASES = {
-    "negative radius": (dict(operators=1, extra="[[obstacles.circle]]\ncenter = [5.0, 3.0]\nradius = -1.0"),
-                        "obstacles.circle[0].radius"),
+    "negative radius": (
+        dict(operators=1, extra="[[obstacles.circle]]\ncenter = [5.0, 3.0]\nradius = -1.0"),
+        "obstacles.circle[0].radius",
+    ),
     "operators > agents": (dict(operators=9, extra=""), "control.operators"),
-    "goal inside an obstacle": (dict(operators=1, extra="[[obstacles.circle]]\ncenter = [8.0, 0.0]\nradius = 1.0"),
-                                "goal.position"),
+    "goal inside an obstacle": (
+        dict(operators=1, extra="[[obstacles.circle]]\ncenter = [8.0, 0.0]\nradius = 1.0"),
+        "goal.position",
+    ),
     "unknown key": (dict(operators=1, extra="colour = 'red'"), "control.colour"),
 }
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "pinswarm.cli.main", *args], capture_output=True, text=True,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "pinswarm.cli.main", *args], capture_output=True, text=True, timeout=120
+    )
 
 
 @pytest.mark.parametrize("case", sorted(CASES))

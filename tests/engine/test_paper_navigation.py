@@ -132,8 +132,14 @@ def test_run_json_holds_resolved_scenario_events_and_summary(nav_run):
     assert len(doc["scenario"]["agents"]["positions"]) == 10
     kinds = {e["kind"] for e in doc["events"]}
     assert {"group_created", "plan", "split", "pin_change"} <= kinds
-    for key in ("splits", "max_groups", "min_group_size", "min_obstacle_clearance", "final_distance_to_goal",
-                "arrival_time"):
+    for key in (
+        "splits",
+        "max_groups",
+        "min_group_size",
+        "min_obstacle_clearance",
+        "final_distance_to_goal",
+        "arrival_time",
+    ):
         assert key in doc["summary"]
     assert doc["extra_terms"] == []
     json.dumps(doc)

@@ -28,8 +28,9 @@ def nav_run(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def nav_rrd(nav_run):
-    from pinswarm.timeline.sinks import convert_run
     from timeline_rrd_reader import read_rrd
+
+    from pinswarm.timeline.sinks import convert_run
 
     run_dir, _, _ = nav_run
     path = convert_run(run_dir)

@@ -124,6 +124,26 @@ def test_serve_binds_loopback_only_and_stops(short_run):
     assert not _connectable(grpc_port) and not _connectable(web_port)
 
 
+def test_serve_refuses_a_busy_port(short_run):
+    run_dir, _ = short_run
+    rrd = sinks.convert_run(run_dir)
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with pytest.raises(RuntimeError, match="in use"):
+            sinks.serve_rrd(rrd, grpc_port=port, web=False)
+        assert main(["view", str(run_dir), "--serve", str(port)]) == 1
+
+
+def test_write_rrd_leaves_nothing_on_error(short_run, tmp_path):
+    _, result = short_run
+    out = tmp_path / "out"
+    with pytest.raises(ValueError, match="tick_latency"):
+        sinks.write_rrd(out / "x.rrd", result.arrays, result.document(), tick_latency=[0.1, 0.2])
+    assert list(out.iterdir()) == []
+
+
 @needs_proc
 def test_live_grpc_sink_binds_loopback(short_run, tmp_path):
     _, result = short_run
@@ -170,3 +190,5 @@ def test_recording_stream_is_deterministic_by_default():
     assert rec.get_recording_id() == new_recording(sc).get_recording_id()
     other = load_scenario("paper-navigation", overrides={"world.duration": 0.1, "seed": 2})
     assert new_recording(other).get_recording_id() != rec.get_recording_id()
+    assert new_recording(sc, wiring="inprocess").get_recording_id() == rec.get_recording_id()
+    assert new_recording(sc, wiring="services").get_recording_id() == rec.get_recording_id() + "-services"

@@ -117,7 +117,10 @@ def test_labels_and_colours():
     assert c[0] == c[1] and c[2] == cv.FAILED_RGBA
     group = np.array([[0, 0], [0, 0], [0, 1], [0, 1]])
     pin = np.zeros((4, 2), dtype=bool)
-    assert cv.label_change_rows(group, pin, pin).tolist() == [0, 2]
+    rows, last = cv.label_change_rows(group, pin, pin)
+    assert rows.tolist() == [0, 2]
+    assert cv.label_change_rows(group[2:], pin[2:], pin[2:], last)[0].tolist() == []
+    assert cv.label_change_rows(group[2:], pin[2:], pin[2:], None)[0].tolist() == [0]
 
 
 def test_goal_tracker_is_incremental():

@@ -1,4 +1,4 @@
-"""The .rrd of a run, read back with rerun's own reader, holds the documented entities and the record's values."""
+"""A run's .rrd, read back with rerun's own reader, holds the documented entities and the record's values."""
 
 from __future__ import annotations
 

@@ -6,13 +6,13 @@ Exit codes: 0 success, 1 a run that failed, 2 bad input (a message names the fie
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
-import importlib
 from pinswarm.cli.errors import UsageError
 
 # Sub-command modules of ``pinswarm.cli``, in help order; each has ``register(subparsers)``.
-COMMANDS = ("scenarios_cmd", "simulate_cmd", "experiment_cmd", "view_cmd")
+COMMANDS = ("scenarios_cmd", "simulate_cmd", "up_cmd", "experiment_cmd", "view_cmd")
 
 
 class _Parser(argparse.ArgumentParser):

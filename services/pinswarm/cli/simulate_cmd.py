@@ -9,6 +9,7 @@ from pinswarm.cli.errors import UsageError
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
 from pinswarm.engine import Engine
 from pinswarm.record import write_run
+from pinswarm.timeline.sinks import add_rerun_arguments, write_rerun_for_run
 
 
 def register(sub) -> None:
@@ -21,6 +22,7 @@ def register(sub) -> None:
     add_scenario_arguments(p)
     p.add_argument("--out", default=None, help="output folder (default: runs/<scenario name>)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_rerun_arguments(p)
     p.set_defaults(handler=run)
 
 
@@ -59,4 +61,5 @@ def run(args) -> int:
         f"{s['arrival_time']}"
     )
     print(f"  wrote {out}/run.npz and {out}/run.json")
+    write_rerun_for_run(out, result.arrays, result.document(), args)
     return 0

@@ -12,9 +12,9 @@ DEFAULT_PORT = 9876
 
 
 def _port(text: str) -> int:
-    from pinswarm.timeline.sinks import _port as parse_port
+    from pinswarm.timeline.sinks import port_number
 
-    return parse_port(text)
+    return port_number(text)
 
 
 def register(sub) -> None:
@@ -23,7 +23,8 @@ def register(sub) -> None:
         help="open a run's rerun recording (converts run.npz to run.rrd when needed)",
         description="Open RUN_DIR/run.rrd in rerun, first writing it from RUN_DIR/run.npz and run.json when "
         "it is missing or older. With a display a native viewer opens; without one (or with --serve) the "
-        "recording is served on 127.0.0.1 and the web-viewer URL is printed. RUN_DIR may also be a .rrd file.",
+        "recording is served on 127.0.0.1 and the web-viewer URL is printed. RUN_DIR may also be a "
+        ".rrd file.",
     )
     p.add_argument("run", metavar="RUN_DIR", help="a run folder (run.npz + run.json) or a .rrd file")
     p.add_argument("--convert", action="store_true", help="only write the .rrd and exit (no viewer)")

@@ -86,7 +86,8 @@ def live_mask(group: np.ndarray) -> np.ndarray:
 def agent_labels(group: np.ndarray, pin: np.ndarray, stranded: np.ndarray) -> list[str]:
     """Labels of one row: ``"3:g1"``, ``"0:g0 pin"``, ``"5:g2 stranded"``, ``"7 failed"``."""
     out = []
-    for i, (g, is_pin, is_stranded) in enumerate(zip(group.tolist(), pin.tolist(), stranded.tolist())):
+    rows = zip(group.tolist(), pin.tolist(), stranded.tolist(), strict=True)
+    for i, (g, is_pin, is_stranded) in enumerate(rows):
         if g < 0:
             out.append(f"{i} failed")
             continue
@@ -105,14 +106,21 @@ def label_state(group: np.ndarray, pin: np.ndarray, stranded: np.ndarray) -> np.
     return g * 4 + np.asarray(pin, dtype=np.int64) * 2 + np.asarray(stranded, dtype=np.int64)
 
 
-def label_change_rows(group: np.ndarray, pin: np.ndarray, stranded: np.ndarray) -> np.ndarray:
-    """Rows whose labels differ from the previous row's (row 0 always)."""
+def label_change_rows(
+    group: np.ndarray, pin: np.ndarray, stranded: np.ndarray, previous: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Rows whose labels differ from the previous row's, and the label state of the last row.
+
+    Row 0 is compared with ``previous`` (the state returned for the rows before; None: it changed).
+    """
     s = label_state(group, pin, stranded)
     if len(s) == 0:
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros(0, dtype=np.int64), previous
     changed = np.ones(len(s), dtype=bool)
     changed[1:] = np.any(s[1:] != s[:-1], axis=1)
-    return np.flatnonzero(changed)
+    if previous is not None and previous.shape == s[0].shape:
+        changed[0] = bool(np.any(s[0] != previous))
+    return np.flatnonzero(changed), s[-1].copy()
 
 
 def masked_points(values: np.ndarray, mask: np.ndarray) -> tuple[Ragged, np.ndarray]:
@@ -314,7 +322,8 @@ def group_count(group: np.ndarray) -> np.ndarray:
 
 
 def min_clearance(q: np.ndarray, group: np.ndarray, obstacles: ObstacleSet) -> np.ndarray | None:
-    """Minimum signed obstacle clearance of a live agent per row (None without obstacles; NaN if none live)."""
+    """Minimum signed obstacle clearance of a live agent per row (None without obstacles, NaN if no one
+    is live)."""
     if obstacles.n_circles + obstacles.n_walls == 0:
         return None
     q = np.asarray(q, dtype=np.float64)

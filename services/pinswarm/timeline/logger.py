@@ -49,14 +49,18 @@ def scenario_from_doc(doc: Mapping[str, Any]) -> Scenario:
     return parse_scenario(doc["scenario"], source="run.json")
 
 
-def recording_id_for(scenario: Scenario) -> str:
-    """``<name>-seed<seed>-<12 hex>``: the hash covers the resolved scenario, so the id is the same for
-    every recording of the same run (either wiring) and differs between runs."""
+def recording_id_for(scenario: Scenario, wiring: str | None = None) -> str:
+    """``<name>-seed<seed>-<12 hex>[-<wiring>]``: the hash covers the resolved scenario, so the id is the
+    same for every recording of the same run and differs between runs. A ``wiring`` other than
+    ``inprocess`` (e.g. ``services``) is appended, so both wirings' recordings open side by side."""
     d = scenario.to_dict()
     for key in ("source", "start"):
         d["resolved"].pop(key, None)
     digest = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:12]
-    return f"{scenario.name}-seed{scenario.seed}-{digest}"
+    rid = f"{scenario.name}-seed{scenario.seed}-{digest}"
+    if wiring and wiring != "inprocess":
+        rid += "-" + "".join(c if c.isalnum() or c in "-_" else "_" for c in str(wiring))
+    return rid
 
 
 def make_deterministic(rec: rr.RecordingStream) -> None:
@@ -65,11 +69,12 @@ def make_deterministic(rec: rr.RecordingStream) -> None:
     rec.set_log_tick_enabled(False)
 
 
-def new_recording(scenario: Scenario, *, recording_id: str | None = None) -> rr.RecordingStream:
+def new_recording(
+    scenario: Scenario, *, recording_id: str | None = None, wiring: str | None = None
+) -> rr.RecordingStream:
     """A fresh stream (application ``pinswarm``, id from :func:`recording_id_for`), no sink yet."""
-    rec = rr.RecordingStream(
-        ent.APPLICATION_ID, recording_id=recording_id or recording_id_for(scenario), send_properties=False
-    )
+    rid = recording_id or recording_id_for(scenario, wiring)
+    rec = rr.RecordingStream(ent.APPLICATION_ID, recording_id=rid, send_properties=False)
     make_deterministic(rec)
     rec.send_recording_name(scenario.name)
     return rec
@@ -194,8 +199,8 @@ def log_static(rec: rr.RecordingStream, scenario: Scenario) -> None:
 
 @dataclass
 class _State:
-    """What logging a row depends on beyond the row: the broken edges so far, the labels last sent,
-    the groups already styled, the goals and plans."""
+    """What logging a row depends on beyond the row: the edges broken so far, the labels last sent,
+    the entities already styled, the goals in force."""
 
     n: int
     default_goal: tuple[float, float]
@@ -241,14 +246,7 @@ def _log_rows(
             per_row
         ),
     )
-    s = cv.label_state(group, pin, stranded)
-    prev = state.last_label_state
-    changed = np.ones(t_rows, dtype=bool)
-    changed[1:] = np.any(s[1:] != s[:-1], axis=1)
-    if prev is not None and prev.shape == s[0].shape:
-        changed[0] = bool(np.any(s[0] != prev))
-    state.last_label_state = s[-1].copy()
-    ch = np.flatnonzero(changed)
+    ch, state.last_label_state = cv.label_change_rows(group, pin, stranded, state.last_label_state)
     if len(ch):
         labels = [lab for k in ch for lab in cv.agent_labels(group[k], pin[k], stranded[k])]
         rec.send_columns(
@@ -257,7 +255,7 @@ def _log_rows(
 
     # Pins, virtual nodes, current waypoints.
     def points(path: str, values: np.ndarray, mask: np.ndarray, label: str | None) -> None:
-        rag, ids = cv.masked_points(values, mask)
+        rag, _ = cv.masked_points(values, mask)
         gids = group[np.nonzero(mask)]
         cols: dict[str, Any] = {"positions": rag.values, "colors": cv.group_rgba(gids)}
         if label is not None:

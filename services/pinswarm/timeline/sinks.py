@@ -14,7 +14,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,14 +49,17 @@ def write_rrd(
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     sc = scenario_from_doc(doc)
-    rec = new_recording(sc)
+    rec = new_recording(sc, wiring=doc.get("wiring"))
     try:
         blueprint = default_blueprint(sc, tick_latency=tick_latency is not None)
         rec.set_sinks(rr.FileSink(str(tmp)), default_blueprint=blueprint)
         log_run(rec, arrays, doc, arrows=arrows, tick_latency=tick_latency, scenario=sc)
         rec.flush()
-    finally:
         rec.disconnect()
+    except BaseException:
+        rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        raise
     os.replace(tmp, path)
     return path
 
@@ -106,7 +109,7 @@ def rerun_executable() -> str:
 
 
 def has_display() -> bool:
-    """Whether a native viewer window can open (an X11 / Wayland display on Linux; always on macOS/Windows)."""
+    """Whether a native viewer window can open (X11 / Wayland display on Linux; always on macOS, Windows)."""
     if sys.platform.startswith("linux") or "bsd" in sys.platform:
         return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     return True
@@ -117,6 +120,15 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind((LOOPBACK, 0))
         return int(s.getsockname()[1])
+
+
+def check_free(port: int) -> None:
+    """Raise RuntimeError when 127.0.0.1:``port`` is taken (before starting a server on it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((LOOPBACK, int(port)))
+        except OSError as exc:
+            raise RuntimeError(f"port {port} on {LOOPBACK} is in use ({exc.strerror})") from None
 
 
 def _wait_listening(port: int, proc: subprocess.Popen, timeout: float) -> None:
@@ -151,7 +163,6 @@ class Served:
     processes: list[subprocess.Popen]
     grpc_url: str | None
     web_url: str | None
-    extra: dict = field(default_factory=dict)
 
     def stop(self, timeout: float = 5.0) -> None:
         for p in self.processes:
@@ -201,9 +212,11 @@ def serve_rrd(
     if not path.exists():
         raise FileNotFoundError(path)
     grpc_port = free_port() if grpc_port is None else int(grpc_port)
+    check_free(grpc_port)
     cmd = [rerun_executable(), "--bind", LOOPBACK, "--port", str(grpc_port)]
     if web:
         web_port = free_port() if web_port is None else int(web_port)
+        check_free(web_port)
         cmd += ["--serve-web", "--web-viewer-port", str(web_port)]
     else:
         cmd += ["--serve-grpc"]
@@ -272,9 +285,12 @@ def attach_sinks(
         Path(rrd_path).parent.mkdir(parents=True, exist_ok=True)
         sinks.append(rr.FileSink(str(rrd_path)))
     if serve_port is not None:
+        check_free(serve_port)
         sinks.append(rr.GrpcServerSink(bind_ip=LOOPBACK, port=int(serve_port)))
         url = grpc_url(serve_port)
     if spawn:
+        if not has_display():
+            raise RuntimeError("spawn: no display here (DISPLAY / WAYLAND_DISPLAY unset); serve instead")
         port = free_port()
         procs.append(
             subprocess.Popen(
@@ -310,7 +326,8 @@ def attach_sinks(
 # ------------------------------------------------------------------------------- pinswarm simulate --rerun
 
 
-def _port(text: str) -> int:
+def port_number(text: str) -> int:
+    """argparse type: a TCP port 1..65534 (PORT+1 must exist too)."""
     try:
         port = int(text)
     except ValueError:
@@ -321,14 +338,14 @@ def _port(text: str) -> int:
 
 
 def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--rerun``, ``--rerun-serve PORT``, ``--rerun-spawn``, ``--rerun-arrows`` for ``pinswarm simulate``."""
+    """Add ``--rerun``, ``--rerun-serve PORT``, ``--rerun-spawn``, ``--rerun-arrows`` to a parser."""
     g = parser.add_argument_group("rerun recording")
     g.add_argument(
         "--rerun", action="store_true", help="also write OUT/run.rrd, a rerun recording of the run"
     )
     g.add_argument(
         "--rerun-serve",
-        type=_port,
+        type=port_number,
         metavar="PORT",
         default=None,
         help="after the run, serve the recording on 127.0.0.1 (gRPC on PORT, web viewer on PORT+1), print "
@@ -368,7 +385,11 @@ def write_rerun_for_run(
                 file=sys.stderr,
             )
     if serve is not None:
-        served = serve_rrd(path, grpc_port=serve, web_port=serve + 1)
+        try:
+            served = serve_rrd(path, grpc_port=serve, web_port=serve + 1)
+        except (RuntimeError, TimeoutError, FileNotFoundError) as exc:
+            print(f"pinswarm: error: --rerun-serve: {exc}", file=sys.stderr)
+            raise SystemExit(1) from None
         print_served(served)
         served.wait()
     return path

@@ -1,5 +1,23 @@
 """In-process wiring of the components (the reference implementation and the batch engine)."""
 
-from pinswarm.engine.inprocess import DelayLine, Engine, RunResult, build_components, operator_config
+from pinswarm.engine.inprocess import (
+    DelayLine,
+    Engine,
+    Recorder,
+    RunResult,
+    build_components,
+    make_result,
+    operator_config,
+    serve_references,
+)
 
-__all__ = ["DelayLine", "Engine", "RunResult", "build_components", "operator_config"]
+__all__ = [
+    "DelayLine",
+    "Engine",
+    "Recorder",
+    "RunResult",
+    "build_components",
+    "make_result",
+    "operator_config",
+    "serve_references",
+]

@@ -115,6 +115,7 @@ class Recorder:
     rows: dict[str, list] = field(default_factory=lambda: defaultdict(list))
 
     def add(self, dt: float, state: WorldState, cmd: Command, assignment: Assignment, mon: MonitorOutput):
+        """Row k: ``mon`` needs only ``metric`` and ``stranded`` (the monitor's observation of tick k)."""
         k = state.tick
         if k % self.every:
             return
@@ -149,13 +150,14 @@ class RunResult:
     scenario: dict
     final_q: np.ndarray
     final_p: np.ndarray
+    wiring: str = "inprocess"
 
     def document(self) -> dict:
         return {
             "scenario": self.scenario,
             "events": self.events,
             "summary": self.summary,
-            "wiring_independent": True,
+            "wiring": self.wiring,
             "extra_terms": list(EXTRA_TERMS),
             "integrator": "semi-implicit Euler: p += u dt; q += p dt",
         }
@@ -221,15 +223,28 @@ class Engine:
         return self.result()
 
     def result(self) -> RunResult:
-        arrays = self.recorder.arrays() if self.record else {}
-        events = [e.to_dict() for e in sorted(self.events, key=lambda e: e.tick)]
-        final = self.world.state()
-        summary = summarize(self.scenario, arrays, events, final) if self.record else {}
-        return RunResult(
-            arrays=arrays,
-            events=events,
-            summary=summary,
-            scenario=self.scenario.to_dict(),
-            final_q=final.q,
-            final_p=final.p,
+        return make_result(
+            self.scenario,
+            self.recorder if self.record else None,
+            self.events,
+            self.world.state(),
+            wiring="inprocess",
         )
+
+
+def make_result(
+    scenario: Scenario, recorder: Recorder | None, events: list[Event], final: WorldState, *, wiring: str
+) -> RunResult:
+    """The run record of either wiring (events stably sorted by tick)."""
+    arrays = recorder.arrays() if recorder is not None else {}
+    ordered = [e.to_dict() for e in sorted(events, key=lambda e: e.tick)]
+    summary = summarize(scenario, arrays, ordered, final) if arrays else {}
+    return RunResult(
+        arrays=arrays,
+        events=ordered,
+        summary=summary,
+        scenario=scenario.to_dict(),
+        final_q=final.q,
+        final_p=final.p,
+        wiring=wiring,
+    )

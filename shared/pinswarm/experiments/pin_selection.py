@@ -108,7 +108,9 @@ def variants(sensitivity_runs: int) -> list[tuple[str, str, object, dict, tuple[
         out.append((f"T={T}", "gramian_horizon", T, {"control.gramian_horizon": T}, ("gramian",)))
     for a in REGIONS:
         region = {"xmin": 0.0, "xmax": a, "ymin": 0.0, "ymax": a}
-        out.append((f"region={a:g}x{a:g}", "start_region", a, {"agents.region": region}, ("gramian", "random")))
+        out.append(
+            (f"region={a:g}x{a:g}", "start_region", a, {"agents.region": region}, ("gramian", "random"))
+        )
     for rad in RADII:
         out.append(
             (f"acceptance={rad:g}", "acceptance_radius", rad, {"control.acceptance_radius": rad}, METHODS[:2])
@@ -174,7 +176,9 @@ def build_tasks(config: Config) -> list[Task]:
     if config.duration is not None:
         base = (("world.duration", float(config.duration)),)
     tasks = [
-        Task(config.scenario, "paper", i, s, m, base, series=True) for i, s in enumerate(seeds) for m in METHODS
+        Task(config.scenario, "paper", i, s, m, base, series=True)
+        for i, s in enumerate(seeds)
+        for m in METHODS
     ]
     n_sens = min(config.sensitivity_runs, config.runs)
     for name, _param, _value, ov, methods in variants(n_sens):
@@ -244,19 +248,29 @@ def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOu
         )
     results["paired"] = {
         meas: stats.paired_comparison(
-            [r[meas] for r in main["gramian"]], [r[meas] for r in main["random"]], _bseed(seed, 10, k), against="random"
+            [r[meas] for r in main["gramian"]],
+            [r[meas] for r in main["random"]],
+            _bseed(seed, 10, k),
+            against="random",
         )
         for k, meas in enumerate(MEASURES)
     }
     results["paired_degree"] = {
         meas: stats.paired_comparison(
-            [r[meas] for r in main["gramian"]], [r[meas] for r in main["degree"]], _bseed(seed, 11, k), against="degree"
+            [r[meas] for r in main["gramian"]],
+            [r[meas] for r in main["degree"]],
+            _bseed(seed, 11, k),
+            against="degree",
         )
         for k, meas in enumerate(MEASURES)
     }
     results["same_pin"] = {
-        "random": int(sum(a["pin"] == b["pin"] for a, b in zip(main["gramian"], main["random"], strict=True))),
-        "degree": int(sum(a["pin"] == b["pin"] for a, b in zip(main["gramian"], main["degree"], strict=True))),
+        "random": int(
+            sum(a["pin"] == b["pin"] for a, b in zip(main["gramian"], main["random"], strict=True))
+        ),
+        "degree": int(
+            sum(a["pin"] == b["pin"] for a, b in zip(main["gramian"], main["degree"], strict=True))
+        ),
     }
     results["ordering"] = ordering(results["paired"])
     results["sensitivity"] = sensitivity(config, rows, main)
@@ -278,7 +292,10 @@ def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOu
         ),
         "fig_paired_differences.png": lambda p: plots.paired_differences_figure(
             p,
-            {meas: np.subtract(results["gramian"][meas]["per_run"], results["random"][meas]["per_run"]) for meas in MEASURES},
+            {
+                meas: np.subtract(results["gramian"][meas]["per_run"], results["random"][meas]["per_run"])
+                for meas in MEASURES
+            },
             results["paired"],
             MEASURE_LABEL,
         ),
@@ -381,7 +398,9 @@ def sensitivity(config: Config, rows: list[dict], main: dict[str, list[dict]]) -
             c["gramian_mean"] = float(np.mean(g))
             c["random_mean"] = float(np.mean(r_))
             c["gramian_below_random"] = bool(c["mean_difference"] < 0)
-            c["significant"] = bool(c["mean_difference"] < 0 and c["ci95_difference"][1] < 0 and c["p_value"] < 0.05)
+            c["significant"] = bool(
+                c["mean_difference"] < 0 and c["ci95_difference"][1] < 0 and c["p_value"] < 0.05
+            )
             entry["measures"][meas] = c
         entry["holds"] = all(v["gramian_below_random"] for v in entry["measures"].values())
         out["variants"].append(entry)
@@ -442,7 +461,9 @@ def report(res: dict) -> str:
     ]
     for meas in MEASURES:
         paper = res["paper"][meas]
-        pr_r, pr_g = (fmt(paper["random"]), fmt(paper["gramian"])) if isinstance(paper, dict) else ("—", "lower")
+        pr_r, pr_g = (
+            (fmt(paper["random"]), fmt(paper["gramian"])) if isinstance(paper, dict) else ("—", "lower")
+        )
         c = res["paired"][meas]
         lines.append(
             f"| {MEASURE_LABEL[meas]} | {pr_r} | {pr_g} | {_mean_ci(res['random'][meas])} | "
@@ -452,7 +473,7 @@ def report(res: dict) -> str:
         )
     lines += [
         "",
-        f"Medians (random / gramian / degree): "
+        "Medians (random / gramian / degree): "
         + "; ".join(
             f"{meas} {fmt(res['random'][meas]['median'])} / {fmt(res['gramian'][meas]['median'])} / "
             f"{fmt(res['degree'][meas]['median'])}"
@@ -485,8 +506,12 @@ def report(res: dict) -> str:
         sig = "significant" if v["significant"] else "not significant"
         verdict.append(f"{MEASURE_LABEL[meas]}: Gramian {word} random ({sig} at 5 %)")
     holds = (
-        "**holds**" + (" (significantly on every measure)" if o["holds_significantly"] else
-                       " in the means, but not significantly on every measure")
+        "**holds**"
+        + (
+            " (significantly on every measure)"
+            if o["holds_significantly"]
+            else " in the means, but not significantly on every measure"
+        )
         if o["holds"]
         else "**does not hold**"
     )

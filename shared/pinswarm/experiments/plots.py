@@ -87,8 +87,13 @@ def _boxplot(ax, per_run: dict) -> None:
         patch.set_color(_style(m).get("color", "k"))
     rng = np.random.default_rng(0)  # jitter of the dots only (display)
     for k, d in enumerate(data):
-        ax.scatter(k + 1 + rng.uniform(-0.12, 0.12, d.size), d, s=6, alpha=0.35,
-                   color=_style(names[k]).get("color", "k"))
+        ax.scatter(
+            k + 1 + rng.uniform(-0.12, 0.12, d.size),
+            d,
+            s=6,
+            alpha=0.35,
+            color=_style(names[k]).get("color", "k"),
+        )
     ax.grid(alpha=0.3, axis="y")
 
 
@@ -121,22 +126,28 @@ def paired_differences_figure(path: Path, diffs: dict, paired: dict, labels: dic
 def sensitivity_figure(path: Path, sensitivity: dict, measures, labels: dict) -> None:
     """Forest plot: the paired mean difference gramian − random (95 % CI) under each variant."""
     variants = sensitivity["variants"]
-    fig, axes = plt.subplots(1, len(measures), figsize=(4.6 * len(measures), 0.45 * len(variants) + 1.8),
-                             sharey=True)
+    fig, axes = plt.subplots(
+        1, len(measures), figsize=(4.6 * len(measures), 0.45 * len(variants) + 1.8), sharey=True
+    )
     y = np.arange(len(variants))[::-1]
     for ax, meas in zip(np.atleast_1d(axes), measures, strict=True):
         for yy, v in zip(y, variants, strict=True):
             c = v["measures"][meas]
             lo, hi = c["ci95_difference"]
-            color = "tab:green" if c["significant"] else ("tab:blue" if c["gramian_below_random"] else "tab:red")
+            color = (
+                "tab:green" if c["significant"] else ("tab:blue" if c["gramian_below_random"] else "tab:red")
+            )
             ax.plot([lo, hi], [yy, yy], color=color, lw=2)
             ax.plot(c["mean_difference"], yy, "o", color=color)
         ax.axvline(0.0, color="k", lw=1)
         ax.set_xlabel(f"Δ gramian − random\n{labels[meas]}")
         ax.grid(alpha=0.3, axis="x")
     np.atleast_1d(axes)[0].set_yticks(y, [v["name"] for v in variants], fontsize=8)
-    fig.suptitle(f"Sensitivity of the Gramian-vs-random difference ({sensitivity['runs']} iterations each; "
-                 "left of 0 = Gramian better)", fontsize=10)
+    fig.suptitle(
+        f"Sensitivity of the Gramian-vs-random difference ({sensitivity['runs']} iterations each; "
+        "left of 0 = Gramian better)",
+        fontsize=10,
+    )
     _save(fig, path)
 
 
@@ -154,7 +165,9 @@ def _draw_obstacles(ax, obstacles: dict, inflate: float | None = None) -> None:
     for c in obstacles.get("circle", []):
         ax.add_patch(CirclePatch(c["center"], c["radius"], color="0.55", alpha=0.8, lw=0))
         if inflate:
-            ax.add_patch(CirclePatch(c["center"], c["radius"] + inflate, fill=False, ls=":", color="0.5", lw=0.7))
+            ax.add_patch(
+                CirclePatch(c["center"], c["radius"] + inflate, fill=False, ls=":", color="0.5", lw=0.7)
+            )
     for w in obstacles.get("wall", []):
         ax.plot([w["start"][0], w["end"][0]], [w["start"][1], w["end"][1]], color="0.3", lw=3)
 
@@ -177,8 +190,9 @@ def _draw_swarm(ax, snap: dict, *, paths: bool = True, labels: bool = True) -> N
         ax.add_collection(LineCollection(q[edges], colors="0.25", linewidths=0.7, alpha=0.8))
     broken = np.asarray(snap.get("broken_visible", np.zeros((0, 2)))).reshape(-1, 2)
     if len(broken):
-        ax.add_collection(LineCollection(q[broken.astype(int)], colors="tab:red", linewidths=0.8,
-                                         linestyles=":", alpha=0.9))
+        ax.add_collection(
+            LineCollection(q[broken.astype(int)], colors="tab:red", linewidths=0.8, linestyles=":", alpha=0.9)
+        )
     for gid in np.unique(group):
         sel = group == gid
         ax.scatter(q[sel, 0], q[sel, 1], s=28, color=_gcol(int(gid)), edgecolor="k", lw=0.4, zorder=3)
@@ -204,8 +218,9 @@ def _legend_handles():
     ]
 
 
-def snapshots_figure(path: Path, snaps: list[dict], obstacles: dict, bounds: dict, goal, inflate: float,
-                     title: str) -> None:
+def snapshots_figure(
+    path: Path, snaps: list[dict], obstacles: dict, bounds: dict, goal, inflate: float, title: str
+) -> None:
     """Fig 3: snapshots of the navigation (start, each split, end)."""
     k = len(snaps)
     cols = 2 if k > 1 else 1
@@ -230,8 +245,15 @@ def snapshots_figure(path: Path, snaps: list[dict], obstacles: dict, bounds: dic
     _save(fig, path)
 
 
-def metric_figure(path: Path, t: np.ndarray, metric: np.ndarray, threshold: float, splits: list[dict],
-                  minimal: np.ndarray, title: str) -> None:
+def metric_figure(
+    path: Path,
+    t: np.ndarray,
+    metric: np.ndarray,
+    threshold: float,
+    splits: list[dict],
+    minimal: np.ndarray,
+    title: str,
+) -> None:
     """Fig 4: the connectivity metric (eq 11) of every agent over time, splits marked."""
     fig, ax = plt.subplots(figsize=(12, 4.5))
     cmap = plt.get_cmap("tab10")
@@ -240,13 +262,27 @@ def metric_figure(path: Path, t: np.ndarray, metric: np.ndarray, threshold: floa
     ax.axhline(threshold, color="k", ls="--", lw=1, label=f"threshold {threshold}")
     for s in splits:
         ax.axvline(s["time"], color="tab:red", lw=1.5)
-        ax.annotate(f"split {s['sizes'][0]}|{s['sizes'][1]}", (s["time"], 0.97),
-                    xycoords=("data", "axes fraction"), xytext=(3, -12), textcoords="offset points",
-                    color="tab:red", fontsize=8)
+        ax.annotate(
+            f"split {s['sizes'][0]}|{s['sizes'][1]}",
+            (s["time"], 0.97),
+            xycoords=("data", "axes fraction"),
+            xytext=(3, -12),
+            textcoords="offset points",
+            color="tab:red",
+            fontsize=8,
+        )
     any_min = minimal.any(axis=1)
     if any_min.any():
-        ax.fill_between(t, 0, 1, where=any_min, transform=ax.get_xaxis_transform(), color="tab:green",
-                        alpha=0.08, label="a minimal group exists (cohesion term on)")
+        ax.fill_between(
+            t,
+            0,
+            1,
+            where=any_min,
+            transform=ax.get_xaxis_transform(),
+            color="tab:green",
+            alpha=0.08,
+            label="a minimal group exists (cohesion term on)",
+        )
     ax.set_xlabel("time [s]")
     ax.set_ylabel("connectivity metric m_i (eq 11)")
     ax.set_title(title)
@@ -286,8 +322,12 @@ def minimal_group_figure(path: Path, data: dict | None, obstacles: dict, inflate
 
 def fragmentation_figure(path: Path, summary: dict, methods, labels: dict, title: str) -> None:
     """Rates (with Wilson 95 % intervals) and the component counts of each method."""
-    rate_keys = [("stranded_any", "runs with stranded agents"), ("stranded_final", "stranded at the end"),
-                 ("arrived", "goal reached (all agents)"), ("penetrated", "runs with obstacle penetration")]
+    rate_keys = [
+        ("stranded_any", "runs with stranded agents"),
+        ("stranded_final", "stranded at the end"),
+        ("arrived", "goal reached (all agents)"),
+        ("penetrated", "runs with obstacle penetration"),
+    ]
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.6), gridspec_kw={"width_ratios": [2.2, 1, 1]})
     ax = axes[0]
     w = 0.8 / len(methods)
@@ -298,15 +338,24 @@ def fragmentation_figure(path: Path, summary: dict, methods, labels: dict, title
         lo = [summary[m]["rates"][key]["ci95"][0] for key, _ in rate_keys]
         hi = [summary[m]["rates"][key]["ci95"][1] for key, _ in rate_keys]
         err = [np.subtract(vals, lo), np.subtract(hi, vals)]
-        ax.bar(x + (k - (len(methods) - 1) / 2) * w, vals, w, yerr=err, capsize=3, label=labels[m],
-               color=cmap.get(m))
+        ax.bar(
+            x + (k - (len(methods) - 1) / 2) * w,
+            vals,
+            w,
+            yerr=err,
+            capsize=3,
+            label=labels[m],
+            color=cmap.get(m),
+        )
     ax.set_xticks(x, [lab for _, lab in rate_keys], fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("share of runs (95 % Wilson CI)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
-    for ax, key, lab in ((axes[1], "components_max", "max network components"),
-                         (axes[2], "stranded_agent_seconds", "stranded agent-seconds")):
+    for ax, key, lab in (
+        (axes[1], "components_max", "max network components"),
+        (axes[2], "stranded_agent_seconds", "stranded agent-seconds"),
+    ):
         data = [_finite(summary[m]["measures"][key]["per_run"]) for m in methods]
         ax.boxplot(data, tick_labels=[labels[m].split(" ")[0] for m in methods], showmeans=True)
         ax.set_title(lab, fontsize=10)
@@ -316,7 +365,9 @@ def fragmentation_figure(path: Path, summary: dict, methods, labels: dict, title
     _save(fig, path)
 
 
-def fragmentation_examples(path: Path, examples: list[dict], bounds: dict, inflate: float, title: str) -> None:
+def fragmentation_examples(
+    path: Path, examples: list[dict], bounds: dict, inflate: float, title: str
+) -> None:
     """Trajectories of every method on a few fields (rows: fields, columns: methods)."""
     rows = len(examples)
     cols = len(examples[0]["runs"]) if rows else 1
@@ -351,9 +402,15 @@ def delay_figure(path: Path, delays, conditions: dict, measures: dict, dt: float
     x = np.asarray(delays, dtype=float)
     for ax, key in zip(axes.ravel(), keys, strict=False):
         for cond, data in conditions.items():
-            mean = np.array([np.nan if data[d][key]["mean"] is None else data[d][key]["mean"] for d in delays])
-            lo = np.array([np.nan if data[d][key]["ci95"][0] is None else data[d][key]["ci95"][0] for d in delays])
-            hi = np.array([np.nan if data[d][key]["ci95"][1] is None else data[d][key]["ci95"][1] for d in delays])
+            mean = np.array(
+                [np.nan if data[d][key]["mean"] is None else data[d][key]["mean"] for d in delays]
+            )
+            lo = np.array(
+                [np.nan if data[d][key]["ci95"][0] is None else data[d][key]["ci95"][0] for d in delays]
+            )
+            hi = np.array(
+                [np.nan if data[d][key]["ci95"][1] is None else data[d][key]["ci95"][1] for d in delays]
+            )
             ax.plot(x, mean, "o-", color=colours.get(cond), label=cond.replace("_", " "))
             ax.fill_between(x, lo, hi, color=colours.get(cond), alpha=0.2)
         ax.set_xscale("symlog", linthresh=1)
@@ -362,7 +419,7 @@ def delay_figure(path: Path, delays, conditions: dict, measures: dict, dt: float
         ax.set_ylabel(measures[key], fontsize=8)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    for ax in axes.ravel()[len(keys):]:
+    for ax in axes.ravel()[len(keys) :]:
         ax.axis("off")
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()

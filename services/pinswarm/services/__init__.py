@@ -1,0 +1,1 @@
+"""Process entry points of the distributed runtime: router, world, agent shards, monitor, operators."""

@@ -1,0 +1,57 @@
+"""What every service process shares: arguments, scenario loading, logging, shutdown signals, shards."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import signal
+import sys
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from pinswarm.scenario import Scenario, parse_scenario  # noqa: E402
+
+
+def base_parser(description: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--run", required=True, help="run id (namespaces every key)")
+    p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("--scenario", required=True, help="resolved scenario JSON written by the launcher")
+    p.add_argument("--zenoh-config", default=None, help="JSON5 zenoh config file (endpoints overridden)")
+    p.add_argument("--agents-per-process", type=int, default=1)
+    p.add_argument("--log-level", default="WARNING")
+    return p
+
+
+def setup(args, service: str) -> Scenario:
+    logging.basicConfig(
+        level=args.log_level, stream=sys.stderr, format=f"%(levelname)s {service}: %(message)s"
+    )
+    with open(args.scenario) as fh:
+        return parse_scenario(json.load(fh), source=args.scenario)
+
+
+def shard_ids(n_agents: int, per_process: int) -> dict[int, np.ndarray]:
+    """Shard s holds agents [s*K, (s+1)*K)."""
+    k = max(1, int(per_process))
+    return {
+        s: np.arange(s * k, min((s + 1) * k, n_agents), dtype=np.int64)
+        for s in range((n_agents + k - 1) // k)
+    }
+
+
+class Stop:
+    """Set by SIGTERM / SIGINT; services poll it between waits."""
+
+    def __init__(self):
+        self.requested = False
+        signal.signal(signal.SIGTERM, self._set)
+        signal.signal(signal.SIGINT, self._set)
+
+    def _set(self, *_):
+        self.requested = True

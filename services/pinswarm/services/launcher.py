@@ -1,0 +1,234 @@
+"""Launcher: starts the router(s) and every service as its own OS process, supervises them, shuts down.
+
+Processes (``single`` topology): router, world, monitor, one operator per available operator, one agent
+shard per ``K`` agents. ``two-hosts`` adds a second router linked to the first: the agents connect to
+router A, the world, monitor and operators to router B.
+
+Every child gets PR_SET_PDEATHSIG (SIGTERM) so that none outlives the launcher, and the launcher ends
+them all by PID on exit. A child that dies is reported by name; if it is not an agent shard, the world is
+asked to stop, so the record is kept up to the last completed tick.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pinswarm.record import dumps_json
+from pinswarm.scenario import Scenario
+from pinswarm.services.common import shard_ids
+
+DEPLOY = Path(__file__).resolve().parents[3] / "deploy" / "zenoh"
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:  # runs in the child before exec
+    with contextlib.suppress(Exception):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_port(port: int, timeout: float = 15.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            s.settimeout(0.2)
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise TimeoutError(f"router on 127.0.0.1:{port} did not start within {timeout} s")
+
+
+@dataclass
+class Child:
+    name: str
+    proc: subprocess.Popen
+    log_path: Path
+    reported: bool = False
+
+
+@dataclass
+class Launcher:
+    scenario: Scenario
+    out: Path
+    agents_per_process: int = 1
+    pace_factor: float | None = None
+    port: int | None = None
+    topology: str = "single"
+    run_id: str | None = None
+    tick_timeout: float = 10.0
+    extra_env: dict = field(default_factory=dict)
+    children: list[Child] = field(default_factory=list)
+    routers: list[Child] = field(default_factory=list)
+
+    def __post_init__(self):
+        self.out = Path(self.out)
+        self.run_id = self.run_id or f"{self.scenario.name}-{uuid.uuid4().hex[:8]}"
+        self.work = self.out / ".pinswarm"
+        self.ports: list[int] = []
+
+    # ------------------------------------------------------------------ processes
+    def _spawn(self, name: str, argv: list[str]) -> Child:
+        self.work.mkdir(parents=True, exist_ok=True)
+        log_path = self.work / f"{name}.log"
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", **self.extra_env}
+        fh = open(log_path, "wb")  # noqa: SIM115 - the child owns it until exit
+        proc = subprocess.Popen(
+            [sys.executable, "-m", *argv],
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            preexec_fn=_die_with_parent,
+        )
+        fh.close()
+        return Child(name, proc, log_path)
+
+    def endpoint(self, which: int = 0) -> str:
+        return f"tcp/127.0.0.1:{self.ports[which]}"
+
+    def start_routers(self) -> None:
+        n = 2 if self.topology == "two-hosts" else 1
+        self.ports = [self.port or free_port()] + [free_port() for _ in range(n - 1)]
+        for i, port in enumerate(self.ports):
+            argv = [
+                "pinswarm.services.router",
+                "--listen",
+                f"tcp/127.0.0.1:{port}",
+                "--zenoh-config",
+                str(DEPLOY / "router.json5"),
+            ]
+            if i > 0:
+                argv += ["--connect", self.endpoint(0)]
+            self.routers.append(self._spawn(f"router-{i}", argv))
+            wait_port(port)
+
+    def start_services(self) -> None:
+        sc_path = self.work / "scenario.json"
+        sc_path.write_text(dumps_json(self.scenario.to_dict()))
+        control_ep = self.endpoint(len(self.ports) - 1)  # world, monitor, operators: router B if two
+        agent_ep = self.endpoint(0)
+        common = [
+            "--run",
+            self.run_id,
+            "--scenario",
+            str(sc_path),
+            "--agents-per-process",
+            str(self.agents_per_process),
+            "--zenoh-config",
+            str(DEPLOY / "client.json5"),
+        ]
+        world = [
+            "pinswarm.services.world",
+            "--connect",
+            control_ep,
+            *common,
+            "--out",
+            str(self.out),
+            "--tick-timeout",
+            str(self.tick_timeout),
+        ]
+        if self.pace_factor:
+            world += ["--pace-factor", str(self.pace_factor)]
+        self.children.append(self._spawn("world", world))
+        self.children.append(
+            self._spawn("monitor", ["pinswarm.services.monitor", "--connect", control_ep, *common])
+        )
+        for op in range(self.scenario.operators):
+            self.children.append(
+                self._spawn(
+                    f"operator-{op}",
+                    ["pinswarm.services.operator", "--connect", control_ep, *common, "--op", str(op)],
+                )
+            )
+        for s in shard_ids(self.scenario.n_agents, self.agents_per_process):
+            self.children.append(
+                self._spawn(
+                    f"agent-{s}",
+                    ["pinswarm.services.agent", "--connect", agent_ep, *common, "--shard", str(s)],
+                )
+            )
+
+    def child(self, name: str) -> Child:
+        return next(c for c in self.children + self.routers if c.name == name)
+
+    # ------------------------------------------------------------------ supervision
+    def supervise(self, timeout: float | None = None) -> tuple[int, list[str]]:
+        """Wait for the world to finish; returns (world exit code, names of children that died)."""
+        world = self.child("world")
+        died: list[str] = []
+        deadline = None if timeout is None else time.monotonic() + timeout
+        stopping = False
+        while world.proc.poll() is None:
+            for c in self.children + self.routers:
+                if c is world or c.reported or c.proc.poll() is None:
+                    continue
+                if c.proc.returncode != 0 or c.name.startswith("router"):
+                    c.reported = True
+                    died.append(c.name)
+                    print(
+                        f"pinswarm up: process {c.name} (pid {c.proc.pid}) died with code "
+                        f"{c.proc.returncode}; log {c.log_path}",
+                        file=sys.stderr,
+                    )
+                    if not c.name.startswith("agent-") and not stopping:
+                        self.stop_world()
+                        stopping = True
+            if deadline is not None and time.monotonic() > deadline:
+                self.stop_world()
+                deadline = None
+            time.sleep(0.05)
+        return world.proc.returncode, died
+
+    def stop_world(self) -> None:
+        """Ask the world to save the record so far and exit (SIGTERM is its clean stop)."""
+        with contextlib.suppress(ProcessLookupError):
+            self.child("world").proc.send_signal(signal.SIGTERM)
+
+    def shutdown(self, grace: float = 5.0) -> None:
+        """End every child by PID: services first, routers last; SIGKILL after ``grace`` seconds."""
+        for group in (self.children, self.routers):
+            for c in group:
+                if c.proc.poll() is None:
+                    with contextlib.suppress(ProcessLookupError):
+                        c.proc.send_signal(signal.SIGTERM)
+            deadline = time.monotonic() + grace
+            for c in group:
+                left = max(0.0, deadline - time.monotonic())
+                try:
+                    c.proc.wait(timeout=left)
+                except subprocess.TimeoutExpired:
+                    with contextlib.suppress(ProcessLookupError):
+                        c.proc.kill()
+                    c.proc.wait(timeout=5)
+
+    def pids(self) -> dict[str, int]:
+        return {c.name: c.proc.pid for c in self.routers + self.children}
+
+    def write_manifest(self) -> None:
+        self.work.mkdir(parents=True, exist_ok=True)
+        (self.work / "processes.json").write_text(
+            json.dumps(
+                {
+                    "run": self.run_id,
+                    "endpoints": [self.endpoint(i) for i in range(len(self.ports))],
+                    "pids": self.pids(),
+                },
+                indent=1,
+            )
+        )

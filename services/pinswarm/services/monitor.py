@@ -1,0 +1,101 @@
+"""Monitor service: the NetworkMonitor component over zenoh.
+
+On the world's state of tick k it publishes the assignment in force from k+1 (with its observation of k:
+the metric, stranded agents and events). On tick 0 it first publishes the initial assignment.
+Control (``control/monitor``): ``goal`` {"group": id | null, "goal": [x, y]} is queued and takes effect
+with the next decision, exactly as ``NetworkMonitor.set_goal`` in-process.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+
+from pinswarm.components import NetworkMonitor
+from pinswarm.protocol import ProtocolError
+from pinswarm.protocol import messages as pm
+from pinswarm.services.bus import Bus
+from pinswarm.services.common import Stop, base_parser, setup
+
+log = logging.getLogger("pinswarm.monitor")
+
+
+def build_monitor(sc) -> NetworkMonitor:
+    return NetworkMonitor(
+        n_agents=sc.n_agents,
+        operators=sc.operators,
+        params=sc.params,
+        seed=sc.seed,
+        goal=sc.goal,
+        pin_selection=sc.pin_selection,
+        gramian_horizon=sc.gramian_horizon,
+        split=sc.split,
+        debounce_ticks=sc.split_debounce_ticks,
+    )
+
+
+class MonitorService:
+    def __init__(self, args, scenario):
+        self.sc = scenario
+        self.args = args
+        self.monitor = build_monitor(scenario)
+        self.states: dict[int, object] = {}
+        self.stop = Stop()
+        bus = self.bus = Bus("monitor", args.run, args.connect, config_file=args.zenoh_config)
+        bus.on("state", self._on_state)
+        bus.on("control", self._on_control)
+        bus.subscribe(bus.keys.state)
+        bus.subscribe(bus.keys.control("monitor"))
+        bus.announce()
+
+    def _on_state(self, msg, key):
+        s = pm.state_from(msg, self.sc.n_agents)
+        self.states[s.tick] = s
+
+    def _on_control(self, msg, key):
+        command, args = pm.control_from(msg)
+        if command == "goal":
+            goal = args.get("goal")
+            if not (isinstance(goal, list) and len(goal) == 2):
+                raise ProtocolError("control.args.goal: expected [x, y]")
+            self.monitor.set_goal(args.get("group"), (float(goal[0]), float(goal[1])))
+
+    def run(self) -> int:
+        keys = self.bus.keys
+        for k in range(self.sc.n_ticks):
+            while k not in self.states:
+                if self.stop.requested:
+                    return 0
+                if not self.bus.pump(self.args.tick_timeout) and k not in self.states:
+                    log.error("no state for tick %d within %.1f s", k, self.args.tick_timeout)
+                    return 1
+            state = self.states.pop(k)
+            if k == 0:
+                a0, events = self.monitor.initial(state)
+                self.bus.send(
+                    keys.assign,
+                    "assign",
+                    0,
+                    pm.assign_body(a0, -1, None, None, [e.to_dict() for e in events]),
+                )
+            out = self.monitor.step(state)
+            body = pm.assign_body(
+                out.assignment, k, out.metric, out.stranded, [e.to_dict() for e in out.events]
+            )
+            self.bus.send(keys.assign, "assign", out.assignment.tick, body)
+        return 0
+
+
+def main(argv=None) -> int:
+    p = base_parser("pinswarm network monitor service")
+    p.add_argument("--tick-timeout", type=float, default=600.0)
+    args = p.parse_args(argv)
+    svc = MonitorService(args, setup(args, "monitor"))
+    try:
+        return svc.run()
+    finally:
+        svc.bus.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,99 @@
+"""Operator service: one Operator component (RRT, Algorithm 1) per process.
+
+From the world's state of tick k and the assignment in force from k+1 it serves its group's reference
+for k+1; on tick 0 it first serves the reference for tick 0 from the initial assignment.
+Control (``control/operator-<i>``): ``claim`` {"claimant"}, ``release``, ``reference`` {"q_ref": [x, y]}.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+
+from pinswarm.components import Operator
+from pinswarm.engine import operator_config
+from pinswarm.protocol import ProtocolError
+from pinswarm.protocol import messages as pm
+from pinswarm.services.bus import Bus
+from pinswarm.services.common import Stop, base_parser, setup
+
+log = logging.getLogger("pinswarm.operator")
+
+
+class OperatorService:
+    def __init__(self, args, scenario):
+        self.sc = scenario
+        self.args = args
+        self.op = Operator(args.op, operator_config(scenario))
+        self.states: dict[int, object] = {}
+        self.assigns: dict[int, object] = {}
+        self.stop = Stop()
+        name = f"operator-{args.op}"
+        bus = self.bus = Bus(name, args.run, args.connect, config_file=args.zenoh_config)
+        bus.on("state", self._on_state)
+        bus.on("assign", self._on_assign)
+        bus.on("control", self._on_control)
+        bus.subscribe(bus.keys.state)
+        bus.subscribe(bus.keys.assign)
+        bus.subscribe(bus.keys.control(name))
+        bus.announce()
+
+    def _on_state(self, msg, key):
+        s = pm.state_from(msg, self.sc.n_agents)
+        self.states[s.tick] = s
+
+    def _on_assign(self, msg, key):
+        a = pm.assign_from(msg, self.sc.n_agents)[0]
+        self.assigns[a.tick] = a
+
+    def _on_control(self, msg, key):
+        command, args = pm.control_from(msg)
+        if command == "claim":
+            self.op.claim(str(args.get("claimant", "external")))
+        elif command == "release":
+            self.op.release()
+        elif command == "reference":
+            q = args.get("q_ref")
+            if not (isinstance(q, list) and len(q) == 2):
+                raise ProtocolError("control.args.q_ref: expected [x, y]")
+            self.op.set_external_reference((float(q[0]), float(q[1])))
+
+    def _serve(self, state, assignment, observed: int) -> None:
+        ref, events = self.op.step(state, assignment)
+        body = pm.ref_body(self.op.op_id, observed, ref, [e.to_dict() for e in events])
+        self.bus.send(self.bus.keys.ref(self.op.op_id), "ref", assignment.tick, body)
+
+    def _wait(self, ready) -> bool:
+        while not ready():
+            if self.stop.requested:
+                return False
+            if not self.bus.pump(self.args.tick_timeout) and not ready():
+                log.error("inputs did not arrive within %.1f s", self.args.tick_timeout)
+                return False
+        return True
+
+    def run(self) -> int:
+        if not self._wait(lambda: 0 in self.states and 0 in self.assigns):
+            return 1
+        self._serve(self.states[0], self.assigns.pop(0), -1)
+        for k in range(self.sc.n_ticks):
+            if not self._wait(lambda k=k: k in self.states and k + 1 in self.assigns):
+                return 0 if self.stop.requested else 1
+            self._serve(self.states.pop(k), self.assigns.pop(k + 1), k)
+        return 0
+
+
+def main(argv=None) -> int:
+    p = base_parser("pinswarm operator service")
+    p.add_argument("--op", type=int, required=True)
+    p.add_argument("--tick-timeout", type=float, default=600.0)
+    args = p.parse_args(argv)
+    svc = OperatorService(args, setup(args, f"operator-{args.op}"))
+    try:
+        return svc.run()
+    finally:
+        svc.bus.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

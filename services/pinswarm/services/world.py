@@ -1,0 +1,341 @@
+"""World service: the lockstep clock, the physics (World component) and the run record.
+
+Per tick k it publishes ``state`` (tick k), waits for every live shard's ``cmd`` for k, integrates, and
+records row k once the monitor's observation of k and the operators' references for k+1 are in. Events
+are appended in the in-process order (monitor, operators by id, injected faults), so the record equals
+``pinswarm simulate``'s.
+
+Faults: a shard whose liveliness token disappears, or that misses ``--tick-timeout``, is a failed shard:
+its agents get u = 0 for the tick it missed and are failed from the next tick on.
+Control (``control/world``): ``stop`` (save the record so far and exit), ``pause``, ``resume``, ``step``,
+``pace`` {"factor": f | null}.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from pinswarm.components import Command, Event, World
+from pinswarm.engine import Recorder, make_result
+from pinswarm.protocol import messages as pm
+from pinswarm.record import write_run
+from pinswarm.services.bus import Bus
+from pinswarm.services.common import Stop, base_parser, setup, shard_ids
+
+log = logging.getLogger("pinswarm.world")
+
+
+def expected_services(n_operators: int, shards) -> list[str]:
+    return ["monitor", *[f"operator-{i}" for i in range(n_operators)], *[f"agent-{s}" for s in shards]]
+
+
+class WorldService:
+    def __init__(self, args, scenario):
+        self.sc = sc = scenario
+        self.args = args
+        self.n = sc.n_agents
+        self.shards = shard_ids(self.n, args.agents_per_process)
+        self.world = World(sc.initial_q, sc.initial_p, sc.obstacles, sc.params, sc.dt, faults=sc.faults)
+        self.recorder = Recorder(self.n, sc.record_every)
+        self.events: list[Event] = []
+        self.cmds: dict[int, dict[int, Command]] = {}
+        self.assigns: dict[int, tuple] = {}
+        self.refs: dict[int, dict[int, tuple]] = {}
+        self.pending: list[tuple] = []  # (state_k, cmd_k) awaiting the monitor/operator messages of k
+        self.alive: set[str] = set()
+        self.dead_shards: set[int] = set()
+        self.newly_dead: set[int] = set()
+        self.runtime_events: list[dict] = []
+        self.paused = False
+        self.step_budget = 0
+        self.pace = args.pace_factor
+        self.stop = Stop()
+        self.stop_requested = False
+        self.tick_latency: list[float] = []
+        bus = self.bus = Bus("world", args.run, args.connect, config_file=args.zenoh_config)
+        k = bus.keys
+        bus.on("cmd", self._on_cmd)
+        bus.on("assign", self._on_assign)
+        bus.on("ref", self._on_ref)
+        bus.on("control", self._on_control)
+        bus.subscribe(k.cmd("*"))
+        bus.subscribe(k.assign)
+        bus.subscribe(k.ref("*"))
+        bus.subscribe(k.control("world"))
+        bus.watch_liveliness(f"{k.root}/alive/*", self._on_liveliness)
+        bus.announce()
+
+    # ------------------------------------------------------------------ handlers
+    def _on_cmd(self, msg, key):
+        shard, cmd = pm.cmd_from(msg, self.n, self.shards)
+        self.cmds.setdefault(cmd.tick, {})[shard] = cmd
+
+    def _on_assign(self, msg, key):
+        a, observed, metric, stranded, events = pm.assign_from(msg, self.n)
+        self.assigns[a.tick] = (a, observed, metric, stranded, events)
+
+    def _on_ref(self, msg, key):
+        op, observed, ref, events = pm.ref_from(msg, self.sc.operators)
+        self.refs.setdefault(msg["tick"], {})[op] = (ref, events)
+
+    def _on_control(self, msg, key):
+        command, args = pm.control_from(msg)
+        if command == "stop":
+            self.stop_requested = True
+        elif command == "pause":
+            self.paused = True
+        elif command == "resume":
+            self.paused = False
+        elif command == "step":
+            self.step_budget += int(args.get("ticks", 1))
+        elif command == "pace":
+            f = args.get("factor")
+            self.pace = None if f is None else float(f)
+
+    def _on_liveliness(self, key: str, alive: bool):
+        name = key.rsplit("/", 1)[-1]
+        if alive:
+            self.alive.add(name)
+            return
+        self.alive.discard(name)
+        if name.startswith("agent-"):
+            shard = int(name.split("-", 1)[1])
+            if shard not in self.dead_shards:
+                self.dead_shards.add(shard)
+                self.newly_dead.add(shard)
+                log.warning("agent shard %s died", shard)
+
+    # ------------------------------------------------------------------ helpers
+    def _live_shards(self) -> list[int]:
+        return [
+            s
+            for s in self.shards
+            if s not in self.dead_shards and not self.world.failed[self.shards[s]].all()
+        ]
+
+    def _merged_command(self, k: int) -> Command:
+        got = self.cmds.pop(k, {})
+        u = np.zeros((self.n, 2))
+        q_ref = np.full((self.n, 2), np.nan)
+        q_vn = np.full((self.n, 2), np.nan)
+        p_vn = np.full((self.n, 2), np.nan)
+        for cmd in got.values():
+            u[cmd.ids] = cmd.u
+            q_ref[cmd.ids] = cmd.q_ref
+            q_vn[cmd.ids] = cmd.q_vn
+            p_vn[cmd.ids] = cmd.p_vn
+        return Command(tick=k, ids=np.arange(self.n), u=u, q_ref=q_ref, q_vn=q_vn, p_vn=p_vn)
+
+    def _try_record(self) -> None:
+        """Record every pending row whose monitor and operator messages are in, in tick order."""
+        while self.pending:
+            state, cmd = self.pending[0]
+            k = state.tick
+            ops = range(self.sc.operators)
+            if k not in self.assigns or k + 1 not in self.assigns:
+                return
+            if any(op not in self.refs.get(k + 1, {}) for op in ops):
+                return
+            if k == 0 and (any(op not in self.refs.get(0, {}) for op in ops)):
+                return
+            if k == 0:
+                self._add_events(self.assigns[0][4])
+                for op in ops:
+                    self._add_events(self.refs[0][op][1])
+                self._fault_events(0)
+            a_k = self.assigns[k][0]
+            _, observed, metric, stranded, events = self.assigns[k + 1]
+            self._add_events(events)
+            for op in ops:
+                self._add_events(self.refs[k + 1][op][1])
+            self._fault_events(k + 1)
+            self.recorder.add(self.sc.dt, state, cmd, a_k, SimpleNamespace(metric=metric, stranded=stranded))
+            self.pending.pop(0)
+            self.assigns.pop(k, None)
+            self.refs.pop(k, None)
+
+    def _add_events(self, events: list[dict]) -> None:
+        for e in events:
+            data = {key: v for key, v in e.items() if key not in ("tick", "kind")}
+            self.events.append(Event(int(e["tick"]), str(e["kind"]), data))
+
+    def _fault_events(self, tick: int) -> None:
+        for agent, t in self.sc.faults:
+            if t == tick:
+                self.events.append(Event(tick, "fault_injected", {"agent": int(agent)}))
+
+    def _pump_until(self, done, timeout: float, what: str) -> bool:
+        deadline = time.monotonic() + timeout
+        while not done():
+            if self.stop.requested or self.stop_requested:
+                return False
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError(what)
+            self.bus.pump(min(left, 0.2))
+        return True
+
+    # ------------------------------------------------------------------ main loop
+    def run(self) -> int:
+        sc = self.sc
+        needed = set(expected_services(sc.operators, self.shards))
+        try:
+            self._pump_until(lambda: needed <= self.alive, self.args.start_timeout, "services to start")
+        except TimeoutError:
+            print(f"world: services never came up: {sorted(needed - self.alive)}", file=sys.stderr)
+            return 1
+        self.bus.send(self.bus.keys.status("world"), "status", 0, {"service": "world", "state": "running"})
+        started = time.monotonic()
+        completed = 0
+        for k in range(sc.n_ticks):
+            if not self._wait_turn(k, started):
+                break
+            t0 = time.perf_counter()
+            state = self.world.state()
+            self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
+            try:
+                ok = self._pump_until(
+                    lambda: self.newly_dead or all(s in self.cmds.get(k, {}) for s in self._live_shards()),
+                    self.args.tick_timeout,
+                    f"commands of tick {k}",
+                )
+                while (
+                    ok and self.newly_dead and not all(s in self.cmds.get(k, {}) for s in self._live_shards())
+                ):
+                    self._fail_shards(k)
+                    ok = self._pump_until(
+                        lambda: all(s in self.cmds.get(k, {}) for s in self._live_shards()),
+                        self.args.tick_timeout,
+                        f"commands of tick {k}",
+                    )
+            except TimeoutError:
+                missing = [s for s in self._live_shards() if s not in self.cmds.get(k, {})]
+                log.warning("tick %d: shards %s missed the tick timeout: failed", k, missing)
+                self.dead_shards.update(missing)
+                self.newly_dead.update(missing)
+                ok = True
+            if not ok:
+                break
+            cmd = self._merged_command(k)
+            self.pending.append((state, cmd))
+            self.world.step(cmd.u)
+            if self.newly_dead:
+                self._fail_shards(k)
+            self.tick_latency.append(time.perf_counter() - t0)
+            completed = k + 1
+            self._try_record()
+        # Drain: the rows of completed ticks still need their monitor/operator messages.
+        try:
+            self._pump_until(
+                lambda: self._try_record() or not self.pending,
+                self.args.drain_timeout,
+                "the last monitor/operator messages",
+            )
+        except TimeoutError:
+            log.warning("record ends before %d pending rows", len(self.pending))
+        self._write(completed)
+        self.bus.send(
+            self.bus.keys.status("world"),
+            "status",
+            completed,
+            {"service": "world", "state": "done", "ticks": completed},
+        )
+        return 0 if completed == sc.n_ticks else 1
+
+    def _all_commands(self, k: int) -> bool:
+        got = self.cmds.get(k, {})
+        return all(s in got for s in self._live_shards())
+
+    def _wait_commands(self, k: int) -> bool:
+        """Wait for every live shard's command of tick k; a shard that dies meanwhile is failed."""
+        what = f"commands of tick {k}"
+        ok = self._pump_until(lambda: self.newly_dead or self._all_commands(k), self.args.tick_timeout, what)
+        while ok and self.newly_dead and not self._all_commands(k):
+            self._fail_shards(k)
+            ok = self._pump_until(lambda: self._all_commands(k), self.args.tick_timeout, what)
+        return ok
+
+    def _fail_shards(self, k: int) -> None:
+        """Agents of newly dead shards are failed from tick k+1 (their u[k] was 0)."""
+        for s in sorted(self.newly_dead):
+            agents = self.shards[s]
+            for a in agents:
+                self.world.fail(int(a))
+            self.runtime_events.append(
+                {"tick": k + 1, "kind": "process_died", "service": f"agent-{s}", "agents": agents.tolist()}
+            )
+        self.newly_dead.clear()
+        if self.world.tick == k + 1:
+            self.world.refresh()
+
+    def _wait_turn(self, k: int, started: float) -> bool:
+        """Pacing, pause and single step; False when a stop was requested."""
+        while True:
+            if self.stop.requested or self.stop_requested:
+                return False
+            if self.paused and self.step_budget <= 0:
+                self.bus.pump(0.05)
+                continue
+            if self.pace:
+                due = started + k * self.sc.dt / self.pace
+                if time.monotonic() < due:
+                    self.bus.pump(min(0.05, due - time.monotonic()))
+                    continue
+            if self.paused:
+                self.step_budget -= 1
+            while self.bus.pump(0.0):
+                pass
+            return True
+
+    def _write(self, completed: int) -> None:
+        out = Path(self.args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        result = make_result(self.sc, self.recorder, self.events, self.world.state(), wiring="zenoh")
+        doc = result.document()
+        doc["runtime"] = {
+            "completed_ticks": completed,
+            "requested_ticks": self.sc.n_ticks,
+            "agents_per_process": self.args.agents_per_process,
+            "dropped_messages": {"world": self.bus.dropped},
+            "process_events": self.runtime_events,
+        }
+        write_run(out, result.arrays, doc)
+        lat = np.asarray(self.tick_latency)
+        (out / "runtime.json").write_text(
+            json.dumps(
+                {
+                    "ticks": completed,
+                    "tick_latency_s": lat.tolist(),
+                    "median_tick_latency_s": float(np.median(lat)) if len(lat) else None,
+                }
+            )
+        )
+
+
+def main(argv=None) -> int:
+    p = base_parser("pinswarm world service")
+    p.add_argument("--out", required=True)
+    p.add_argument(
+        "--pace-factor", type=float, default=None, help="real time x factor; omit for as fast as possible"
+    )
+    p.add_argument("--tick-timeout", type=float, default=10.0)
+    p.add_argument("--start-timeout", type=float, default=120.0)
+    p.add_argument("--drain-timeout", type=float, default=20.0)
+    args = p.parse_args(argv)
+    scenario = setup(args, "world")
+    svc = WorldService(args, scenario)
+    try:
+        return svc.run()
+    finally:
+        svc.bus.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

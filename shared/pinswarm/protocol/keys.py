@@ -1,0 +1,63 @@
+"""Key-expression layout, namespaced by run: ``pinswarm/<run>/...`` (protocol v1).
+
+=================================  ===========================================================
+key                                what
+=================================  ===========================================================
+``pinswarm/<run>/world/state``     WorldState of tick k (world -> all)
+``pinswarm/<run>/agents/<s>/cmd``  Command of shard s for tick k (shard -> world)
+``pinswarm/<run>/agents/<s>/tables``  freshest-state tables sent at k (shard -> shards)
+``pinswarm/<run>/monitor/assign``  Assignment in force from tick k (monitor -> all)
+``pinswarm/<run>/operator/<o>/ref``  Reference of operator o for tick k (operator -> all)
+``pinswarm/<run>/control/<target>``  control commands (launcher, gateway -> a service)
+``pinswarm/<run>/status/<service>``  readiness, completion, errors (service -> launcher)
+``pinswarm/<run>/alive/<service>``   liveliness tokens (one per process)
+=================================  ===========================================================
+"""
+
+from __future__ import annotations
+
+import re
+
+_RUN_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+
+
+def check_run_id(run: str) -> str:
+    if not _RUN_RE.match(run):
+        raise ValueError(f"run id {run!r}: use 1-64 characters of [A-Za-z0-9_.-]")
+    return run
+
+
+class Keys:
+    def __init__(self, run: str):
+        self.run = check_run_id(run)
+        self.root = f"pinswarm/{run}"
+
+    @property
+    def state(self) -> str:
+        return f"{self.root}/world/state"
+
+    def cmd(self, shard: int | str) -> str:
+        return f"{self.root}/agents/{shard}/cmd"
+
+    def tables(self, shard: int | str) -> str:
+        return f"{self.root}/agents/{shard}/tables"
+
+    @property
+    def assign(self) -> str:
+        return f"{self.root}/monitor/assign"
+
+    def ref(self, op: int | str) -> str:
+        return f"{self.root}/operator/{op}/ref"
+
+    def control(self, target: str) -> str:
+        return f"{self.root}/control/{target}"
+
+    def status(self, service: str) -> str:
+        return f"{self.root}/status/{service}"
+
+    def alive(self, service: str) -> str:
+        return f"{self.root}/alive/{service}"
+
+    @property
+    def everything(self) -> str:
+        return f"{self.root}/**"

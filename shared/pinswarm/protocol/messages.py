@@ -1,0 +1,293 @@
+"""Message kinds of protocol v1: component messages <-> validated msgpack bodies.
+
+=========  ==============================  ======================================================
+kind       key (see ``keys``)              body
+=========  ==============================  ======================================================
+state      ``world/state``                 q (N,2) f8, p (N,2) f8, failed (N,) bool, edges (E,2) i8
+cmd        ``agents/<shard>/cmd``          shard, ids (n,), u, q_ref, q_vn, p_vn (n,2) f8
+tables     ``agents/<shard>/tables``       shard, messages: [{sender, recipients, ids, stamps, q, p}]
+assign     ``monitor/assign``              assignment {group, pin, minimal, broken, groups[]},
+                                           observed (tick seen, -1 initial), metric, stranded, events
+ref        ``operator/<op>/ref``           operator, observed, ref {gid, q_ref, p_ref, index, status}
+                                           or nil, events
+control    ``control/<target>``            command, args (launcher / gateway -> services)
+status     ``status/<service>``            service, state, detail
+=========  ==============================  ======================================================
+
+``tick`` in the envelope is the tick the message belongs to: the state's tick, the tick a command is
+for, the tick an assignment or a reference takes effect, a table batch's send tick.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from pinswarm.components.messages import (
+    Assignment,
+    Command,
+    GroupInfo,
+    Reference,
+    TableMessage,
+    WorldState,
+)
+from pinswarm.protocol.codec import ProtocolError
+
+KINDS = {"state", "cmd", "tables", "assign", "ref", "control", "status"}
+REFERENCE_STATUSES = {"ok", "arrived", "no_path", "idle", "external"}
+
+
+# ----------------------------------------------------------------------------- validation helpers
+def _get(body: dict, name: str, where: str) -> Any:
+    if name not in body:
+        raise ProtocolError(f"{where}.{name}: missing")
+    return body[name]
+
+
+def _int(body: dict, name: str, where: str, lo: int = 0, hi: int | None = None) -> int:
+    v = _get(body, name, where)
+    if not isinstance(v, int) or isinstance(v, bool) or v < lo or (hi is not None and v > hi):
+        raise ProtocolError(f"{where}.{name}: expected an integer in [{lo}, {hi}]")
+    return v
+
+
+def _arr(body: dict, name: str, where: str, dtype: str, shape: tuple) -> np.ndarray:
+    v = _get(body, name, where)
+    if not isinstance(v, np.ndarray):
+        raise ProtocolError(f"{where}.{name}: expected an array")
+    if v.dtype != np.dtype(dtype):
+        raise ProtocolError(f"{where}.{name}: expected dtype {dtype}, got {v.dtype}")
+    if v.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, v.shape, strict=True)):
+        raise ProtocolError(f"{where}.{name}: expected shape {shape}, got {v.shape}")
+    if v.dtype.kind == "f" and name in ("q", "p", "u") and not np.isfinite(v).all():
+        raise ProtocolError(f"{where}.{name}: non-finite values")
+    return v
+
+
+def _ids(v: np.ndarray, n: int, where: str) -> np.ndarray:
+    if len(v) and (v.min() < 0 or v.max() >= n):
+        raise ProtocolError(f"{where}: agent id out of range")
+    return v
+
+
+def _xy(v: Any, where: str) -> tuple[float, float]:
+    if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, int | float) for x in v)):
+        raise ProtocolError(f"{where}: expected [x, y]")
+    return float(v[0]), float(v[1])
+
+
+def _events(body: dict, where: str) -> list[dict]:
+    ev = _get(body, "events", where)
+    if not isinstance(ev, list) or not all(
+        isinstance(e, dict) and isinstance(e.get("kind"), str) for e in ev
+    ):
+        raise ProtocolError(f"{where}.events: expected a list of event maps")
+    return ev
+
+
+# ----------------------------------------------------------------------------- state
+def state_body(s: WorldState) -> dict:
+    return {"q": s.q, "p": s.p, "failed": s.failed, "edges": s.edges}
+
+
+def state_from(msg: dict, n: int) -> WorldState:
+    b = msg["body"]
+    q = _arr(b, "q", "state", "<f8", (n, 2))
+    p = _arr(b, "p", "state", "<f8", (n, 2))
+    failed = _arr(b, "failed", "state", "|b1", (n,))
+    edges = _arr(b, "edges", "state", "<i8", (None, 2))
+    _ids(edges.reshape(-1), n, "state.edges")
+    return WorldState(tick=msg["tick"], q=q, p=p, failed=failed, edges=edges)
+
+
+# ----------------------------------------------------------------------------- cmd
+def cmd_body(shard: int, c: Command) -> dict:
+    return {"shard": shard, "ids": c.ids, "u": c.u, "q_ref": c.q_ref, "q_vn": c.q_vn, "p_vn": c.p_vn}
+
+
+def cmd_from(msg: dict, n: int, shard_ids: dict[int, np.ndarray]) -> tuple[int, Command]:
+    b = msg["body"]
+    shard = _int(b, "shard", "cmd")
+    if shard not in shard_ids:
+        raise ProtocolError("cmd.shard: unknown shard")
+    ids = _arr(b, "ids", "cmd", "<i8", (None,))
+    if not np.array_equal(ids, shard_ids[shard]):
+        raise ProtocolError("cmd.ids: not the shard's agents")
+    m = len(ids)
+    arrays = {k: _arr(b, k, "cmd", "<f8", (m, 2)) for k in ("u", "q_ref", "q_vn", "p_vn")}
+    return shard, Command(tick=msg["tick"], ids=ids, **arrays)
+
+
+# ----------------------------------------------------------------------------- tables
+def tables_body(shard: int, messages: list[TableMessage]) -> dict:
+    return {
+        "shard": shard,
+        "messages": [
+            {
+                "sender": m.sender,
+                "recipients": list(m.recipients),
+                "ids": m.ids,
+                "stamps": m.stamps,
+                "q": m.q,
+                "p": m.p,
+            }
+            for m in messages
+        ],
+    }
+
+
+def tables_from(msg: dict, n: int) -> tuple[int, list[TableMessage]]:
+    b = msg["body"]
+    shard = _int(b, "shard", "tables")
+    raw = _get(b, "messages", "tables")
+    if not isinstance(raw, list):
+        raise ProtocolError("tables.messages: expected a list")
+    out = []
+    for i, m in enumerate(raw):
+        where = f"tables.messages[{i}]"
+        if not isinstance(m, dict):
+            raise ProtocolError(f"{where}: expected a map")
+        sender = _int(m, "sender", where, 0, n - 1)
+        rec = _get(m, "recipients", where)
+        if not isinstance(rec, list) or not all(isinstance(r, int) and 0 <= r < n for r in rec):
+            raise ProtocolError(f"{where}.recipients: expected agent ids")
+        ids = _ids(_arr(m, "ids", where, "<i8", (None,)), n, f"{where}.ids")
+        k = len(ids)
+        stamps = _arr(m, "stamps", where, "<i8", (k,))
+        out.append(
+            TableMessage(
+                sent_tick=msg["tick"],
+                sender=sender,
+                recipients=tuple(rec),
+                ids=ids,
+                stamps=stamps,
+                q=_arr(m, "q", where, "<f8", (k, 2)),
+                p=_arr(m, "p", where, "<f8", (k, 2)),
+            )
+        )
+    return shard, out
+
+
+# ----------------------------------------------------------------------------- assign
+def assign_body(a: Assignment, observed: int, metric, stranded, events: list[dict]) -> dict:
+    return {
+        "assignment": {
+            "group": a.group,
+            "pin": a.pin,
+            "minimal": a.minimal,
+            "broken": a.broken.astype(np.int64),
+            "groups": [
+                {
+                    "gid": g.gid,
+                    "members": list(g.members),
+                    "pin": g.pin,
+                    "minimal": g.minimal,
+                    "operator": g.operator,
+                    "goal": list(g.goal),
+                }
+                for g in a.groups
+            ],
+        },
+        "observed": observed,
+        "metric": metric,
+        "stranded": stranded,
+        "events": events,
+    }
+
+
+def assign_from(msg: dict, n: int) -> tuple[Assignment, int, np.ndarray | None, np.ndarray | None, list]:
+    b = msg["body"]
+    a = _get(b, "assignment", "assign")
+    if not isinstance(a, dict):
+        raise ProtocolError("assign.assignment: expected a map")
+    group = _arr(a, "group", "assign.assignment", "<i8", (n,))
+    pin = _arr(a, "pin", "assign.assignment", "|b1", (n,))
+    minimal = _arr(a, "minimal", "assign.assignment", "|b1", (n,))
+    broken = _arr(a, "broken", "assign.assignment", "<i8", (None, 2))
+    raw_groups = _get(a, "groups", "assign.assignment")
+    if not isinstance(raw_groups, list):
+        raise ProtocolError("assign.assignment.groups: expected a list")
+    groups = []
+    for i, g in enumerate(raw_groups):
+        where = f"assign.assignment.groups[{i}]"
+        if not isinstance(g, dict):
+            raise ProtocolError(f"{where}: expected a map")
+        members = _get(g, "members", where)
+        if not isinstance(members, list) or not all(isinstance(m, int) and 0 <= m < n for m in members):
+            raise ProtocolError(f"{where}.members: expected agent ids")
+        mini = _get(g, "minimal", where)
+        if not isinstance(mini, bool):
+            raise ProtocolError(f"{where}.minimal: expected a bool")
+        groups.append(
+            GroupInfo(
+                gid=_int(g, "gid", where),
+                members=tuple(members),
+                pin=_int(g, "pin", where, -1),
+                minimal=mini,
+                operator=_int(g, "operator", where),
+                goal=_xy(_get(g, "goal", where), f"{where}.goal"),
+            )
+        )
+    observed = _get(b, "observed", "assign")
+    if not isinstance(observed, int) or observed < -1:
+        raise ProtocolError("assign.observed: expected an integer >= -1")
+    metric = b.get("metric")
+    stranded = b.get("stranded")
+    if observed >= 0:
+        metric = _arr(b, "metric", "assign", "<f8", (n,))
+        stranded = _arr(b, "stranded", "assign", "|b1", (n,))
+    assignment = Assignment(
+        tick=msg["tick"], group=group, pin=pin, minimal=minimal, broken=broken, groups=tuple(groups)
+    )
+    return assignment, observed, metric, stranded, _events(b, "assign")
+
+
+# ----------------------------------------------------------------------------- ref
+def ref_body(operator: int, observed: int, ref: Reference | None, events: list[dict]) -> dict:
+    r = None
+    if ref is not None:
+        r = {
+            "gid": ref.gid,
+            "q_ref": list(ref.q_ref),
+            "p_ref": list(ref.p_ref),
+            "index": ref.waypoint_index,
+            "status": ref.status,
+        }
+    return {"operator": operator, "observed": observed, "ref": r, "events": events}
+
+
+def ref_from(msg: dict, operators: int) -> tuple[int, int, Reference | None, list]:
+    b = msg["body"]
+    op = _int(b, "operator", "ref", 0, operators - 1)
+    observed = _get(b, "observed", "ref")
+    if not isinstance(observed, int) or observed < -1:
+        raise ProtocolError("ref.observed: expected an integer >= -1")
+    r = _get(b, "ref", "ref")
+    ref = None
+    if r is not None:
+        if not isinstance(r, dict):
+            raise ProtocolError("ref.ref: expected a map or nil")
+        status = _get(r, "status", "ref.ref")
+        if status not in REFERENCE_STATUSES:
+            raise ProtocolError("ref.ref.status: unknown")
+        ref = Reference(
+            tick=msg["tick"],
+            operator=op,
+            gid=_int(r, "gid", "ref.ref"),
+            q_ref=_xy(_get(r, "q_ref", "ref.ref"), "ref.ref.q_ref"),
+            p_ref=_xy(_get(r, "p_ref", "ref.ref"), "ref.ref.p_ref"),
+            waypoint_index=_int(r, "index", "ref.ref", -1),
+            status=status,
+        )
+    return op, observed, ref, _events(b, "ref")
+
+
+# ----------------------------------------------------------------------------- control / status
+def control_from(msg: dict) -> tuple[str, dict]:
+    b = msg["body"]
+    cmd = _get(b, "command", "control")
+    args = b.get("args", {})
+    if not isinstance(cmd, str) or not isinstance(args, dict):
+        raise ProtocolError("control: expected command (str) and args (map)")
+    return cmd, args
