@@ -31,7 +31,7 @@ def register(sub) -> None:
         "up",
         help="run a scenario distributed: router, world, monitor, operators, agent processes over zenoh",
         description="Start a zenoh router and every service as its own OS process on loopback, run SCENARIO "
-        "in lockstep, write OUT/run.npz and OUT/run.json (as `pinswarm simulate`), then shut everything down.",
+        "in lockstep, write OUT/run.npz and OUT/run.json (as `pinswarm simulate`), then shut down.",
     )
     add_scenario_arguments(p)
     p.add_argument("--out", default=None, help="output folder (default: runs/<scenario>-up)")
@@ -43,6 +43,9 @@ def register(sub) -> None:
         choices=("single", "two-hosts"),
         default="single",
         help="one router, or two linked routers (agents on A; world, monitor, operators on B)",
+    )
+    p.add_argument(
+        "--run-id", default=None, help="run id namespacing every key (default: <scenario>-<random>)"
     )
     p.add_argument(
         "--keep-running", action="store_true", help="keep the router up after the run (Ctrl-C ends)"
@@ -62,6 +65,13 @@ def run(args) -> int:
     if args.agents_per_process < 1:
         raise UsageError("--agents-per-process: must be >= 1")
     pace = parse_pace(args.pace)
+    if args.run_id is not None:
+        from pinswarm.protocol import check_run_id
+
+        try:
+            check_run_id(args.run_id)
+        except ValueError as exc:
+            raise UsageError(f"--run-id: {exc}") from exc
     scenario = scenario_from_args(args)
     out = args.out or f"runs/{scenario.name}-up"
     launcher = Launcher(
@@ -71,6 +81,7 @@ def run(args) -> int:
         pace_factor=pace,
         port=args.port,
         topology=args.topology,
+        run_id=args.run_id,
         tick_timeout=args.tick_timeout,
     )
 
@@ -96,6 +107,7 @@ def run(args) -> int:
                 time.sleep(0.2)
     finally:
         launcher.shutdown()
+        drops = launcher.merge_exit_reports()
         for s, h in previous.items():
             signal.signal(s, h)
     if code != 0:
@@ -111,4 +123,6 @@ def run(args) -> int:
     )
     if died:
         print(f"  processes that died during the run: {', '.join(died)}")
+    if sum(drops.values()):
+        print(f"  dropped messages: {drops}")
     return 0

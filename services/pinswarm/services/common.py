@@ -25,6 +25,7 @@ def base_parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--zenoh-config", default=None, help="JSON5 zenoh config file (endpoints overridden)")
     p.add_argument("--agents-per-process", type=int, default=1)
     p.add_argument("--log-level", default="WARNING")
+    p.add_argument("--status-dir", default=None, help="folder for this process's exit report (drop counts)")
     return p
 
 
@@ -55,3 +56,13 @@ class Stop:
 
     def _set(self, *_):
         self.requested = True
+
+
+def write_exit_report(args, service: str, bus) -> None:
+    """Leave ``<status-dir>/<service>.exit.json`` with the dropped-message counts, for the launcher."""
+    if not getattr(args, "status_dir", None):
+        return
+    from pathlib import Path
+
+    path = Path(args.status_dir) / f"{service}.exit.json"
+    path.write_text(json.dumps({"service": service, "dropped": bus.dropped, "drops": dict(bus.drops)}))

@@ -130,9 +130,11 @@ class Launcher:
             str(sc_path),
             "--agents-per-process",
             str(self.agents_per_process),
-            "--zenoh-config",
-            str(DEPLOY / "client.json5"),
+            "--status-dir",
+            str(self.work),
         ]
+        if (DEPLOY / "client.json5").exists():
+            common += ["--zenoh-config", str(DEPLOY / "client.json5")]
         world = [
             "pinswarm.services.world",
             "--connect",
@@ -219,6 +221,19 @@ class Launcher:
 
     def pids(self) -> dict[str, int]:
         return {c.name: c.proc.pid for c in self.routers + self.children}
+
+    def merge_exit_reports(self) -> dict[str, int]:
+        """Fold every process's dropped-message count into OUT/run.json (``runtime.dropped_messages``)."""
+        drops = {}
+        for path in sorted(self.work.glob("*.exit.json")):
+            report = json.loads(path.read_text())
+            drops[report["service"]] = int(report["dropped"])
+        run_json = self.out / "run.json"
+        if run_json.exists():
+            doc = json.loads(run_json.read_text())
+            doc.setdefault("runtime", {})["dropped_messages"] = drops
+            run_json.write_text(dumps_json(doc))
+        return drops
 
     def write_manifest(self) -> None:
         self.work.mkdir(parents=True, exist_ok=True)

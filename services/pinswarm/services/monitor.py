@@ -15,7 +15,7 @@ from pinswarm.components import NetworkMonitor
 from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup
+from pinswarm.services.common import Stop, base_parser, setup, write_exit_report
 
 log = logging.getLogger("pinswarm.monitor")
 
@@ -94,6 +94,7 @@ def main(argv=None) -> int:
     try:
         return svc.run()
     finally:
+        write_exit_report(args, "monitor", svc.bus)
         svc.bus.close()
 
 

@@ -15,7 +15,7 @@ from pinswarm.engine import operator_config
 from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup
+from pinswarm.services.common import Stop, base_parser, setup, write_exit_report
 
 log = logging.getLogger("pinswarm.operator")
 
@@ -92,6 +92,7 @@ def main(argv=None) -> int:
     try:
         return svc.run()
     finally:
+        write_exit_report(args, f"operator-{args.op}", svc.bus)
         svc.bus.close()
 
 

@@ -27,7 +27,7 @@ from pinswarm.engine import Recorder, make_result
 from pinswarm.protocol import messages as pm
 from pinswarm.record import write_run
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup, shard_ids
+from pinswarm.services.common import Stop, base_parser, setup, write_exit_report, shard_ids
 
 log = logging.getLogger("pinswarm.world")
 
@@ -201,20 +201,7 @@ class WorldService:
             state = self.world.state()
             self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
             try:
-                ok = self._pump_until(
-                    lambda: self.newly_dead or all(s in self.cmds.get(k, {}) for s in self._live_shards()),
-                    self.args.tick_timeout,
-                    f"commands of tick {k}",
-                )
-                while (
-                    ok and self.newly_dead and not all(s in self.cmds.get(k, {}) for s in self._live_shards())
-                ):
-                    self._fail_shards(k)
-                    ok = self._pump_until(
-                        lambda: all(s in self.cmds.get(k, {}) for s in self._live_shards()),
-                        self.args.tick_timeout,
-                        f"commands of tick {k}",
-                    )
+                ok = self._wait_commands(k)
             except TimeoutError:
                 missing = [s for s in self._live_shards() if s not in self.cmds.get(k, {})]
                 log.warning("tick %d: shards %s missed the tick timeout: failed", k, missing)
@@ -334,6 +321,7 @@ def main(argv=None) -> int:
     try:
         return svc.run()
     finally:
+        write_exit_report(args, "world", svc.bus)
         svc.bus.close()
 
 

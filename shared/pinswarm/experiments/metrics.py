@@ -19,6 +19,7 @@ __all__ = [
     "distance_travelled",
     "graph_components",
     "lead_pin",
+    "network_edges",
     "pin_effort",
     "pin_group_centroid",
     "rms",
@@ -145,32 +146,40 @@ def broken_edges_by_row(events: list[dict], ticks: np.ndarray) -> list[np.ndarra
     return out
 
 
-def graph_components(
-    q: np.ndarray, live: np.ndarray, r: float, broken: np.ndarray | None = None
-) -> tuple[int, np.ndarray]:
-    """Components of the proximity graph (‖q_i − q_j‖ < r, §2.2) among ``live`` agents minus ``broken``.
-
-    Returns ``(count, labels)`` with label -1 for agents that are not live.
-    """
+def network_edges(q: np.ndarray, live: np.ndarray, r: float, broken: np.ndarray | None = None) -> np.ndarray:
+    """(E, 2) edges ``i < j`` of the proximity graph (‖q_i − q_j‖ < r, §2.2) among ``live`` agents, minus
+    the ``broken`` edges (the monitor's network graph)."""
     q = np.asarray(q, dtype=float)
     live = np.asarray(live, dtype=bool)
     n = len(q)
-    labels = np.full(n, -1, dtype=np.int64)
     ids = np.flatnonzero(live)
-    if ids.size == 0:
-        return 0, labels
+    if ids.size < 2:
+        return np.zeros((0, 2), dtype=np.int64)
     close = pdist(q[ids]) < r
     ii, jj = np.triu_indices(ids.size, k=1)
     a, b = ids[ii[close]], ids[jj[close]]
     if broken is not None and len(broken):
-        keys = np.minimum(a, b) * n + np.maximum(a, b)
         bk = np.asarray(broken, dtype=np.int64).reshape(-1, 2)
-        bkeys = bk.min(axis=1) * n + bk.max(axis=1)
-        keep = ~np.isin(keys, bkeys)
+        keep = ~np.isin(a * n + b, bk.min(axis=1) * n + bk.max(axis=1))
         a, b = a[keep], b[keep]
+    return np.stack([a, b], axis=1).astype(np.int64)
+
+
+def graph_components(
+    q: np.ndarray, live: np.ndarray, r: float, broken: np.ndarray | None = None
+) -> tuple[int, np.ndarray]:
+    """Components of :func:`network_edges` among the ``live`` agents: ``(count, labels)``, label -1 for
+    agents that are not live."""
+    live = np.asarray(live, dtype=bool)
+    n = len(live)
+    labels = np.full(n, -1, dtype=np.int64)
+    ids = np.flatnonzero(live)
+    if ids.size == 0:
+        return 0, labels
+    e = network_edges(q, live, r, broken)
     pos = np.full(n, -1, dtype=np.int64)
     pos[ids] = np.arange(ids.size)
-    m = csr_matrix((np.ones(a.size), (pos[a], pos[b])), shape=(ids.size, ids.size))
+    m = csr_matrix((np.ones(len(e)), (pos[e[:, 0]], pos[e[:, 1]])), shape=(ids.size, ids.size))
     count, lab = connected_components(m, directed=False)
     labels[ids] = lab
     return int(count), labels

@@ -194,14 +194,14 @@ def _draw_swarm(ax, snap: dict, *, paths: bool = True, labels: bool = True) -> N
             LineCollection(q[broken.astype(int)], colors="tab:red", linewidths=0.8, linestyles=":", alpha=0.9)
         )
     for gid in np.unique(group):
-        sel = group == gid
+        sel = (group == gid) & np.isfinite(q).all(axis=1)
         ax.scatter(q[sel, 0], q[sel, 1], s=28, color=_gcol(int(gid)), edgecolor="k", lw=0.4, zorder=3)
     if pin.any():
         ax.scatter(q[pin, 0], q[pin, 1], s=170, marker="*", color="gold", edgecolor="k", lw=0.6, zorder=4)
     for vn in snap.get("vn", []):
         ax.scatter([vn[0]], [vn[1]], s=60, marker="X", color="magenta", edgecolor="k", lw=0.5, zorder=5)
     if labels:
-        for i in range(q.shape[0]):
+        for i in np.flatnonzero(np.isfinite(q).all(axis=1)):
             ax.annotate(str(i), q[i], fontsize=6, xytext=(2, 2), textcoords="offset points", zorder=6)
 
 
@@ -227,7 +227,13 @@ def snapshots_figure(
     rows = int(np.ceil(k / cols))
     width = 16
     aspect = (bounds["ymax"] - bounds["ymin"]) / (bounds["xmax"] - bounds["xmin"])
-    fig, axes = plt.subplots(rows, cols, figsize=(width, rows * width / cols * aspect + 0.9), squeeze=False)
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(width, rows * (width / cols * aspect + 0.5) + 0.8),
+        squeeze=False,
+        layout="constrained",
+    )
     for ax, snap in zip(axes.ravel(), snaps, strict=False):
         _draw_obstacles(ax, obstacles, inflate)
         _draw_swarm(ax, snap)
@@ -239,9 +245,8 @@ def snapshots_figure(
         ax.tick_params(labelsize=7)
     for ax in axes.ravel()[k:]:
         ax.axis("off")
-    fig.legend(handles=_legend_handles(), loc="lower center", ncol=6, fontsize=8, frameon=False)
+    fig.legend(handles=_legend_handles(), loc="outside lower center", ncol=6, fontsize=8, frameon=False)
     fig.suptitle(title, fontsize=12)
-    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
     _save(fig, path)
 
 
@@ -255,7 +260,7 @@ def metric_figure(
     title: str,
 ) -> None:
     """Fig 4: the connectivity metric (eq 11) of every agent over time, splits marked."""
-    fig, ax = plt.subplots(figsize=(12, 4.5))
+    fig, ax = plt.subplots(figsize=(12, 5.2), layout="constrained")
     cmap = plt.get_cmap("tab10")
     for i in range(metric.shape[1]):
         ax.plot(t, metric[:, i], lw=0.8, color=cmap(i % 10), label=f"agent {i}")
@@ -287,7 +292,7 @@ def metric_figure(
     ax.set_ylabel("connectivity metric m_i (eq 11)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(ncol=6, fontsize=7, loc="upper left")
+    fig.legend(ncol=6, fontsize=7, loc="outside lower center", frameon=False)
     _save(fig, path)
 
 
@@ -301,7 +306,9 @@ def minimal_group_figure(path: Path, data: dict | None, obstacles: dict, inflate
         _save(fig, path)
         return
     snaps = data["snaps"]
-    fig, axes = plt.subplots(1, len(snaps), figsize=(4.6 * len(snaps), 4.6), squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(snaps), figsize=(4.6 * len(snaps), 5.0), squeeze=False, layout="constrained"
+    )
     lo, hi = data["window_box"]
     for ax, snap in zip(axes.ravel(), snaps, strict=True):
         _draw_obstacles(ax, obstacles, inflate)
@@ -311,9 +318,8 @@ def minimal_group_figure(path: Path, data: dict | None, obstacles: dict, inflate
         ax.set_aspect("equal")
         ax.set_title(snap["title"], fontsize=9)
         ax.tick_params(labelsize=7)
-    fig.legend(handles=_legend_handles(), loc="lower center", ncol=6, fontsize=7, frameon=False)
+    fig.legend(handles=_legend_handles(), loc="outside lower center", ncol=6, fontsize=7, frameon=False)
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
     _save(fig, path)
 
 

@@ -1,0 +1,532 @@
+"""Study ``fragmentation``: the paper's central claim — active splitting reduces swarm fragmentation —
+measured over random obstacle fields and random starts.
+
+Run ``i`` draws an obstacle field from ``child_rng(seed, "fragmentation", "field", i)`` (circles between
+the start region and the goal of ``paper-navigation``, kept clear of both, redrawn until the planner
+finds a path) and a random connected start from the scenario seed ``iteration_seed(seed,
+"fragmentation", i)``. The same field and start are run by three methods:
+
+* ``proposed`` — the paper's method: pinning, active splitting (§3.2), new pins and paths per group,
+  minimal groups with the virtual node;
+* ``plain`` — plain pinning, no active splitting (``control.split = false``): one pin, one operator;
+* ``informed`` — flocking with every agent informed (``control.informed = true``, no splitting): every
+  agent gets the navigation term towards the group's current waypoint (Olfati-Saber's flocking with a
+  γ-agent for everyone; one operator path).
+
+Measures per run: stranded agents (live agents in a network component that holds no pin, the
+``stranded`` record), network components (proximity graph minus split-broken edges), goal arrival (all
+live agents within 2 m of the goal) and its time, obstacle penetrations (agent-ticks inside an obstacle),
+the operators used (most groups at once) and the agents that receive the reference.
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from pinswarm.experiments import metrics, stats
+from pinswarm.experiments.common import (
+    StudyOutput,
+    fmt,
+    fmt_ci,
+    fmt_p,
+    iteration_seed,
+    render_command,
+    run_tasks,
+)
+
+STUDY = "fragmentation"
+BASE_SCENARIO = "paper-navigation"
+METHODS = ("proposed", "plain", "informed")
+METHOD_CONTROL = {
+    "proposed": {"split": True, "informed": False},
+    "plain": {"split": False, "informed": False},
+    "informed": {"split": False, "informed": True},
+}
+LABELS = {
+    "proposed": "proposed (active splitting)",
+    "plain": "plain pinning (no splitting)",
+    "informed": "informed flocking (every agent)",
+}
+# Obstacle field: circles with centres in FIELD_X x FIELD_Y, radii in RADIUS, COUNT of them.
+FIELD_X = (8.0, 24.0)
+FIELD_Y = (1.5, 12.5)
+RADIUS = (0.7, 2.0)
+COUNT = (4, 7)
+START_MARGIN = 1.0  # m of free space around the start region
+GOAL_MARGIN = 1.5  # m of free space around the goal
+MAX_FIELD_DRAWS = 200
+N_EXAMPLES = 2
+
+
+@dataclass(frozen=True)
+class Config:
+    runs: int = 100
+    seed: int = 0
+    duration: float | None = None  # None: paper-navigation's 80 s
+
+    def command(self, out: str | None = None) -> str:
+        return render_command(
+            STUDY,
+            [("--runs", self.runs), ("--seed", self.seed), ("--duration", self.duration), ("--out", out)],
+        )
+
+
+@dataclass(frozen=True)
+class Task:
+    i: int
+    seed: int
+    field_seed: tuple[int, int]  # (study seed, i) of the field stream
+    method: str
+    duration: float | None
+    keep: bool
+
+
+@functools.lru_cache(maxsize=1)
+def _base():
+    from pinswarm.scenario import load_scenario
+
+    return load_scenario(BASE_SCENARIO)
+
+
+def random_field(study_seed: int, i: int) -> tuple[list[dict], int]:
+    """The circles of field ``i`` and the number of draws it took (deterministic in ``(seed, i)``)."""
+    circles, draws = _random_field(int(study_seed), int(i))
+    return copy.deepcopy(circles), draws
+
+
+@functools.lru_cache(maxsize=256)
+def _random_field(study_seed: int, i: int) -> tuple[list[dict], int]:
+    from pinswarm.geometry import Circle, ObstacleSet
+    from pinswarm.planning import PlanRequest, plan
+    from pinswarm.seeding import child_rng, child_seed
+
+    base = _base()
+    region = base.spec["agents"]["region"]
+    goal = np.asarray(base.goal)
+    rng = child_rng(study_seed, "fragmentation", "field", i)
+    lo = np.array([region["xmin"], region["ymin"]]) - START_MARGIN
+    hi = np.array([region["xmax"], region["ymax"]]) + START_MARGIN
+    start = (lo + hi) / 2
+    for draw in range(1, MAX_FIELD_DRAWS + 1):
+        k = int(rng.integers(COUNT[0], COUNT[1] + 1))
+        circles = []
+        while len(circles) < k:
+            c = rng.uniform([FIELD_X[0], FIELD_Y[0]], [FIELD_X[1], FIELD_Y[1]])
+            rad = float(rng.uniform(*RADIUS))
+            nearest = np.clip(c, lo, hi)  # closest point of the (inflated) start region
+            if np.linalg.norm(c - nearest) <= rad or np.linalg.norm(c - goal) <= rad + GOAL_MARGIN:
+                continue
+            circles.append({"center": [float(c[0]), float(c[1])], "radius": rad})
+        obstacles = ObstacleSet(circles=tuple(Circle(tuple(c["center"]), c["radius"]) for c in circles))
+        res = plan(
+            PlanRequest(
+                start=tuple(start),
+                goal=tuple(goal),
+                obstacles=obstacles,
+                bounds=base.bounds,
+                inflate=base.params.r_prime,
+                planner=base.planner,
+                seed=child_seed(study_seed, "fragmentation", "field-check", i, draw),
+                max_iterations=base.planner_max_iterations,
+            )
+        )
+        if res.status == "ok":
+            return circles, draw
+    raise RuntimeError(f"no feasible obstacle field in {MAX_FIELD_DRAWS} draws for run {i}")
+
+
+def scenario_for(task: Task):
+    from pinswarm.scenario import parse_scenario
+
+    base = _base()
+    circles, _ = random_field(*task.field_seed)
+    spec = {k: v for k, v in base.spec.items() if k not in ("resolved",)}
+    spec = {**spec}
+    spec["seed"] = task.seed
+    spec["scenario"] = {
+        "name": f"fragmentation-{task.i}-{task.method}",
+        "description": f"fragmentation study run {task.i}, method {task.method}",
+    }
+    spec["agents"] = {
+        "count": base.n_agents,
+        "region": dict(base.spec["agents"]["region"]),
+        "start": "random-connected",
+    }
+    spec["obstacles"] = {"circle": circles}
+    world = dict(base.spec["world"])
+    if task.duration is not None:
+        world["duration"] = float(task.duration)
+    spec["world"] = world
+    spec["control"] = {**base.spec.get("control", {}), **METHOD_CONTROL[task.method]}
+    return parse_scenario(spec, source=f"<fragmentation:{task.i}>")
+
+
+def simulate(task: Task) -> dict:
+    from pinswarm.engine import Engine
+
+    scenario = scenario_for(task)
+    res = Engine(scenario).run()
+    a, ev, s = res.arrays, res.events, res.summary
+    dt_row = scenario.dt * scenario.record_every
+    stranded = a["stranded"]
+    broken = metrics.broken_edges_by_row(ev, a["tick"])
+    live = a["group"] >= 0
+    r = scenario.params.r
+    comps = np.array(
+        [metrics.graph_components(a["q"][k], live[k], r, broken[k])[0] for k in range(len(a["t"]))]
+    )
+    physical_final = metrics.graph_components(a["q"][-1], live[-1], r, None)[0]
+    informed = scenario.n_agents if scenario.informed else int(a["pin"].sum(axis=1).max())
+    out = {
+        "i": task.i,
+        "seed": task.seed,
+        "method": task.method,
+        "start": fingerprint(scenario.initial_q),
+        "stranded_any": bool(stranded.any()),
+        "stranded_final": bool(stranded[-1].any()),
+        "stranded_final_count": int(stranded[-1].sum()),
+        "max_stranded": int(stranded.sum(axis=1).max()),
+        "stranded_agent_seconds": float(stranded.sum() * dt_row),
+        "components_max": int(comps.max()),
+        "components_final": int(comps[-1]),
+        "physical_components_final": int(physical_final),
+        "arrived": s["arrival_time"] is not None,
+        "arrival_time": s["arrival_time"],
+        "max_final_distance_to_goal": s["max_final_distance_to_goal"],
+        "obstacle_penetrations": int(s["obstacle_penetrations"]),
+        "penetrated": s["obstacle_penetrations"] > 0,
+        "min_obstacle_clearance": s["min_obstacle_clearance"],
+        "operators_used": int(s["max_groups"]),
+        "splits": int(s["splits"]),
+        "informed_agents": int(informed),
+        "fragmented": any(e["kind"] == "fragmented" for e in ev),
+        "no_path_plans": sum(1 for e in ev if e["kind"] == "plan" and e.get("status") not in ("ok", None)),
+    }
+    if task.keep:
+        from pinswarm.experiments.navigation import snapshot
+
+        row = len(a["t"]) - 1
+        snap = snapshot(a, ev, scenario, row, broken, "", trail_rows=None)
+        out["snap"] = snap
+    return out
+
+
+def fingerprint(q) -> str:
+    from pinswarm.experiments.pin_selection import fingerprint as fp
+
+    return fp(np.asarray(q))
+
+
+def build_tasks(config: Config) -> list[Task]:
+    return [
+        Task(
+            i,
+            iteration_seed(config.seed, STUDY, i),
+            (config.seed, i),
+            m,
+            config.duration,
+            keep=i < N_EXAMPLES,
+        )
+        for i in range(config.runs)
+        for m in METHODS
+    ]
+
+
+def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
+    rows = run_tasks(simulate, build_tasks(config), jobs=jobs, desc=STUDY, progress=progress)
+    return analyse(config, rows, out)
+
+
+# -------------------------------------------------------------------------------------------- analysis
+
+RATES = ("stranded_any", "stranded_final", "arrived", "penetrated", "fragmented")
+MEASURES = (
+    "stranded_agent_seconds",
+    "max_stranded",
+    "components_max",
+    "components_final",
+    "physical_components_final",
+    "arrival_time",
+    "max_final_distance_to_goal",
+    "obstacle_penetrations",
+    "min_obstacle_clearance",
+    "operators_used",
+    "splits",
+    "informed_agents",
+)
+
+
+def _bseed(seed: int, *names) -> int:
+    from pinswarm.seeding import child_seed
+
+    return child_seed(seed, "bootstrap", STUDY, *names)
+
+
+def _num(v) -> float:
+    return float("nan") if v is None else float(v)
+
+
+def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
+    n = config.runs
+    by = {m: sorted((r for r in rows if r["method"] == m), key=lambda r: r["i"]) for m in METHODS}
+    for m in METHODS:
+        for a, b in zip(by["proposed"], by[m], strict=True):
+            if a["start"] != b["start"]:
+                raise AssertionError(f"run {a['i']}: {m} did not start from the same positions")
+    examples = []
+    for i in range(min(N_EXAMPLES, n)):
+        circles, _ = random_field(config.seed, i)
+        runs = []
+        for m in METHODS:
+            r = by[m][i]
+            snap = r.pop("snap")
+            runs.append(
+                {
+                    "snap": snap,
+                    "title": f"run {i}, {LABELS[m]}: stranded {r['max_stranded']} max, "
+                    f"{'arrived' if r['arrived'] else 'not arrived'}",
+                }
+            )
+        examples.append({"obstacles": {"circle": circles}, "goal": list(_base().goal), "runs": runs})
+    summary: dict = {}
+    for mi, m in enumerate(METHODS):
+        summary[m] = {
+            "label": LABELS[m],
+            "rates": {k: stats.rate([r[k] for r in by[m]]) for k in RATES},
+            "measures": {
+                k: stats.describe([_num(r[k]) for r in by[m]], _bseed(config.seed, mi, j))
+                for j, k in enumerate(MEASURES)
+            },
+        }
+    paired: dict = {}
+    for ci, other in enumerate(("plain", "informed")):
+        key = f"proposed_vs_{other}"
+        paired[key] = {
+            k: stats.paired_rate_difference(
+                [r[k] for r in by["proposed"]], [r[k] for r in by[other]], _bseed(config.seed, 10, ci, j)
+            )
+            for j, k in enumerate(RATES)
+        }
+        for j, k in enumerate(("stranded_agent_seconds", "components_max", "max_stranded")):
+            paired[key][k] = stats.paired_comparison(
+                [_num(r[k]) for r in by["proposed"]],
+                [_num(r[k]) for r in by[other]],
+                _bseed(config.seed, 11, ci, j),
+                against=other,
+            )
+    fields = [random_field(config.seed, i) for i in range(n)]
+    results = {
+        "study": STUDY,
+        "command": config.command(out),
+        "config": {"runs": n, "seed": config.seed, "duration": config.duration},
+        "protocol": {
+            "base_scenario": BASE_SCENARIO,
+            "methods": {m: {"label": LABELS[m], **METHOD_CONTROL[m]} for m in METHODS},
+            "field": {
+                "circles": list(COUNT),
+                "radius_m": list(RADIUS),
+                "centre_x": list(FIELD_X),
+                "centre_y": list(FIELD_Y),
+                "start_margin_m": START_MARGIN,
+                "goal_margin_m": GOAL_MARGIN,
+                "feasibility": "redrawn until the scenario's planner finds a path from the start region's "
+                "centre to the goal (inflated by r')",
+            },
+            "start": "random-connected in paper-navigation's start region, from the run's scenario seed",
+            "arrival": "every live agent within 2 m of the goal",
+            "stranded": "live agent in a component of the network graph (proximity minus split-broken edges) "
+            "that holds no pin",
+            "duration_s": config.duration if config.duration is not None else _base().duration,
+        },
+        "runs": [
+            {
+                "i": i,
+                "seed": by["proposed"][i]["seed"],
+                "field_draws": fields[i][1],
+                "obstacles": fields[i][0],
+                **{
+                    m: {k: v for k, v in by[m][i].items() if k not in ("i", "seed", "method")}
+                    for m in METHODS
+                },
+            }
+            for i in range(n)
+        ],
+        **summary,
+        "paired": paired,
+        "verdict": verdict(paired["proposed_vs_plain"]["stranded_any"]),
+    }
+    output = StudyOutput(results=results)
+    from pinswarm.experiments import plots
+
+    bounds = _base().to_dict()["world"]["bounds"]
+    r_prime = _base().params.r_prime
+    output.figures = {
+        "fig_fragmentation.png": lambda p: plots.fragmentation_figure(
+            p, summary, METHODS, LABELS, f"Fragmentation over {n} random obstacle fields and starts"
+        ),
+    }
+    if examples:
+        output.figures["fig_fragmentation_examples.png"] = lambda p: plots.fragmentation_examples(
+            p,
+            examples,
+            bounds,
+            r_prime,
+            "Final positions and trajectories on the first fields (colour = group)",
+        )
+    output.report = report(results)
+    return output
+
+
+def verdict(d: dict) -> dict:
+    diff, (lo, hi) = d["difference"], d["ci95"]
+    if diff is None:
+        word = "undetermined"
+    elif hi < 0 and d["mcnemar_p"] < 0.05:
+        word = "yes"
+    elif diff < 0:
+        word = "lower, but not significantly"
+    elif diff == 0:
+        word = "no difference"
+    else:
+        word = "no (higher)"
+    return {
+        "active_splitting_reduces_stranded_runs": word,
+        "difference": diff,
+        "ci95": [lo, hi],
+        "mcnemar_p": d["mcnemar_p"],
+    }
+
+
+def report(res: dict) -> str:
+    cmd = res["command"]
+    n = res["config"]["runs"]
+    pr = res["protocol"]
+    lines = [
+        "# fragmentation — does active splitting reduce fragmentation?",
+        "",
+        "Every number on this page is regenerated by the command above its section.",
+        "",
+        "## Protocol",
+        "",
+        "```sh",
+        cmd,
+        "```",
+        "",
+        f"- {n} runs; run i draws an obstacle field ({pr['field']['circles'][0]}–{pr['field']['circles'][1]} "
+        f"circles, radius {pr['field']['radius_m'][0]}–{pr['field']['radius_m'][1]} m, centres in x "
+        f"{pr['field']['centre_x']}, y {pr['field']['centre_y']}, clear of the start region by "
+        f"{pr['field']['start_margin_m']} m and of the goal by {pr['field']['goal_margin_m']} m, redrawn "
+        "until the planner finds a path) and a random connected start of 10 agents in paper-navigation's "
+        f"start region; the goal is paper-navigation's; {fmt(pr['duration_s'], 0)} s; 3 operators (N_min = 3).",
+        "- The three methods run the same field from the same start: "
+        + "; ".join(
+            f"**{m}** = {v['label']} (split = {v['split']}, informed = {v['informed']})"
+            for m, v in pr["methods"].items()
+        )
+        + ".",
+        f"- Stranded: {pr['stranded']}. Arrival: {pr['arrival']}.",
+        "",
+        "## Results",
+        "",
+        "```sh",
+        cmd,
+        "```",
+        "",
+        "Rates with 95 % Wilson intervals; means with 95 % bootstrap intervals.",
+        "",
+        "| measure | " + " | ".join(LABELS[m] for m in METHODS) + " |",
+        "|---|" + "---|" * len(METHODS),
+    ]
+    rate_names = {
+        "stranded_any": "runs with stranded agents (any time)",
+        "stranded_final": "runs with stranded agents at the end",
+        "arrived": "goal reached by every agent",
+        "penetrated": "runs with an obstacle penetration",
+        "fragmented": "runs where a group fell apart unplanned",
+    }
+    for k, name in rate_names.items():
+        cells = []
+        for m in METHODS:
+            r = res[m]["rates"][k]
+            cells.append(f"{r['k']}/{r['n']} = {fmt(r['rate'], 2)} {fmt_ci(r['ci95'], 2)}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    measure_names = {
+        "stranded_agent_seconds": "stranded agent-seconds (mean)",
+        "max_stranded": "most stranded agents at once (mean)",
+        "components_max": "most network components (mean)",
+        "components_final": "network components at the end (mean)",
+        "physical_components_final": "proximity-graph components at the end (mean)",
+        "arrival_time": "arrival time, arrived runs [s] (mean)",
+        "max_final_distance_to_goal": "farthest agent from the goal at the end [m] (mean)",
+        "obstacle_penetrations": "obstacle penetrations, agent-ticks (mean)",
+        "min_obstacle_clearance": "min clearance to an obstacle [m] (mean)",
+        "operators_used": "operators used (most groups at once, mean)",
+        "splits": "splits (mean)",
+        "informed_agents": "agents receiving the reference (most at once, mean)",
+    }
+    for k, name in measure_names.items():
+        cells = []
+        for m in METHODS:
+            d = res[m]["measures"][k]
+            cells.append(
+                f"{fmt(d['mean'], 3)} {fmt_ci(d['ci95'], 3)}" + (f" (n = {d['n']})" if d["n"] != n else "")
+            )
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "## Paired comparisons (same field, same start)",
+        "",
+        "```sh",
+        cmd,
+        "```",
+        "",
+        "Rate differences: proposed − other, with a paired bootstrap 95 % interval and McNemar's exact test "
+        "(only-proposed / only-other counts the discordant runs). Continuous measures: paired mean "
+        "difference, bootstrap interval, Wilcoxon signed-rank p.",
+        "",
+        "| comparison | measure | difference [95 % CI] | discordant (only proposed / only other) | p |",
+        "|---|---|---|---|---|",
+    ]
+    for key, comp in res["paired"].items():
+        for k in RATES:
+            d = comp[k]
+            lines.append(
+                f"| {key.replace('_', ' ')} | {rate_names[k]} | {fmt(d['difference'], 3)} {fmt_ci(d['ci95'], 3)} "
+                f"| {d['only_a']} / {d['only_b']} | {fmt_p(d['mcnemar_p'])} |"
+            )
+        for k in ("stranded_agent_seconds", "max_stranded", "components_max"):
+            d = comp[k]
+            lines.append(
+                f"| {key.replace('_', ' ')} | {measure_names[k]} | {fmt(d['mean_difference'], 3)} "
+                f"{fmt_ci(d['ci95_difference'], 3)} | wins {d['wins']}, ties {d['ties']}, losses {d['losses']} "
+                f"| {fmt_p(d['p_value'])} |"
+            )
+    v = res["verdict"]
+    lines += [
+        "",
+        "## Verdict",
+        "",
+        "```sh",
+        cmd,
+        "```",
+        "",
+        f"Does active splitting reduce the share of runs with stranded agents compared with plain pinning? "
+        f"**{v['active_splitting_reduces_stranded_runs']}** — difference {fmt(v['difference'], 3)} "
+        f"{fmt_ci(v['ci95'], 3)}, McNemar p = {fmt_p(v['mcnemar_p'])}.",
+        "",
+        "Stranded agents under informed flocking still know the goal (every agent gets the reference), so "
+        "for that method the count measures disconnection from the pin, not loss of the agents.",
+        "",
+        "## Figures",
+        "",
+        "- `fig_fragmentation.png` — the rates with 95 % intervals, the most network components and the "
+        "stranded agent-seconds per method.",
+        "- `fig_fragmentation_examples.png` — trajectories and final positions of the three methods on the "
+        "first fields.",
+        "",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,88 @@
+"""Run `pinswarm up` / `pinswarm simulate` as real processes on loopback, and compare records."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pinswarm.record import load_run
+
+COMPARED = ("q", "p", "u", "group", "pin", "minimal", "metric", "q_ref", "q_vn", "p_vn", "stranded")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def cli(*args: str, timeout: float = 900) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "pinswarm.cli.main", *args], capture_output=True, text=True, timeout=timeout
+    )
+
+
+def start_up(*args: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "pinswarm.cli.main", "up", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def manifest(out: Path, timeout: float = 60) -> dict:
+    path = out / ".pinswarm" / "processes.json"
+    deadline = time.monotonic() + timeout
+    while not path.exists():
+        if time.monotonic() > deadline:
+            raise TimeoutError("no processes.json")
+        time.sleep(0.1)
+    time.sleep(0.1)
+    return json.loads(path.read_text())
+
+
+def wait_world_running(out: Path, min_rows: int = 0, timeout: float = 120) -> None:
+    """Wait until the world log shows it started (its status file is not needed: poll the router log)."""
+    deadline = time.monotonic() + timeout
+    log = out / ".pinswarm" / "world.log"
+    while time.monotonic() < deadline:
+        if log.exists() and (out / ".pinswarm" / "processes.json").exists():
+            return
+        time.sleep(0.1)
+    raise TimeoutError("world never started")
+
+
+def pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie is dead for our purposes
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split(") ")[1][0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def kill_leftovers(pids) -> list[int]:
+    left = [p for p in pids if pid_alive(p)]
+    for p in left:
+        os.kill(p, signal.SIGKILL)
+    return left
+
+
+def assert_same_record(dir_a: Path, dir_b: Path, names=COMPARED) -> None:
+    a, _ = load_run(dir_a)
+    b, _ = load_run(dir_b)
+    for name in names:
+        assert a[name].shape == b[name].shape, name
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
