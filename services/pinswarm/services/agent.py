@@ -17,7 +17,7 @@ import numpy as np
 from pinswarm.components import AgentController, sense
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup, write_exit_report, shard_ids
+from pinswarm.services.common import Stop, base_parser, setup, shard_ids, write_exit_report
 
 log = logging.getLogger("pinswarm.agent")
 

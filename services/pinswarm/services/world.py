@@ -27,7 +27,7 @@ from pinswarm.engine import Recorder, make_result
 from pinswarm.protocol import messages as pm
 from pinswarm.record import write_run
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup, write_exit_report, shard_ids
+from pinswarm.services.common import Stop, base_parser, setup, shard_ids, write_exit_report
 
 log = logging.getLogger("pinswarm.world")
 
