@@ -38,6 +38,7 @@ def register(sub) -> None:
     p.add_argument("--agents-per-process", type=int, default=1, metavar="K", help="agents per agent process")
     p.add_argument("--pace", default="fast", help="fast | realtime | realtime:FACTOR (default fast)")
     p.add_argument("--port", type=int, default=None, help="router port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--rerun", action="store_true", help="record the rerun timeline live to OUT/run.rrd")
     p.add_argument(
         "--topology",
         choices=("single", "two-hosts"),
@@ -82,6 +83,7 @@ def run(args) -> int:
         port=args.port,
         topology=args.topology,
         run_id=args.run_id,
+        rerun=args.rerun,
         tick_timeout=args.tick_timeout,
     )
 

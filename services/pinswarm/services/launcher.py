@@ -75,6 +75,10 @@ class Launcher:
     extra_env: dict = field(default_factory=dict)
     children: list[Child] = field(default_factory=list)
     routers: list[Child] = field(default_factory=list)
+    router_endpoint: str | None = None  # an existing router (the gateway's): no router is started
+    died: list[str] = field(default_factory=list)
+    stopping: bool = False
+    rerun: bool = False  # start the recorder service (OUT/run.rrd)
 
     def __post_init__(self):
         self.out = Path(self.out)
@@ -100,9 +104,14 @@ class Launcher:
         return Child(name, proc, log_path)
 
     def endpoint(self, which: int = 0) -> str:
+        if self.router_endpoint is not None:
+            return self.router_endpoint
         return f"tcp/127.0.0.1:{self.ports[which]}"
 
     def start_routers(self) -> None:
+        if self.router_endpoint is not None:
+            self.ports = [int(self.router_endpoint.rsplit(":", 1)[1])]
+            return
         n = 2 if self.topology == "two-hosts" else 1
         self.ports = [self.port or free_port()] + [free_port() for _ in range(n - 1)]
         for i, port in enumerate(self.ports):
@@ -147,6 +156,17 @@ class Launcher:
         ]
         if self.pace_factor:
             world += ["--pace-factor", str(self.pace_factor)]
+        if self.rerun:
+            world += ["--publish-rows"]
+            recorder = [
+                "pinswarm.services.recorder",
+                "--connect",
+                control_ep,
+                *common,
+                "--out",
+                str(self.out),
+            ]
+            self.children.append(self._spawn("recorder", recorder))
         self.children.append(self._spawn("world", world))
         self.children.append(
             self._spawn("monitor", ["pinswarm.services.monitor", "--connect", control_ep, *common])
@@ -170,35 +190,49 @@ class Launcher:
         return next(c for c in self.children + self.routers if c.name == name)
 
     # ------------------------------------------------------------------ supervision
+    def check(self) -> list[str]:
+        """One non-blocking look at the children: names of those that newly died (reported by name).
+
+        A dead world, monitor, operator or router makes the world save its record and stop.
+        """
+        world = self.child("world")
+        died = []
+        for c in self.children + self.routers:
+            if c is world or c.reported or c.proc.poll() is None:
+                continue
+            if c.proc.returncode != 0 or c.name.startswith("router"):
+                c.reported = True
+                died.append(c.name)
+                self.died.append(c.name)
+                print(
+                    f"pinswarm: process {c.name} (pid {c.proc.pid}) died with code {c.proc.returncode}; "
+                    f"log {c.log_path}",
+                    file=sys.stderr,
+                )
+                if not c.name.startswith("agent-") and not self.stopping:
+                    self.stop_world()
+        return died
+
+    @property
+    def running(self) -> bool:
+        return self.child("world").proc.poll() is None
+
     def supervise(self, timeout: float | None = None) -> tuple[int, list[str]]:
         """Wait for the world to finish; returns (world exit code, names of children that died)."""
         world = self.child("world")
-        died: list[str] = []
         deadline = None if timeout is None else time.monotonic() + timeout
-        stopping = False
         while world.proc.poll() is None:
-            for c in self.children + self.routers:
-                if c is world or c.reported or c.proc.poll() is None:
-                    continue
-                if c.proc.returncode != 0 or c.name.startswith("router"):
-                    c.reported = True
-                    died.append(c.name)
-                    print(
-                        f"pinswarm up: process {c.name} (pid {c.proc.pid}) died with code "
-                        f"{c.proc.returncode}; log {c.log_path}",
-                        file=sys.stderr,
-                    )
-                    if not c.name.startswith("agent-") and not stopping:
-                        self.stop_world()
-                        stopping = True
+            self.check()
             if deadline is not None and time.monotonic() > deadline:
                 self.stop_world()
                 deadline = None
             time.sleep(0.05)
-        return world.proc.returncode, died
+        self.check()
+        return world.proc.returncode, list(self.died)
 
     def stop_world(self) -> None:
         """Ask the world to save the record so far and exit (SIGTERM is its clean stop)."""
+        self.stopping = True
         with contextlib.suppress(ProcessLookupError):
             self.child("world").proc.send_signal(signal.SIGTERM)
 

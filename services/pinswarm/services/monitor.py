@@ -2,8 +2,9 @@
 
 On the world's state of tick k it publishes the assignment in force from k+1 (with its observation of k:
 the metric, stranded agents and events). On tick 0 it first publishes the initial assignment.
-Control (``control/monitor``): ``goal`` {"group": id | null, "goal": [x, y]} is queued and takes effect
-with the next decision, exactly as ``NetworkMonitor.set_goal`` in-process.
+Control (``control/monitor``): ``goal`` {"group": id | null, "goal": [x, y], "at": tick} takes effect at
+tick ``at`` (the decision on tick at-1), or with the next decision when ``at`` has passed, exactly as
+``Engine.schedule_goal`` in-process; the event log holds the tick it took effect.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ class MonitorService:
         self.args = args
         self.monitor = build_monitor(scenario)
         self.states: dict[int, object] = {}
+        self.pending_goals: list[tuple[int, int | None, tuple[float, float]]] = []
         self.stop = Stop()
         bus = self.bus = Bus("monitor", args.run, args.connect, config_file=args.zenoh_config)
         bus.on("state", self._on_state)
@@ -56,9 +58,17 @@ class MonitorService:
         command, args = pm.control_from(msg)
         if command == "goal":
             goal = args.get("goal")
-            if not (isinstance(goal, list) and len(goal) == 2):
+            if not (
+                isinstance(goal, list) and len(goal) == 2 and all(isinstance(v, int | float) for v in goal)
+            ):
                 raise ProtocolError("control.args.goal: expected [x, y]")
-            self.monitor.set_goal(args.get("group"), (float(goal[0]), float(goal[1])))
+            group = args.get("group")
+            if group is not None and not isinstance(group, int):
+                raise ProtocolError("control.args.group: expected an integer or nil")
+            at = args.get("at")
+            if at is not None and not isinstance(at, int):
+                raise ProtocolError("control.args.at: expected a tick")
+            self.pending_goals.append((at if at is not None else 0, group, (float(goal[0]), float(goal[1]))))
 
     def run(self) -> int:
         keys = self.bus.keys
@@ -78,6 +88,11 @@ class MonitorService:
                     0,
                     pm.assign_body(a0, -1, None, None, [e.to_dict() for e in events]),
                 )
+            # Goals promised for tick k+1 (or already due) join the decision taken on tick k.
+            due = [g for g in self.pending_goals if g[0] <= k + 1]
+            self.pending_goals = [g for g in self.pending_goals if g[0] > k + 1]
+            for _, group, goal in due:
+                self.monitor.set_goal(group, goal)
             out = self.monitor.step(state)
             body = pm.assign_body(
                 out.assignment, k, out.metric, out.stranded, [e.to_dict() for e in out.events]

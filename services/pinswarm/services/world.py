@@ -145,6 +145,7 @@ class WorldService:
                 return
             if k == 0 and (any(op not in self.refs.get(0, {}) for op in ops)):
                 return
+            first_event = len(self.events)
             if k == 0:
                 self._add_events(self.assigns[0][4])
                 for op in ops:
@@ -157,9 +158,21 @@ class WorldService:
                 self._add_events(self.refs[k + 1][op][1])
             self._fault_events(k + 1)
             self.recorder.add(self.sc.dt, state, cmd, a_k, SimpleNamespace(metric=metric, stranded=stranded))
+            if self.args.publish_rows and k % self.sc.record_every == 0:
+                self._publish_row(k, self.events[first_event:])
             self.pending.pop(0)
             self.assigns.pop(k, None)
             self.refs.pop(k, None)
+
+    def _publish_row(self, k: int, events: list[Event]) -> None:
+        """The recorded row k with its events, for the rerun recorder service (kind ``row``)."""
+        row = {name: values[-1] for name, values in self.recorder.rows.items()}
+        body = {
+            "row": {name: np.asarray(v) for name, v in row.items()},
+            "events": [e.to_dict() for e in events],
+            "tick_latency": self.tick_latency[k] if k < len(self.tick_latency) else None,
+        }
+        self.bus.send(self.bus.keys.row, "row", k, body)
 
     def _add_events(self, events: list[dict]) -> None:
         for e in events:
@@ -186,6 +199,8 @@ class WorldService:
     def run(self) -> int:
         sc = self.sc
         needed = set(expected_services(sc.operators, self.shards))
+        if self.args.publish_rows:
+            needed.add("recorder")
         try:
             self._pump_until(lambda: needed <= self.alive, self.args.start_timeout, "services to start")
         except TimeoutError:
@@ -315,6 +330,7 @@ def main(argv=None) -> int:
     p.add_argument("--tick-timeout", type=float, default=10.0)
     p.add_argument("--start-timeout", type=float, default=120.0)
     p.add_argument("--drain-timeout", type=float, default=20.0)
+    p.add_argument("--publish-rows", action="store_true", help="publish each recorded row (for the recorder)")
     args = p.parse_args(argv)
     scenario = setup(args, "world")
     svc = WorldService(args, scenario)

@@ -192,6 +192,11 @@ class Engine:
             if tick == 0:
                 self.events.append(Event(0, "fault_injected", {"agent": int(agent)}))
         self.tick = 0
+        self.scheduled_goals: list[tuple[int, int | None, tuple[float, float]]] = []
+
+    def schedule_goal(self, at: int, group: int | None, goal: tuple[float, float]) -> None:
+        """A goal for ``group`` (None: all) in force from tick ``at`` (the decision of tick at-1)."""
+        self.scheduled_goals.append((int(at), group, (float(goal[0]), float(goal[1]))))
 
     def step(self) -> None:
         sc = self.scenario
@@ -202,6 +207,10 @@ class Engine:
             frame, self.assignment, self.references, self.bus.deliver(k), exact_state=state
         )
         self.bus.send(outbox)
+        due = [g for g in self.scheduled_goals if g[0] <= k + 1]
+        self.scheduled_goals = [g for g in self.scheduled_goals if g[0] > k + 1]
+        for _, group, goal in due:
+            self.monitor.set_goal(group, goal)
         mon = self.monitor.step(state)
         self.events.extend(mon.events)
         refs, ev = serve_references(self.operators, state, mon.assignment)

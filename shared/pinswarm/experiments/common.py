@@ -51,7 +51,8 @@ def default_jobs() -> int:
 
 
 def iteration_seed(seed: int, study: str, i: int) -> int:
-    """The scenario seed of run ``i`` of ``study`` under the study seed (a 32-bit int, readable in reports)."""
+    """The scenario seed of run ``i`` of ``study`` under the study seed (a 32-bit int, readable in "
+    "reports)."""
     return child_seed(int(seed), "experiment", study, int(i)) % (2**32)
 
 

@@ -421,7 +421,8 @@ def report(res: dict) -> str:
         f"{pr['field']['centre_x']}, y {pr['field']['centre_y']}, clear of the start region by "
         f"{pr['field']['start_margin_m']} m and of the goal by {pr['field']['goal_margin_m']} m, redrawn "
         "until the planner finds a path) and a random connected start of 10 agents in paper-navigation's "
-        f"start region; the goal is paper-navigation's; {fmt(pr['duration_s'], 0)} s; 3 operators (N_min = 3).",
+        f"start region; the goal is paper-navigation's; {fmt(pr['duration_s'], 0)} s; 3 operators (N_min = "
+        "3).",
         "- The three methods run the same field from the same start: "
         + "; ".join(
             f"**{m}** = {v['label']} (split = {v['split']}, informed = {v['informed']})"
@@ -495,14 +496,16 @@ def report(res: dict) -> str:
         for k in RATES:
             d = comp[k]
             lines.append(
-                f"| {key.replace('_', ' ')} | {rate_names[k]} | {fmt(d['difference'], 3)} {fmt_ci(d['ci95'], 3)} "
+                f"| {key.replace('_', ' ')} | {rate_names[k]} | {fmt(d['difference'], 3)} "
+                f"{fmt_ci(d['ci95'], 3)} "
                 f"| {d['only_a']} / {d['only_b']} | {fmt_p(d['mcnemar_p'])} |"
             )
         for k in ("stranded_agent_seconds", "max_stranded", "components_max"):
             d = comp[k]
             lines.append(
                 f"| {key.replace('_', ' ')} | {measure_names[k]} | {fmt(d['mean_difference'], 3)} "
-                f"{fmt_ci(d['ci95_difference'], 3)} | wins {d['wins']}, ties {d['ties']}, losses {d['losses']} "
+                f"{fmt_ci(d['ci95_difference'], 3)} | wins {d['wins']}, ties {d['ties']}, losses "
+                f"{d['losses']} "
                 f"| {fmt_p(d['p_value'])} |"
             )
     v = res["verdict"]

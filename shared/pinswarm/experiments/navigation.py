@@ -297,7 +297,8 @@ def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> St
             "operators": 3,
             "n_min": 3,
             "splits": 2,
-            "fig5": "a minimal group of 4 agents (pin: agent 3) rearranges to pass an obstacle without splitting",
+            "fig5": "a minimal group of 4 agents (pin: agent 3) rearranges to pass an obstacle without "
+            "splitting",
         },
         "scenario": {
             "n_agents": scenario.n_agents,
@@ -399,7 +400,8 @@ def report(res: dict, n: int) -> str:
         + " |",
         f"| most groups at once | 3 | {r0['max_groups']} |",
         f"| smallest group | ≥ N_min | {r0['min_group_size']} |",
-        f"| all agents within 2 m of the goal | yes | {fmt(r0['arrived'])} at {fmt(r0['arrival_time'], 2)} s |",
+        f"| all agents within 2 m of the goal | yes | {fmt(r0['arrived'])} at {fmt(r0['arrival_time'], 2)} "
+        "s |",
         f"| obstacle penetrations (agent-ticks) | — | {r0['obstacle_penetrations']} |",
         f"| min clearance to an obstacle | — | {fmt(r0['min_obstacle_clearance'], 3)} m |",
         f"| most stranded agents (component without a pin) | — | {r0['max_stranded']} |",
@@ -411,8 +413,8 @@ def report(res: dict, n: int) -> str:
         + (
             "none came within r' + 1 m of an obstacle"
             if f5 is None
-            else f"group {f5['group']}: {len(f5['members'])} agents {f5['members']}, pin {f5['pin']}, closest "
-            f"{fmt(f5['min_clearance'], 3)} m at {fmt(f5['closest_time'], 2)} s"
+            else f"group {f5['group']}: {len(f5['members'])} agents {f5['members']}, pin {f5['pin']}, "
+            f"closest {fmt(f5['min_clearance'], 3)} m at {fmt(f5['closest_time'], 2)} s"
         )
         + " |"
     )
@@ -435,7 +437,8 @@ def report(res: dict, n: int) -> str:
             "| measure | value [95 % CI] |",
             "|---|---|",
             f"| splits (mean) | {fmt(s['splits']['mean'], 2)} {fmt_ci(s['splits']['ci95'], 2)} |",
-            f"| runs with exactly two splits | {s['runs_with_two_splits']['k']}/{n} {fmt_ci(s['runs_with_two_splits']['ci95'], 2)} |",
+            f"| runs with exactly two splits | {s['runs_with_two_splits']['k']}/{n} "
+            f"{fmt_ci(s['runs_with_two_splits']['ci95'], 2)} |",
             f"| most groups (mean) | {fmt(s['max_groups']['mean'], 2)} |",
             f"| goal reached | {s['arrived']['k']}/{n} {fmt_ci(s['arrived']['ci95'], 2)} |",
             f"| arrival time (mean, arrived runs) | {fmt(s['arrival_time']['mean'], 2)} s |",

@@ -14,9 +14,9 @@ Measures per run: ``rms_error`` = RMS over the run of ‖centroid − current wa
 (Fig 8).
 
 Sensitivity (on the first ``sensitivity_runs`` iterations): the Gramian horizon T of eq 12, the start
-region, and the acceptance radius that advances the waypoint. Each variant is compared, paired, with the
-random pin under the same variant (T does not change the random pin, so its random runs are the main
-ones).
+region, the acceptance radius that advances the waypoint, and the run length. Each variant is compared,
+paired, with the random pin under the same variant (T does not change the random pin, so its random runs
+are the main ones).
 """
 
 from __future__ import annotations
@@ -62,6 +62,7 @@ PAPER = {
 HORIZONS = (2, 3, 5, 20, 100)
 REGIONS = (2.0, 5.0)  # side of the square start region [0, a]^2 (paper protocol: 3 m)
 RADII = (0.25, 1.0)  # acceptance radius (paper protocol: 0.5 m)
+DURATIONS = (15.0, 60.0)  # run length (paper: 30 s)
 
 
 @dataclass(frozen=True)
@@ -115,6 +116,8 @@ def variants(sensitivity_runs: int) -> list[tuple[str, str, object, dict, tuple[
         out.append(
             (f"acceptance={rad:g}", "acceptance_radius", rad, {"control.acceptance_radius": rad}, METHODS[:2])
         )
+    for dur in DURATIONS:
+        out.append((f"duration={dur:g}s", "duration", dur, {"world.duration": dur}, METHODS[:2]))
     return out
 
 
@@ -329,7 +332,9 @@ def protocol(config: Config) -> dict:
         "start": sc.start,
         "start_region": region,
         "connected_start_range_r": sc.params.r,
-        "gramian_horizon_T": "group size |S| = 9" if sc.gramian_horizon is None else sc.gramian_horizon,
+        "gramian_horizon_T": f"group size |S| = {sc.n_agents}"
+        if sc.gramian_horizon is None
+        else sc.gramian_horizon,
         "gramian_adjacency": "raw 0/1 adjacency of the initial proximity graph (eq 12, B_j B_j^T)",
         "acceptance_radius": sc.acceptance_radius,
         "waypoints": {
@@ -379,7 +384,7 @@ def sensitivity(config: Config, rows: list[dict], main: dict[str, list[dict]]) -
     if n_sens <= 0:
         return out
     baseline = {m: main[m][:n_sens] for m in METHODS}
-    entries = [("paper protocol (T=|S|, 3x3 m, 0.5 m)", "paper", None, baseline)]
+    entries = [("paper protocol (T = |S|, 3x3 m, 0.5 m)", "paper", None, baseline)]
     for name, param, value, _ov, methods in variants(n_sens):
         runs = {m: _table(rows, name, m, n_sens) for m in methods}
         if "random" not in runs:  # T does not change the random pin: reuse the main random runs
@@ -428,19 +433,25 @@ def report(res: dict) -> str:
         "",
         "| choice | used here | paper |",
         "|---|---|---|",
-        f"| agents, operators | {pr['n_agents']}, {pr['operators']} (N_min = {pr['n_min']}: one minimal group; "
-        "the pin steers the virtual node, eq 16, and every agent gets the cohesion term, eq 15) | 9, not stated |",
+        f"| agents, operators | {pr['n_agents']}, {pr['operators']} (N_min = {pr['n_min']}: one minimal "
+        "group; "
+        "the pin steers the virtual node, eq 16, and every agent gets the cohesion term, eq 15) | 9, not "
+        "stated |",
         f"| start | uniform random in {_region(pr['start_region'])}, redrawn until the r = "
-        f"{pr['connected_start_range_r']} m proximity graph is connected | random, connected (region not given) |",
-        f"| Gramian horizon T (eq 12) | {pr['gramian_horizon_T']}; {pr['gramian_adjacency']} | not given |",
+        f"{pr['connected_start_range_r']} m proximity graph is connected | random, connected (region not "
+        "given) |",
+        f"| Gramian horizon T (eq 12) | {_cell(pr['gramian_horizon_T'])}; {pr['gramian_adjacency']} | not "
+        "given |",
         f"| acceptance radius | {fmt(pr['acceptance_radius'], 2)} m: the next waypoint is served once the "
         "centroid is this close | not given |",
         f"| waypoint path | {pr['waypoints']['count']} waypoints, {pr['waypoints']['shape']}, "
-        f"{fmt(pr['waypoints']['spacing'], 2)} m apart, the first 1 m from the start centroid | waypoints 1 m "
+        f"{fmt(pr['waypoints']['spacing'], 2)} m apart, the first 1 m from the start centroid | waypoints "
+        "1 m "
         "apart (path not given) |",
         f"| duration, dt, Δt | {fmt(pr['duration_s'], 1)} s, {pr['dt_s']} s, {pr['comm_delay_ticks']} tick | "
         "30 s, not given, not given |",
-        f"| iterations | {n}; gramian, random and degree from the same start each time | 100, gramian and random |",
+        f"| iterations | {n}; gramian, random and degree from the same start each time | 100, gramian and "
+        "random |",
         f"| tracking error | {pr['error']} | centroid to target, RMS |",
         f"| pin effort | {pr['pin_effort']} | ‖u_i‖ of the pin (Fig 7) |",
         f"| distance travelled | {pr['distance_travelled']} | q̄ᵗ (Fig 8) |",
@@ -453,7 +464,7 @@ def report(res: dict) -> str:
         "",
         "Means over the iterations with 95 % bootstrap intervals (10 000 resamples, seeded); Δ is the paired "
         "mean of gramian − random; p is the two-sided Wilcoxon signed-rank test; the win rate is the share "
-        "of iterations where the Gramian pin is strictly lower.",
+        "of iterations where the Gramian pin is strictly lower (wins/ties/losses in brackets).",
         "",
         "| measure | paper random | paper gramian | random | gramian | degree | Δ gramian − random [95 % CI] "
         "| p | gramian win rate |",
@@ -469,7 +480,7 @@ def report(res: dict) -> str:
             f"| {MEASURE_LABEL[meas]} | {pr_r} | {pr_g} | {_mean_ci(res['random'][meas])} | "
             f"{_mean_ci(res['gramian'][meas])} | {_mean_ci(res['degree'][meas])} | "
             f"{fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])} | {fmt_p(c['p_value'])} | "
-            f"{fmt(c['win_rate'], 2)} ({c['wins']} wins, {c['ties']} ties, {c['losses']} losses) |"
+            f"{fmt(c['win_rate'], 2)} ({c['wins']}/{c['ties']}/{c['losses']}) |"
         )
     lines += [
         "",
@@ -482,9 +493,12 @@ def report(res: dict) -> str:
         + ".",
         f"The random pin equals the Gramian pin in {res['same_pin']['random']} of {n} iterations (identical "
         f"runs, counted as ties); the degree pin equals it in {res['same_pin']['degree']}.",
-        f"Pin degree in the start graph (mean): gramian {fmt(res['gramian']['pin_degree']['mean'], 2)}, random "
-        f"{fmt(res['random']['pin_degree']['mean'], 2)}, degree {fmt(res['degree']['pin_degree']['mean'], 2)}; "
-        f"pin distance from the start centroid: gramian {fmt(res['gramian']['pin_offset']['mean'], 3)} m, random "
+        f"Pin degree in the start graph (mean): gramian {fmt(res['gramian']['pin_degree']['mean'], 2)}, "
+        "random "
+        f"{fmt(res['random']['pin_degree']['mean'], 2)}, degree "
+        f"{fmt(res['degree']['pin_degree']['mean'], 2)}; "
+        f"pin distance from the start centroid: gramian {fmt(res['gramian']['pin_offset']['mean'], 3)} m, "
+        "random "
         f"{fmt(res['random']['pin_offset']['mean'], 3)} m.",
         "",
         "Gramian against the degree baseline (paired, same test):",
@@ -528,7 +542,8 @@ def report(res: dict) -> str:
         *[f"- {v}." for v in verdict],
         "",
         f"Absolute tracking errors are not comparable with Table 2: here the error is measured against the "
-        f"waypoint in force, which is served until the centroid is within {fmt(pr['acceptance_radius'], 2)} m "
+        "waypoint in force, which is served until the centroid is within "
+        f"{fmt(pr['acceptance_radius'], 2)} m "
         "and then jumps 1 m further, so it cycles between about the acceptance radius and the radius + 1 m. "
         "The paper does not say how its target advanced.",
     ]
@@ -542,7 +557,8 @@ def report(res: dict) -> str:
             cmd,
             "```",
             "",
-            "Δ = paired mean gramian − random with its 95 % bootstrap interval; ✓ marks Δ < 0 (Gramian lower), "
+            "Δ = paired mean gramian − random with its 95 % bootstrap interval; ✓ marks Δ < 0 (Gramian "
+            "lower), "
             "✓✓ a significant Δ < 0 (interval below 0 and Wilcoxon p < 0.05), ✗ Δ ≥ 0.",
             "",
             "| variant | " + " | ".join(MEASURE_LABEL[m] for m in MEASURES) + " | ordering holds |",
@@ -556,11 +572,12 @@ def report(res: dict) -> str:
                 cells.append(f"{mark} {fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])}")
             name = v["name"]
             if "same_pin_as_paper_T" in v:
-                name += f" (same pin as T=\\|S\\| in {v['same_pin_as_paper_T']}/{sens['runs']})"
-            lines.append(f"| {name} | " + " | ".join(cells) + f" | {'yes' if v['holds'] else 'no'} |")
+                name += f" (same pin as T = |S| in {v['same_pin_as_paper_T']}/{sens['runs']})"
+            lines.append(f"| {_cell(name)} | " + " | ".join(cells) + f" | {'yes' if v['holds'] else 'no'} |")
         lines += [
             "",
-            "T = 2 makes trace W_j = 1 + degree, so the Gramian rule becomes the degree rule; large T ranks the "
+            "T = 2 makes trace W_j = 1 + degree, so the Gramian rule becomes the degree rule; large T "
+            "ranks the "
             "nodes by the leading eigenvector of A (eigenvector centrality).",
         ]
     lines += [
@@ -579,6 +596,11 @@ def report(res: dict) -> str:
         lines.append("- `fig_sensitivity.png` — the paired differences under each sensitivity variant.")
     lines.append("")
     return "\n".join(lines)
+
+
+def _cell(text: object) -> str:
+    """Text for a Markdown table cell (a bare ``|`` would end the cell)."""
+    return str(text).replace("|", "\\|")
 
 
 def _region(region: dict | None) -> str:

@@ -433,7 +433,8 @@ def delay_figure(path: Path, delays, conditions: dict, measures: dict, dt: float
 
 
 def delay_series_figure(path: Path, series: dict, dt: float, title: str) -> None:
-    """One iteration at every delay: tracking error, group spread and virtual-node estimate error over time."""
+    """One iteration at every delay: tracking error, group spread and virtual-node estimate error over "
+    "time."""
     fig, axes = plt.subplots(1, 3, figsize=(16, 4))
     cmap = plt.get_cmap("viridis")
     delays = sorted(series)

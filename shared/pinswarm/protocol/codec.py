@@ -26,7 +26,7 @@ class ProtocolError(ValueError):
 
 def _default(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
-        arr = np.ascontiguousarray(obj)
+        arr = obj if obj.flags.c_contiguous else obj.copy(order="C")  # keeps 0-d arrays 0-d
         if arr.dtype == np.bool_:
             dt = "|b1"
         else:

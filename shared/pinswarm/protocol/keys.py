@@ -4,6 +4,7 @@
 key                                what
 =================================  ===========================================================
 ``pinswarm/<run>/world/state``     WorldState of tick k (world -> all)
+``pinswarm/<run>/world/row``       the recorded row k and its events (world -> recorder)
 ``pinswarm/<run>/agents/<s>/cmd``  Command of shard s for tick k (shard -> world)
 ``pinswarm/<run>/agents/<s>/tables``  freshest-state tables sent at k (shard -> shards)
 ``pinswarm/<run>/monitor/assign``  Assignment in force from tick k (monitor -> all)
@@ -35,6 +36,10 @@ class Keys:
     @property
     def state(self) -> str:
         return f"{self.root}/world/state"
+
+    @property
+    def row(self) -> str:
+        return f"{self.root}/world/row"
 
     def cmd(self, shard: int | str) -> str:
         return f"{self.root}/agents/{shard}/cmd"

@@ -10,6 +10,8 @@ assign     ``monitor/assign``              assignment {group, pin, minimal, brok
                                            observed (tick seen, -1 initial), metric, stranded, events
 ref        ``operator/<op>/ref``           operator, observed, ref {gid, q_ref, p_ref, index, status}
                                            or nil, events
+row        ``world/row``                   row {t, tick, q, p, u, group, ...: one recorded row}, events,
+                                           tick_latency (s or nil)
 control    ``control/<target>``            command, args (launcher / gateway -> services)
 status     ``status/<service>``            service, state, detail
 =========  ==============================  ======================================================
@@ -34,7 +36,7 @@ from pinswarm.components.messages import (
 )
 from pinswarm.protocol.codec import ProtocolError
 
-KINDS = {"state", "cmd", "tables", "assign", "ref", "control", "status"}
+KINDS = {"state", "cmd", "tables", "assign", "ref", "control", "status", "row"}
 REFERENCE_STATUSES = {"ok", "arrived", "no_path", "idle", "external"}
 
 
@@ -291,3 +293,35 @@ def control_from(msg: dict) -> tuple[str, dict]:
     if not isinstance(cmd, str) or not isinstance(args, dict):
         raise ProtocolError("control: expected command (str) and args (map)")
     return cmd, args
+
+
+ROW_SHAPES = {
+    "t": ("<f8", ()),
+    "tick": ("<i8", ()),
+    "q": ("<f8", (2,)),
+    "p": ("<f8", (2,)),
+    "u": ("<f8", (2,)),
+    "group": ("<i8", ()),
+    "pin": ("|b1", ()),
+    "minimal": ("|b1", ()),
+    "metric": ("<f8", ()),
+    "q_ref": ("<f8", (2,)),
+    "q_vn": ("<f8", (2,)),
+    "p_vn": ("<f8", (2,)),
+    "stranded": ("|b1", ()),
+}
+
+
+def row_from(msg: dict, n: int) -> tuple[dict, list[dict], float | None]:
+    b = msg["body"]
+    raw = _get(b, "row", "row")
+    if not isinstance(raw, dict):
+        raise ProtocolError("row.row: expected a map")
+    row = {}
+    for name, (dtype, tail) in ROW_SHAPES.items():
+        shape = tail if name in ("t", "tick") else (n, *tail)
+        row[name] = _arr(raw, name, "row.row", dtype, shape)
+    lat = b.get("tick_latency")
+    if lat is not None and not isinstance(lat, float):
+        raise ProtocolError("row.tick_latency: expected seconds or nil")
+    return row, _events(b, "row"), lat

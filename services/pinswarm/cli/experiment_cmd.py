@@ -1,0 +1,258 @@
+"""``pinswarm experiment STUDY``: the Monte Carlo studies of the paper's claims (docs/experiments.md).
+
+Studies: ``pin-selection`` (§4.2), ``navigation`` (§4.1), ``fragmentation``, ``delay``. Each writes
+OUT/results.json, PNG figures, OUT/report.md (and OUT/timing.json with the wall time). Shared flags:
+``--runs``, ``--seed``, ``--jobs`` (default: every core), ``--out``, ``--quiet``. Same seed, same numbers,
+whatever ``--jobs``.
+
+Exit codes: 0 success, 1 a run failed, 2 bad input (the message names the flag; nothing is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from pinswarm.cli.errors import UsageError
+
+STUDY_HELP = {
+    "pin-selection": "§4.2 / Table 2 / Figs 6-8: Gramian vs random (vs degree) pins from the same random "
+    "starts",
+    "navigation": "§4.1 / Figs 3-5: the paper-navigation run: snapshots, connectivity metric, minimal group",
+    "fragmentation": "active splitting vs plain pinning vs informed flocking over random obstacle fields",
+    "delay": "minimal-group cohesion and tracking under link delays (virtual node, cohesion term)",
+}
+
+
+def _int_at_least(low: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}")
+        return value
+
+    parse.__name__ = f"int>={low}"
+    return parse
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _delay_list(text: str) -> tuple[int, ...]:
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if not parts:
+        raise argparse.ArgumentTypeError(f"must be a comma-separated list of integers >= 0, got {text!r}")
+    out = []
+    for p in parts:
+        try:
+            v = int(p)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be integers >= 0 (ticks), got {p!r}") from None
+        if v < 0:
+            raise argparse.ArgumentTypeError(f"must be integers >= 0 (ticks), got {p!r}")
+        out.append(v)
+    if len(set(out)) != len(out):
+        raise argparse.ArgumentTypeError(f"repeats a delay: {text!r}")
+    return tuple(sorted(out))
+
+
+def _common(p, *, runs: int, seed_default, seed_help: str) -> None:
+    from pinswarm.experiments.common import default_jobs
+
+    p.add_argument("--runs", type=_int_at_least(1), default=runs, help=f"iterations (default {runs})")
+    p.add_argument("--seed", type=_int_at_least(0), default=seed_default, help=seed_help)
+    p.add_argument(
+        "--jobs",
+        type=_int_at_least(1),
+        default=default_jobs(),
+        help=f"worker processes (default: every core, {default_jobs()} here); never changes a number",
+    )
+    p.add_argument("--out", default=None, help="output folder (default runs/experiments/<study>)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--duration", type=_positive_float, default=None, help="override the run duration (s)")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "experiment",
+        help="run a study of the paper's claims (pin selection, navigation, fragmentation, delay)",
+        description="Monte Carlo studies: each writes OUT/results.json, PNG figures and OUT/report.md. "
+        "Same seed, same numbers, whatever --jobs.",
+    )
+    studies = p.add_subparsers(dest="study", required=True, metavar="STUDY", parser_class=type(p))
+
+    s = studies.add_parser(
+        "pin-selection", help=STUDY_HELP["pin-selection"], description=STUDY_HELP["pin-selection"]
+    )
+    _common(s, runs=100, seed_default=0, seed_help="study seed (default 0)")
+    s.add_argument(
+        "--sensitivity-runs",
+        type=_int_at_least(0),
+        default=30,
+        help="iterations of each sensitivity variant (T, start region, acceptance radius, duration); "
+        "0 = none (default 30)",
+    )
+    s.add_argument("--scenario", default="paper-pin-selection", help="scenario (default paper-pin-selection)")
+    s.set_defaults(handler=run, study_name="pin-selection")
+
+    s = studies.add_parser("navigation", help=STUDY_HELP["navigation"], description=STUDY_HELP["navigation"])
+    _common(
+        s, runs=1, seed_default=None, seed_help="seed of run 0; run i uses seed + i (default: the scenario's)"
+    )
+    s.add_argument("--scenario", default="paper-navigation", help="scenario (default paper-navigation)")
+    s.set_defaults(handler=run, study_name="navigation")
+
+    s = studies.add_parser(
+        "fragmentation", help=STUDY_HELP["fragmentation"], description=STUDY_HELP["fragmentation"]
+    )
+    _common(s, runs=50, seed_default=0, seed_help="study seed (default 0)")
+    s.set_defaults(handler=run, study_name="fragmentation")
+
+    s = studies.add_parser("delay", help=STUDY_HELP["delay"], description=STUDY_HELP["delay"])
+    _common(s, runs=30, seed_default=0, seed_help="study seed (default 0)")
+    s.add_argument(
+        "--delays",
+        type=_delay_list,
+        default=(0, 1, 2, 5, 10, 20),
+        help="link delays in ticks, comma-separated (default 0,1,2,5,10,20)",
+    )
+    s.add_argument("--scenario", default="paper-pin-selection", help="scenario (default paper-pin-selection)")
+    s.add_argument("--no-ablation", action="store_true", help="skip the cohesion-off repetition")
+    s.set_defaults(handler=run, study_name="delay")
+
+
+def _config(args):
+    study = args.study_name
+    if study == "pin-selection":
+        from pinswarm.experiments import pin_selection as mod
+
+        cfg = mod.Config(
+            runs=args.runs,
+            seed=args.seed,
+            duration=args.duration,
+            sensitivity_runs=args.sensitivity_runs,
+            scenario=args.scenario,
+        )
+    elif study == "navigation":
+        from pinswarm.experiments import navigation as mod
+
+        cfg = mod.Config(runs=args.runs, seed=args.seed, duration=args.duration, scenario=args.scenario)
+    elif study == "fragmentation":
+        from pinswarm.experiments import fragmentation as mod
+
+        cfg = mod.Config(runs=args.runs, seed=args.seed, duration=args.duration)
+    else:
+        from pinswarm.experiments import delay as mod
+
+        cfg = mod.Config(
+            runs=args.runs,
+            seed=args.seed,
+            delays=args.delays,
+            duration=args.duration,
+            scenario=args.scenario,
+            ablation=not args.no_ablation,
+        )
+    return mod, cfg
+
+
+def _check_scenario(args) -> None:
+    """Bad scenario input is a usage error (exit 2) found before anything runs or is written."""
+    from pinswarm.scenario import ScenarioError, load_scenario
+
+    name = getattr(args, "scenario", None)
+    overrides = {} if args.duration is None else {"world.duration": args.duration}
+    try:
+        sc = load_scenario(name or "paper-navigation", overrides=overrides)
+    except ScenarioError as exc:
+        flag = "--duration" if exc.field.startswith("world.duration") else "--scenario"
+        raise UsageError(f"{flag}: {exc}") from exc
+    if args.study_name in ("pin-selection", "delay") and sc.explicit_waypoints is None:
+        raise UsageError(
+            f"--scenario: {name} has no [waypoints] path; the {args.study_name} study tracks one"
+        )
+    if args.study_name == "delay":
+        if any(d * sc.dt > sc.duration for d in args.delays):
+            raise UsageError("--delays: a delay is longer than the run")
+
+
+def run(args) -> int:
+    from pinswarm.experiments.common import TaskError, write_output
+
+    mod, cfg = _config(args)
+    _check_scenario(args)
+    out = args.out or f"runs/experiments/{args.study_name}"
+    started = time.perf_counter()
+    try:
+        output = mod.run(cfg, jobs=args.jobs, progress=not args.quiet, out=out)
+    except TaskError as exc:
+        print(f"pinswarm: {exc}", file=sys.stderr)
+        return 1
+    wall = time.perf_counter() - started
+    written = write_output(out, output, wall)
+    print(f"{args.study_name}: {cfg.runs} runs, --jobs {args.jobs}, wall time {wall:.1f} s")
+    for line in headline(args.study_name, output.results):
+        print(f"  {line}")
+    print(f"  wrote {', '.join(p.name for p in written)} in {out}")
+    return 0
+
+
+def headline(study: str, res: dict) -> list[str]:
+    """A few lines of the main numbers for the terminal."""
+    from pinswarm.experiments.common import fmt, fmt_ci, fmt_p
+
+    lines: list[str] = []
+    if study == "pin-selection":
+        for meas in ("rms_error", "pin_effort", "distance_travelled"):
+            c = res["paired"][meas]
+            lines.append(
+                f"{meas}: gramian {fmt(res['gramian'][meas]['mean'])} random "
+                f"{fmt(res['random'][meas]['mean'])} "
+                f"degree {fmt(res['degree'][meas]['mean'])}; Δ(g−r) {fmt(c['mean_difference'])} "
+                f"{fmt_ci(c['ci95_difference'])} p {fmt_p(c['p_value'])} win {fmt(c['win_rate'], 2)}"
+            )
+        o = res["ordering"]
+        lines.append(
+            "paper ordering (gramian below random on all three): "
+            f"{'holds' if o['holds'] else 'does NOT hold'}"
+            + (" (significantly)" if o["holds_significantly"] else "")
+        )
+    elif study == "navigation":
+        r0 = res["run0"]
+        lines.append(
+            f"run 0: splits {r0['splits']} at {[round(t, 2) for t in r0['split_times']]} s, max groups "
+            f"{r0['max_groups']}, arrival {r0['arrival_time']}, penetrations {r0['obstacle_penetrations']}"
+        )
+    elif study == "fragmentation":
+        for m in ("proposed", "plain", "informed"):
+            r = res[m]["rates"]
+            lines.append(
+                f"{m}: stranded runs {fmt(r['stranded_any']['rate'], 2)} "
+                f"{fmt_ci(r['stranded_any']['ci95'], 2)}, "
+                f"arrived {fmt(r['arrived']['rate'], 2)}, penetrated {fmt(r['penetrated']['rate'], 2)}"
+            )
+        v = res["verdict"]
+        lines.append(
+            f"active splitting reduces stranded runs vs plain: {v['active_splitting_reduces_stranded_runs']} "
+            f"(Δ {fmt(v['difference'], 3)} {fmt_ci(v['ci95'], 3)}, McNemar p {fmt_p(v['mcnemar_p'])})"
+        )
+    elif study == "delay":
+        s = res["summary"]["cohesion"]
+        for d, e in s.items():
+            lines.append(
+                f"c = {d}: rms {fmt(e['rms_error']['mean'], 3)}, spread {fmt(e['spread_mean']['mean'], 3)}, "
+                f"max spread {fmt(e['spread_max']['mean'], 3)}, waypoints "
+                f"{fmt(e['waypoints_reached']['mean'], 2)}, "
+                f"connected {e['always_connected']['k']}/{e['always_connected']['n']}"
+            )
+    return lines

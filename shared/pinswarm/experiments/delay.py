@@ -1,0 +1,418 @@
+"""Study ``delay``: does a minimal group keep together and on track when the link delay Δt grows?
+
+The paper claims (§3.4, §5) that the virtual node (eq 14: each agent's estimate of the centre from states
+h_ij Δt old) and the cohesion term (eq 15) let a minimal group tolerate communication delay. Here the
+link delay c = Δt/dt ticks is swept over ``delays`` (``Scenario.replace(delay_ticks=c)``, the same as
+``world.comm_delay = c dt``; c = 0 uses the exact centre, eq 13) on ``paper-pin-selection`` (9 agents, one
+minimal group tracking waypoints 1 m apart, Gramian pin), ``runs`` random starts per delay, the same
+starts at every delay (paired). With the ablation, every run is repeated with the cohesion term switched
+off (c1_vn = c2_vn = 1e-9: the schema requires positive gains; the pin still steers its virtual-node
+estimate).
+
+Measures per run: tracking RMS error (centroid − current waypoint), the group's spread (mean and max
+distance of members to its centre), the share of ticks its network graph is connected, the most
+network components, the closest approach of two agents, the error of the agents' own virtual-node
+estimates, the waypoints reached and the mean pin effort.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pinswarm.experiments import metrics, stats
+from pinswarm.experiments.common import (
+    StudyOutput,
+    fmt,
+    fmt_ci,
+    fmt_p,
+    iteration_seed,
+    render_command,
+    run_tasks,
+)
+
+STUDY = "delay"
+SCENARIO = "paper-pin-selection"
+DELAYS = (0, 1, 2, 5, 10, 20)
+OFF_GAIN = 1e-9
+CONDITIONS = ("cohesion", "no_cohesion")
+MEASURES = {
+    "rms_error": "RMS tracking error [m]",
+    "spread_mean": "mean distance to the group centre [m]",
+    "spread_max": "largest distance to the group centre [m]",
+    "connected_fraction": "share of ticks the group is connected",
+    "components_max": "most network components",
+    "min_pair_distance": "closest two agents came [m]",
+    "vn_error_mean": "virtual-node estimate error [m]",
+    "waypoints_reached": "waypoints reached",
+    "pin_effort": "mean pin effort ‖u_pin‖ [m/s²]",
+}
+
+
+@dataclass(frozen=True)
+class Config:
+    runs: int = 30
+    seed: int = 0
+    delays: tuple[int, ...] = DELAYS
+    duration: float | None = None
+    scenario: str = SCENARIO
+    ablation: bool = True
+
+    def command(self, out: str | None = None) -> str:
+        return render_command(
+            STUDY,
+            [
+                ("--runs", self.runs),
+                ("--seed", self.seed),
+                ("--delays", list(self.delays)),
+                ("--duration", self.duration),
+                ("--scenario", None if self.scenario == SCENARIO else self.scenario),
+                ("--no-ablation", not self.ablation),
+                ("--out", out),
+            ],
+        )
+
+
+@dataclass(frozen=True)
+class Task:
+    scenario: str
+    i: int
+    seed: int
+    delay: int
+    condition: str
+    duration: float | None
+    series: bool
+
+
+def scenario_for(task: Task):
+    from pinswarm.scenario import load_scenario
+
+    overrides: dict = {"seed": task.seed}
+    if task.duration is not None:
+        overrides["world.duration"] = float(task.duration)
+    sc = load_scenario(task.scenario, overrides=overrides)
+    changes: dict = {"delay_ticks": task.delay}
+    if task.condition == "no_cohesion":
+        changes["params"] = {"c1_vn": OFF_GAIN, "c2_vn": OFF_GAIN}
+    return sc.replace(**changes)
+
+
+def simulate(task: Task) -> dict:
+    from pinswarm.engine import Engine
+    from pinswarm.experiments.pin_selection import _waypoint_index, fingerprint
+
+    sc = scenario_for(task)
+    res = Engine(sc).run()
+    a = res.arrays
+    err = metrics.tracking_error(a)
+    sp_mean, sp_max = metrics.spread(a)
+    vn_err = metrics.vn_estimate_error(a)
+    live = a["group"] >= 0
+    r = sc.params.r
+    comps = np.array([metrics.graph_components(a["q"][k], live[k], r)[0] for k in range(len(a["t"]))])
+    q = a["q"]
+    iu = np.triu_indices(q.shape[1], k=1)
+    pair = np.linalg.norm(q[:, iu[0]] - q[:, iu[1]], axis=2).min(axis=1)
+    finite = bool(np.all(np.isfinite(q)))
+    out = {
+        "i": task.i,
+        "seed": task.seed,
+        "delay": task.delay,
+        "condition": task.condition,
+        "start": fingerprint(np.asarray(sc.initial_q)),
+        "delay_ticks": sc.delay_ticks,
+        "rms_error": metrics.rms(err),
+        "spread_mean": float(np.nanmean(sp_mean)),
+        "spread_max": float(np.nanmax(sp_max)),
+        "connected_fraction": float(np.mean(comps == 1)),
+        "components_max": int(comps.max()),
+        "min_pair_distance": float(pair.min()),
+        "vn_error_mean": float(np.nanmean(vn_err)) if np.isfinite(vn_err).any() else float("nan"),
+        "waypoints_reached": int(_waypoint_index(a, sc)),
+        "pin_effort": float(np.nanmean(metrics.pin_effort(a))),
+        "finite": finite,
+    }
+    if task.series:
+        out["series"] = {"t": a["t"], "error": err, "spread": sp_mean, "vn_error": vn_err}
+    return out
+
+
+def build_tasks(config: Config) -> list[Task]:
+    conds = CONDITIONS if config.ablation else CONDITIONS[:1]
+    return [
+        Task(
+            config.scenario,
+            i,
+            iteration_seed(config.seed, STUDY, i),
+            d,
+            c,
+            config.duration,
+            series=(i == 0 and c == "cohesion"),
+        )
+        for i in range(config.runs)
+        for c in conds
+        for d in config.delays
+    ]
+
+
+def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
+    rows = run_tasks(simulate, build_tasks(config), jobs=jobs, desc=STUDY, progress=progress)
+    return analyse(config, rows, out)
+
+
+def _bseed(seed: int, *names) -> int:
+    from pinswarm.seeding import child_seed
+
+    return child_seed(seed, "bootstrap", STUDY, *names)
+
+
+def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
+    conds = CONDITIONS if config.ablation else CONDITIONS[:1]
+    n = config.runs
+    delays = list(config.delays)
+    table = {
+        c: {
+            d: sorted((r for r in rows if r["condition"] == c and r["delay"] == d), key=lambda r: r["i"])
+            for d in delays
+        }
+        for c in conds
+    }
+    ref = table[conds[0]][delays[0]]
+    for c in conds:
+        for d in delays:
+            for a, b in zip(ref, table[c][d], strict=True):
+                if a["start"] != b["start"]:
+                    raise AssertionError(
+                        f"run {a['i']}: delay {d} ({c}) did not start from the same positions"
+                    )
+    summary: dict = {}
+    for ci, c in enumerate(conds):
+        summary[c] = {}
+        for di, d in enumerate(delays):
+            runs = table[c][d]
+            entry = {
+                k: stats.describe([r[k] for r in runs], _bseed(config.seed, ci, di, j))
+                for j, k in enumerate(MEASURES)
+            }
+            entry["always_connected"] = stats.rate([r["connected_fraction"] == 1.0 for r in runs])
+            entry["diverged"] = stats.rate([not r["finite"] for r in runs])
+            summary[c][d] = entry
+    base_d = delays[0]
+    vs_base: dict = {}
+    for ci, c in enumerate(conds):
+        vs_base[c] = {}
+        for di, d in enumerate(delays[1:], start=1):
+            vs_base[c][d] = {
+                k: stats.paired_comparison(
+                    [r[k] for r in table[c][d]],
+                    [r[k] for r in table[c][base_d]],
+                    _bseed(config.seed, 30, ci, di, j),
+                    against=f"delay {base_d}",
+                )
+                for j, k in enumerate(("rms_error", "spread_mean", "vn_error_mean"))
+            }
+    ablation: dict = {}
+    if config.ablation:
+        for di, d in enumerate(delays):
+            ablation[d] = {
+                k: stats.paired_comparison(
+                    [r[k] for r in table["cohesion"][d]],
+                    [r[k] for r in table["no_cohesion"][d]],
+                    _bseed(config.seed, 40, di, j),
+                    against="no cohesion",
+                )
+                for j, k in enumerate(("rms_error", "spread_mean", "spread_max"))
+            }
+    sc = scenario_for(
+        Task(
+            config.scenario,
+            0,
+            iteration_seed(config.seed, STUDY, 0),
+            delays[0],
+            "cohesion",
+            config.duration,
+            False,
+        )
+    )
+    results = {
+        "study": STUDY,
+        "command": config.command(out),
+        "config": {
+            "runs": n,
+            "seed": config.seed,
+            "delays": delays,
+            "duration": config.duration,
+            "scenario": config.scenario,
+            "ablation": config.ablation,
+        },
+        "protocol": {
+            "scenario": config.scenario,
+            "n_agents": sc.n_agents,
+            "operators": sc.operators,
+            "minimal_group": bool(sc.n_agents < 2 * sc.n_min),
+            "dt_s": sc.dt,
+            "duration_s": sc.duration,
+            "delay_seconds": {d: d * sc.dt for d in delays},
+            "delay_mechanism": "Scenario.replace(delay_ticks=c) (equivalently world.comm_delay = c * dt); "
+            "hop delays are relayed state tables, so agent j's state reaches i after h_ij * c ticks; c = 0 "
+            "uses the exact centre (eq 13)",
+            "no_cohesion": f"c1_vn = c2_vn = {OFF_GAIN}" if config.ablation else None,
+        },
+        "paper": {
+            "claim": "the virtual node and the cohesion control term help a (minimal) group cope with "
+            "communication delay (§3.4, §5); no number is given",
+        },
+        "summary": {c: {str(d): v for d, v in summary[c].items()} for c in conds},
+        "paired_vs_lowest_delay": {c: {str(d): v for d, v in vs_base[c].items()} for c in conds},
+        "paired_cohesion_vs_none": {str(d): v for d, v in ablation.items()},
+        "runs": [
+            {k: v for k, v in r.items() if k != "series"} for c in conds for d in delays for r in table[c][d]
+        ],
+    }
+    from pinswarm.experiments import plots
+
+    series = {d: table["cohesion"][d][0]["series"] for d in delays}
+    output = StudyOutput(results=results)
+    output.figures = {
+        "fig_delay.png": lambda p: plots.delay_figure(
+            p,
+            delays,
+            {c: summary[c] for c in conds},
+            MEASURES,
+            sc.dt,
+            f"Minimal group ({sc.n_agents} agents) under link delay, {n} starts per delay (mean, 95 % CI)",
+        ),
+        "fig_delay_series.png": lambda p: plots.delay_series_figure(
+            p,
+            series,
+            sc.dt,
+            f"Run 0 (seed {table['cohesion'][delays[0]][0]['seed']}) at every delay, cohesion on",
+        ),
+    }
+    output.report = report(results, conds, delays)
+    return output
+
+
+def report(res: dict, conds, delays) -> str:
+    cmd = res["command"]
+    pr = res["protocol"]
+    n = res["config"]["runs"]
+    s = res["summary"]
+    lines = [
+        "# delay — the virtual node and the cohesion term under communication delay",
+        "",
+        "Every number on this page is regenerated by the command above its section.",
+        "",
+        "## Protocol",
+        "",
+        "```sh",
+        cmd,
+        "```",
+        "",
+        f"- {pr['scenario']}: {pr['n_agents']} agents, {pr['operators']} operator (one minimal group: the "
+        "pin "
+        "steers its virtual-node estimate, every agent gets the cohesion term), "
+        f"{fmt(pr['duration_s'], 0)} s, "
+        f"dt = {pr['dt_s']} s.",
+        f"- Link delay c ∈ {delays} ticks = "
+        + ", ".join(f"{fmt(v, 2)} s" for v in pr["delay_seconds"].values())
+        + f"; {pr['delay_mechanism']}.",
+        f"- {n} random starts, the same at every delay and condition (paired)."
+        + (f" Ablation: the cohesion term off ({pr['no_cohesion']})." if pr["no_cohesion"] else ""),
+        "",
+    ]
+    for c in conds:
+        lines += [
+            f"## {'Cohesion on (the method)' if c == 'cohesion' else 'Cohesion off (ablation)'}",
+            "",
+            "```sh",
+            cmd,
+            "```",
+            "",
+            "Means with 95 % bootstrap intervals.",
+            "",
+            "| measure | " + " | ".join(f"c = {d}" for d in delays) + " |",
+            "|---|" + "---|" * len(delays),
+        ]
+        for k, label in MEASURES.items():
+            cells = [
+                f"{fmt(s[c][str(d)][k]['mean'], 3)} {fmt_ci(s[c][str(d)][k]['ci95'], 3)}" for d in delays
+            ]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        cells = [f"{s[c][str(d)]['always_connected']['k']}/{n}" for d in delays]
+        lines.append("| runs connected at every tick | " + " | ".join(cells) + " |")
+        cells = [f"{s[c][str(d)]['diverged']['k']}/{n}" for d in delays]
+        lines.append("| runs that diverged (non-finite state) | " + " | ".join(cells) + " |")
+        lines.append("")
+    vb = res["paired_vs_lowest_delay"]["cohesion"]
+    lines += [
+        f"## Against the lowest delay (c = {delays[0]}), cohesion on",
+        "",
+        "```sh",
+        cmd,
+        "```",
+        "",
+        "| delay | Δ RMS error [95 % CI] | p | Δ mean spread [95 % CI] | p |",
+        "|---|---|---|---|---|",
+    ]
+    for d in delays[1:]:
+        e, sp = vb[str(d)]["rms_error"], vb[str(d)]["spread_mean"]
+        lines.append(
+            f"| c = {d} | {fmt(e['mean_difference'], 4)} {fmt_ci(e['ci95_difference'], 4)} | "
+            f"{fmt_p(e['p_value'])} "
+            f"| {fmt(sp['mean_difference'], 4)} {fmt_ci(sp['ci95_difference'], 4)} | {fmt_p(sp['p_value'])} |"
+        )
+    if res["paired_cohesion_vs_none"]:
+        ab = res["paired_cohesion_vs_none"]
+        lines += [
+            "",
+            "## Cohesion on − off, at each delay",
+            "",
+            "```sh",
+            cmd,
+            "```",
+            "",
+            "| delay | Δ RMS error [95 % CI] | p | Δ mean spread [95 % CI] | p | Δ max spread [95 % CI] | "
+            "p |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for d in delays:
+            e, sp, mx = ab[str(d)]["rms_error"], ab[str(d)]["spread_mean"], ab[str(d)]["spread_max"]
+            lines.append(
+                f"| c = {d} | {fmt(e['mean_difference'], 4)} {fmt_ci(e['ci95_difference'], 4)} | "
+                f"{fmt_p(e['p_value'])} | {fmt(sp['mean_difference'], 4)} "
+                f"{fmt_ci(sp['ci95_difference'], 4)} | "
+                f"{fmt_p(sp['p_value'])} | {fmt(mx['mean_difference'], 4)} "
+                f"{fmt_ci(mx['ci95_difference'], 4)} | "
+                f"{fmt_p(mx['p_value'])} |"
+            )
+    lo, hi = str(delays[0]), str(delays[-1])
+    on = s["cohesion"]
+    lines += [
+        "",
+        "## Reading",
+        "",
+        "```sh",
+        cmd,
+        "```",
+        "",
+        f"From c = {lo} to c = {hi} ticks ({fmt(pr['delay_seconds'][delays[-1]], 2)} s per hop), with "
+        "cohesion on: "
+        f"RMS tracking error {fmt(on[lo]['rms_error']['mean'], 3)} → {fmt(on[hi]['rms_error']['mean'], 3)} "
+        "m, "
+        f"mean spread {fmt(on[lo]['spread_mean']['mean'], 3)} → {fmt(on[hi]['spread_mean']['mean'], 3)} m, "
+        f"largest spread {fmt(on[lo]['spread_max']['mean'], 3)} → {fmt(on[hi]['spread_max']['mean'], 3)} m, "
+        f"connected at every tick in {on[lo]['always_connected']['k']}/{n} → "
+        f"{on[hi]['always_connected']['k']}/{n} "
+        f"runs, waypoints reached {fmt(on[lo]['waypoints_reached']['mean'], 2)} → "
+        f"{fmt(on[hi]['waypoints_reached']['mean'], 2)}, diverged {on[hi]['diverged']['k']}/{n} at c = {hi}.",
+        "",
+        "## Figures",
+        "",
+        "- `fig_delay.png` — every measure against the delay (mean and 95 % CI), cohesion on and off.",
+        "- `fig_delay_series.png` — run 0 at every delay: tracking error, spread and virtual-node estimate "
+        "error over time.",
+        "",
+    ]
+    return "\n".join(lines)
