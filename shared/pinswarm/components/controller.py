@@ -162,30 +162,27 @@ class AgentController:
                 self.tables.drop(agent)
         q_vn = np.full((n, 2), np.nan)
         p_vn = np.full((n, 2), np.nan)
-        if self.delay_ticks > 0:
-            row_of = {int(a): r for r, a in enumerate(self.ids)}
-            for msg in inbox:
-                for rec in msg.recipients:
-                    r = row_of.get(int(rec))
-                    if r is not None and minimal_rows[r]:
-                        self.tables.merge(int(rec), msg)
+        members_of = _MembersOf(assignment)
+        if self.delay_ticks > 0 and inbox:
+            relaying = set(self.ids[minimal_rows].tolist())
+            self.tables.merge_all(inbox, relaying.__contains__)
         for r in np.flatnonzero(minimal_rows):
             agent = int(self.ids[r])
-            members = _members_of(group, group[agent])
+            members = members_of(group[agent])
             if self.delay_ticks > 0:
                 self.tables.set_own(agent, k, sense.q[r], sense.p[r])
                 q_vn[r], p_vn[r], _ = self.tables.virtual_node(agent, members)
             else:
                 assert exact_state is not None, "c = 0 needs the exact state (eq 13)"
-                q_vn[r] = exact_state.q[members].mean(axis=0)
-                p_vn[r] = exact_state.p[members].mean(axis=0)
+                q_vn[r] = exact_state.q[members].sum(axis=0) / len(members)
+                p_vn[r] = exact_state.p[members].sum(axis=0) / len(members)
         gains, refs_q, refs_p = self._references(sense, assignment, references)
         terms = compute_terms(sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total)
         self.last_terms = terms
         outbox: list[TableMessage] = []
         if self.delay_ticks > 0:
             for agent, nbrs in self.expected_senders(sense, assignment).items():
-                members = _members_of(group, group[agent])
+                members = members_of(group[agent])
                 outbox.append(self.tables.message(agent, k, members, tuple(nbrs)))
         cmd = Command(
             tick=k,
@@ -198,5 +195,13 @@ class AgentController:
         return cmd, outbox
 
 
-def _members_of(group: np.ndarray, gid: int) -> np.ndarray:
-    return np.flatnonzero(group == gid)
+class _MembersOf:
+    """Members of each group of an assignment, computed once per tick."""
+
+    def __init__(self, assignment: Assignment):
+        self._by_gid = {g.gid: np.asarray(g.members, dtype=np.int64) for g in assignment.groups}
+        self._group = assignment.group
+
+    def __call__(self, gid) -> np.ndarray:
+        got = self._by_gid.get(int(gid))
+        return got if got is not None else np.flatnonzero(self._group == gid)

@@ -24,14 +24,13 @@ import numpy as np
 
 from pinswarm.components.messages import Assignment, Event, GroupInfo, WorldState
 from pinswarm.network import (
-    adjacency_matrix,
     components,
     connectivity_metric,
     find_split,
     is_minimal,
     n_min,
     remove_edges,
-    select_pin,
+    select_pin_in_graph,
 )
 from pinswarm.params import Params
 from pinswarm.seeding import child_rng
@@ -92,8 +91,9 @@ class NetworkMonitor:
         return remove_edges(state.edges, self.broken) if len(self.broken) else state.edges
 
     def _choose_pin(self, members: np.ndarray, graph: np.ndarray) -> int:
-        adj = adjacency_matrix(members, graph)
-        return int(select_pin(self.pin_selection, adj, members, rng=self.rng, horizon=self.gramian_horizon))
+        return select_pin_in_graph(
+            self.pin_selection, members, graph, rng=self.rng, horizon=self.gramian_horizon
+        )
 
     def _free_operator(self) -> int | None:
         used = {g.operator for g in self.groups.values()}
@@ -117,7 +117,7 @@ class NetworkMonitor:
             infos.append(
                 GroupInfo(
                     gid=gid,
-                    members=tuple(int(m) for m in g.members),
+                    members=tuple(g.members.tolist()),
                     pin=int(g.pin),
                     minimal=bool(mini),
                     operator=int(g.operator),

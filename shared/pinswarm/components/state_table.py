@@ -11,6 +11,9 @@ Protocol, identical in every wiring (c = Δt/dt ticks, c >= 1):
 So j's state reaches i exactly ``h_ij * c`` ticks late along the shortest hop path.
 Only members of minimal groups relay: eqs 13-15 are defined for minimal groups only.
 With c = 0 there is no delay at all and the estimate is the exact centroid (eq 13); the caller supplies it.
+
+The merge is order-independent (an entry is a pure function of (agent, stamp)), so the whole inbox of a
+tick is merged in one vectorised pass.
 """
 
 from __future__ import annotations
@@ -21,71 +24,115 @@ from pinswarm.components.messages import TableMessage
 
 
 class StateTables:
-    """Tables of the agents of one shard, stored sparsely: one dense row over N only per relaying agent."""
+    """Tables of the agents of one shard: one dense row over the N agents per relaying agent."""
 
     def __init__(self, n_total: int):
         self.n_total = n_total
-        self._stamp: dict[int, np.ndarray] = {}
-        self._q: dict[int, np.ndarray] = {}
-        self._p: dict[int, np.ndarray] = {}
+        self._row_of: dict[int, int] = {}
+        self._free: list[int] = []
+        self._stamp = np.zeros((0, n_total), dtype=np.int64)
+        self._q = np.zeros((0, n_total, 2))
+        self._p = np.zeros((0, n_total, 2))
 
-    def _row(self, agent: int):
-        if agent not in self._stamp:
-            self._stamp[agent] = np.full(self.n_total, -1, dtype=np.int64)
-            self._q[agent] = np.zeros((self.n_total, 2))
-            self._p[agent] = np.zeros((self.n_total, 2))
-        return self._stamp[agent], self._q[agent], self._p[agent]
+    def _row(self, agent: int) -> int:
+        r = self._row_of.get(agent)
+        if r is not None:
+            return r
+        if not self._free:
+            grow = max(1, len(self._stamp))
+            base = len(self._stamp)
+            self._stamp = np.concatenate([self._stamp, np.full((grow, self.n_total), -1, dtype=np.int64)])
+            self._q = np.concatenate([self._q, np.zeros((grow, self.n_total, 2))])
+            self._p = np.concatenate([self._p, np.zeros((grow, self.n_total, 2))])
+            self._free = list(range(base + grow - 1, base - 1, -1))
+        r = self._free.pop()
+        self._stamp[r] = -1
+        self._row_of[agent] = r
+        return r
 
     def drop(self, agent: int) -> None:
         """Forget the table of an agent that stopped relaying."""
-        self._stamp.pop(agent, None)
-        self._q.pop(agent, None)
-        self._p.pop(agent, None)
+        r = self._row_of.pop(agent, None)
+        if r is not None:
+            self._free.append(r)
 
     def active_agents(self) -> list[int]:
-        return sorted(self._stamp)
+        return sorted(self._row_of)
+
+    def merge_all(self, messages: list[TableMessage], accept) -> None:
+        """Merge every (recipient, entry) of ``messages`` whose recipient ``accept(recipient)`` allows."""
+        msgs = [m for m in messages if len(m.ids)]
+        pair_msg, pair_row = [], []
+        for i, m in enumerate(msgs):
+            for rec in m.recipients:
+                if accept(rec):
+                    pair_msg.append(i)
+                    pair_row.append(self._row(int(rec)))
+        if not pair_msg:
+            return
+        lengths = np.array([len(m.ids) for m in msgs], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        all_ids = np.concatenate([m.ids for m in msgs]).astype(np.int64)
+        all_stamps = np.concatenate([m.stamps for m in msgs]).astype(np.int64)
+        all_q = np.concatenate([m.q for m in msgs])
+        all_p = np.concatenate([m.p for m in msgs])
+        pm = np.asarray(pair_msg, dtype=np.int64)
+        counts = lengths[pm]
+        # Entry indices of every (message, recipient) pair, expanded without a Python loop.
+        starts = np.repeat(offsets[pm] - (np.cumsum(counts) - counts), counts)
+        entry = starts + np.arange(counts.sum())
+        row = np.repeat(np.asarray(pair_row, dtype=np.int64), counts)
+        col, stamp, q, p = all_ids[entry], all_stamps[entry], all_q[entry], all_p[entry]
+        # Freshest entry per (row, col): sort by (row, col, stamp) and keep the last of each run.
+        cell = row * self.n_total + col
+        order = np.lexsort((stamp, cell))
+        cell_sorted = cell[order]
+        last = np.ones(len(order), dtype=bool)
+        last[:-1] = cell_sorted[1:] != cell_sorted[:-1]
+        pick = order[last]
+        row, col, stamp = row[pick], col[pick], stamp[pick]
+        fresher = stamp > self._stamp[row, col]
+        row, col = row[fresher], col[fresher]
+        self._stamp[row, col] = stamp[fresher]
+        self._q[row, col] = q[pick][fresher]
+        self._p[row, col] = p[pick][fresher]
 
     def merge(self, agent: int, msg: TableMessage) -> None:
         """Keep, for each entry of ``msg``, the fresher of the held and the received state."""
-        stamp, q, p = self._row(agent)
-        if len(msg.ids) == 0:
-            return
-        fresher = msg.stamps > stamp[msg.ids]
-        if fresher.any():
-            idx = msg.ids[fresher]
-            stamp[idx] = msg.stamps[fresher]
-            q[idx] = msg.q[fresher]
-            p[idx] = msg.p[fresher]
+        self.merge_all(
+            [TableMessage(msg.sent_tick, msg.sender, (agent,), msg.ids, msg.stamps, msg.q, msg.p)],
+            lambda rec: True,
+        )
 
     def set_own(self, agent: int, tick: int, q_i: np.ndarray, p_i: np.ndarray) -> None:
-        stamp, q, p = self._row(agent)
-        stamp[agent] = tick
-        q[agent] = q_i
-        p[agent] = p_i
+        r = self._row(agent)
+        self._stamp[r, agent] = tick
+        self._q[r, agent] = q_i
+        self._p[r, agent] = p_i
 
     def virtual_node(self, agent: int, members: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
         """Eq 14: mean (q, p) over the known entries of ``members``; returns (q_vn, p_vn, known count)."""
-        stamp, q, p = self._row(agent)
+        r = self._row(agent)
         members = np.asarray(members, dtype=np.int64)
-        known = members[stamp[members] >= 0]
-        return q[known].mean(axis=0), p[known].mean(axis=0), len(known)
+        known = members[self._stamp[r, members] >= 0]
+        n = len(known)
+        return self._q[r, known].sum(axis=0) / n, self._p[r, known].sum(axis=0) / n, n
 
     def message(
         self, agent: int, tick: int, members: np.ndarray, recipients: tuple[int, ...]
     ) -> TableMessage:
-        stamp, q, p = self._row(agent)
+        r = self._row(agent)
         members = np.asarray(members, dtype=np.int64)
-        known = members[stamp[members] >= 0]
+        known = members[self._stamp[r, members] >= 0]
         return TableMessage(
             sent_tick=tick,
             sender=agent,
             recipients=recipients,
-            ids=known.copy(),
-            stamps=stamp[known].copy(),
-            q=q[known].copy(),
-            p=p[known].copy(),
+            ids=known,
+            stamps=self._stamp[r, known],
+            q=self._q[r, known],
+            p=self._p[r, known],
         )
 
     def stamps_of(self, agent: int) -> np.ndarray:
-        stamp, _, _ = self._row(agent)
-        return stamp.copy()
+        return self._stamp[self._row(agent)].copy()

@@ -91,13 +91,14 @@ def sense(state: WorldState, ids: np.ndarray, obstacles: ObstacleSet, params: Pa
     row_of[ids] = np.arange(len(ids))
     e = state.edges
     if len(e):
-        # Both directions of every edge that touches the shard.
+        # Both directions of every edge that touches the shard. No sort is needed for determinism:
+        # for each owner i the pairs come as (j > i ascending) then (j < i ascending) whatever the
+        # shard, so per-owner sums (bincount, in array order) are identical in every wiring.
         src = np.concatenate([e[:, 0], e[:, 1]])
         dst = np.concatenate([e[:, 1], e[:, 0]])
-        keep = row_of[src] >= 0
-        src, dst = src[keep], dst[keep]
-        order = np.lexsort((dst, src))
-        src, dst = src[order], dst[order]
+        if len(ids) < n_total:
+            keep = row_of[src] >= 0
+            src, dst = src[keep], dst[keep]
     else:
         src = dst = np.zeros(0, dtype=np.int64)
     q_own = state.q[ids]

@@ -6,7 +6,8 @@
 * Runner: :func:`run_tasks` maps a top-level function over task descriptions, in this process
   (``jobs = 1``) or in a ``spawn`` pool of ``jobs`` workers with one BLAS thread each, with a tqdm bar on
   stderr; results come back in task order.
-* Output: ``results.json`` (sorted keys, no wall-clock content: same seed, same bytes), PNG figures,
+* Output: ``results.json`` (sorted keys, no wall-clock content: same seed and code, same bytes; ``code``
+  fingerprints the core's sources), PNG figures,
   ``report.md``; the wall time goes to ``timing.json`` and the terminal only.
 """
 
@@ -33,9 +34,11 @@ __all__ = [
     "default_jobs",
     "fmt",
     "fmt_ci",
+    "fmt_p",
     "iteration_seed",
     "render_command",
     "run_tasks",
+    "source_fingerprint",
     "write_output",
 ]
 
@@ -144,13 +147,27 @@ class StudyOutput:
     report: str = ""
 
 
+def source_fingerprint() -> str:
+    """SHA-1 (16 hex digits) of the core's sources (``shared/pinswarm``): which code made the numbers."""
+    import hashlib
+
+    import pinswarm.engine
+
+    root = Path(pinswarm.engine.__file__).resolve().parents[1]
+    h = hashlib.sha1()
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def write_output(out: str | Path, output: StudyOutput, wall_time: float) -> list[Path]:
     """Write ``results.json``, the figures, ``report.md`` and ``timing.json`` into ``out``."""
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     path = folder / "results.json"
-    path.write_text(dumps_json(output.results))
+    path.write_text(dumps_json({**output.results, "code": {"source_sha1": source_fingerprint()}}))
     written.append(path)
     for name, writer in output.figures.items():
         fig_path = folder / name

@@ -14,9 +14,9 @@ Measures per run: ``rms_error`` = RMS over the run of ‖centroid − current wa
 (Fig 8).
 
 Sensitivity (on the first ``sensitivity_runs`` iterations): the Gramian horizon T of eq 12, the start
-region, the acceptance radius that advances the waypoint, and the run length. Each variant is compared,
-paired, with the random pin under the same variant (T does not change the random pin, so its random runs
-are the main ones).
+region, the acceptance radius that advances the waypoint, the run length and the link delay. Each
+variant is compared, paired, with the random pin under the same variant (T does not change the random
+pin, so its random runs are the main ones).
 """
 
 from __future__ import annotations
@@ -62,7 +62,9 @@ PAPER = {
 HORIZONS = (2, 3, 5, 20, 100)
 REGIONS = (2.0, 5.0)  # side of the square start region [0, a]^2 (paper protocol: 3 m)
 RADII = (0.25, 1.0)  # acceptance radius (paper protocol: 0.5 m)
-DURATIONS = (15.0, 60.0)  # run length (paper: 30 s)
+DURATION_FACTORS = (0.5, 2.0)  # run length relative to the protocol's (paper: 30 s -> 15 s, 60 s)
+DELAYS = (0, 5)  # link delay in ticks (protocol: 1 tick = dt, the scenario default)
+DELAY_KEY = "@delay_ticks"  # pseudo-override applied with Scenario.replace(delay_ticks=...)
 
 
 @dataclass(frozen=True)
@@ -100,8 +102,9 @@ class Task:
     series: bool = False
 
 
-def variants(sensitivity_runs: int) -> list[tuple[str, str, object, dict, tuple[str, ...]]]:
-    """The sensitivity variants: (name, parameter, value, overrides, methods)."""
+def variants(sensitivity_runs: int, duration: float) -> list[tuple[str, str, object, dict, tuple[str, ...]]]:
+    """The sensitivity variants: (name, parameter, value, overrides, methods); ``duration`` is the
+    protocol's run length."""
     if sensitivity_runs <= 0:
         return []
     out = []
@@ -116,8 +119,11 @@ def variants(sensitivity_runs: int) -> list[tuple[str, str, object, dict, tuple[
         out.append(
             (f"acceptance={rad:g}", "acceptance_radius", rad, {"control.acceptance_radius": rad}, METHODS[:2])
         )
-    for dur in DURATIONS:
+    for factor in DURATION_FACTORS:
+        dur = float(factor * duration)
         out.append((f"duration={dur:g}s", "duration", dur, {"world.duration": dur}, METHODS[:2]))
+    for c in DELAYS:
+        out.append((f"delay={c} ticks", "comm_delay_ticks", c, {DELAY_KEY: c}, METHODS[:2]))
     return out
 
 
@@ -133,7 +139,10 @@ def simulate(task: Task) -> dict:
     from pinswarm.scenario.start import proximity_edges
 
     overrides = {"seed": task.seed, "control.pin_selection": task.method, **dict(task.overrides)}
+    delay_ticks = overrides.pop(DELAY_KEY, None)
     scenario = load_scenario(task.scenario, overrides=overrides)
+    if delay_ticks is not None:
+        scenario = scenario.replace(delay_ticks=int(delay_ticks))
     result = Engine(scenario).run()
     a = result.arrays
     err = metrics.tracking_error(a)
@@ -173,6 +182,14 @@ def _waypoint_index(arrays: dict, scenario) -> int:
     return int(np.argmin(np.linalg.norm(wps - ref, axis=1)))
 
 
+def protocol_duration(config: Config) -> float:
+    if config.duration is not None:
+        return float(config.duration)
+    from pinswarm.scenario import load_scenario
+
+    return float(load_scenario(config.scenario).duration)
+
+
 def build_tasks(config: Config) -> list[Task]:
     seeds = [iteration_seed(config.seed, STUDY, i) for i in range(config.runs)]
     base: tuple[tuple[str, object], ...] = ()
@@ -184,7 +201,7 @@ def build_tasks(config: Config) -> list[Task]:
         for m in METHODS
     ]
     n_sens = min(config.sensitivity_runs, config.runs)
-    for name, _param, _value, ov, methods in variants(n_sens):
+    for name, _param, _value, ov, methods in variants(n_sens, protocol_duration(config)):
         extra = base + tuple(sorted(ov.items()))
         tasks += [Task(config.scenario, name, i, seeds[i], m, extra) for i in range(n_sens) for m in methods]
     return tasks
@@ -385,7 +402,7 @@ def sensitivity(config: Config, rows: list[dict], main: dict[str, list[dict]]) -
         return out
     baseline = {m: main[m][:n_sens] for m in METHODS}
     entries = [("paper protocol (T = |S|, 3x3 m, 0.5 m)", "paper", None, baseline)]
-    for name, param, value, _ov, methods in variants(n_sens):
+    for name, param, value, _ov, methods in variants(n_sens, protocol_duration(config)):
         runs = {m: _table(rows, name, m, n_sens) for m in methods}
         if "random" not in runs:  # T does not change the random pin: reuse the main random runs
             runs["random"] = baseline["random"]
@@ -400,6 +417,7 @@ def sensitivity(config: Config, rows: list[dict], main: dict[str, list[dict]]) -
             g = [r[meas] for r in runs["gramian"]]
             r_ = [r[meas] for r in runs["random"]]
             c = stats.paired_comparison(g, r_, _bseed(config.seed, 20, vi, k), against="random")
+            c["max_abs_difference"] = float(np.max(np.abs(np.subtract(g, r_))))
             c["gramian_mean"] = float(np.mean(g))
             c["random_mean"] = float(np.mean(r_))
             c["gramian_below_random"] = bool(c["mean_difference"] < 0)
@@ -546,6 +564,16 @@ def report(res: dict) -> str:
         f"{fmt(pr['acceptance_radius'], 2)} m "
         "and then jumps 1 m further, so it cycles between about the acceptance radius and the radius + 1 m. "
         "The paper does not say how its target advanced.",
+        "",
+        "Why the tracking errors nearly coincide: in a minimal group the α-forces are pairwise "
+        "antisymmetric and the cohesion term (eq 15) sums to zero over the group when every agent uses the "
+        "same centre, so the centroid obeys q̄'' = (c₁ᵞ(waypoint − q̂) − c₂ᵞ p̂)/N, where (q̂, p̂) is the "
+        "pin's own virtual-node estimate (eq 16). Without delay that estimate is the exact centre and the "
+        "centroid's path does not depend on which agent is the pin at all"
+        + _zero_delay_note(res)
+        + "; with a delay the pin's estimate lags by its hop distances to the "
+        "others, which is the only way the pin choice moves the centroid. Pin effort and distance travelled "
+        "do depend on the pin: they measure the internal motion of the group.",
     ]
     sens = res["sensitivity"]
     if sens["variants"]:
@@ -559,7 +587,8 @@ def report(res: dict) -> str:
             "",
             "Δ = paired mean gramian − random with its 95 % bootstrap interval; ✓ marks Δ < 0 (Gramian "
             "lower), "
-            "✓✓ a significant Δ < 0 (interval below 0 and Wilcoxon p < 0.05), ✗ Δ ≥ 0.",
+            "✓✓ a significant Δ < 0 (interval below 0 and Wilcoxon p < 0.05), = no difference in any run, "
+            "✗ Δ > 0.",
             "",
             "| variant | " + " | ".join(MEASURE_LABEL[m] for m in MEASURES) + " | ordering holds |",
             "|---|" + "---|" * (len(MEASURES) + 1),
@@ -568,7 +597,11 @@ def report(res: dict) -> str:
             cells = []
             for meas in MEASURES:
                 c = v["measures"][meas]
-                mark = "✓✓" if c["significant"] else ("✓" if c["gramian_below_random"] else "✗")
+                mark = (
+                    "✓✓"
+                    if c["significant"]
+                    else ("✓" if c["gramian_below_random"] else ("=" if c["mean_difference"] == 0 else "✗"))
+                )
                 cells.append(f"{mark} {fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])}")
             name = v["name"]
             if "same_pin_as_paper_T" in v:
@@ -596,6 +629,14 @@ def report(res: dict) -> str:
         lines.append("- `fig_sensitivity.png` — the paired differences under each sensitivity variant.")
     lines.append("")
     return "\n".join(lines)
+
+
+def _zero_delay_note(res: dict) -> str:
+    for v in res["sensitivity"]["variants"]:
+        if v["parameter"] == "comm_delay_ticks" and v["value"] == 0:
+            worst = v["measures"]["rms_error"]["max_abs_difference"]
+            return f" (the `delay=0 ticks` variant below: largest |Δ RMS error| over its runs {fmt(worst)} m)"
+    return ""
 
 
 def _cell(text: object) -> str:

@@ -27,6 +27,7 @@ LEVEL = 0.95
 __all__ = [
     "LEVEL",
     "N_BOOT",
+    "TIE_TOL",
     "bootstrap_ci",
     "describe",
     "mcnemar_exact",
@@ -106,11 +107,20 @@ def wilcoxon_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray)
     return float(res.pvalue)
 
 
+TIE_TOL = 1e-12
+
+
 def paired_comparison(
-    a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, seed: int, *, against: str = ""
+    a: Sequence[float] | np.ndarray,
+    b: Sequence[float] | np.ndarray,
+    seed: int,
+    *,
+    against: str = "",
+    tie_tol: float = TIE_TOL,
 ) -> dict:
     """Paired comparison of ``a`` against ``b`` where lower is better.
 
+    Differences within ``tie_tol`` (absolute) are floating-point noise and count as exact ties (0).
     Returns ``n`` (pairs with both values finite), ``wins`` (a < b), ``ties`` (a == b), ``losses``,
     ``win_rate`` = wins / n, ``win_rate_excluding_ties`` = wins / (n - ties), ``mean_difference``
     (mean of a - b) with its bootstrap ``ci95_difference``, ``median_difference``, and the Wilcoxon
@@ -123,6 +133,7 @@ def paired_comparison(
     ok = np.isfinite(a) & np.isfinite(b)
     a, b = a[ok], b[ok]
     d = a - b
+    d[np.abs(d) <= tie_tol] = 0.0
     n = int(d.size)
     wins, ties = int((d < 0).sum()), int((d == 0).sum())
     out = {
@@ -135,7 +146,7 @@ def paired_comparison(
         "mean_difference": float(d.mean()) if n else None,
         "median_difference": float(np.median(d)) if n else None,
         "ci95_difference": list(bootstrap_ci(d, seed)) if n else [None, None],
-        "p_value": wilcoxon_p(a, b) if n else None,
+        "p_value": wilcoxon_p(d, np.zeros_like(d)) if n else None,
     }
     if against:
         out["against"] = against

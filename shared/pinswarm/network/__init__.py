@@ -21,6 +21,7 @@ from .pins import (
     gramian_traces,
     gramian_traces_exact,
     select_pin,
+    select_pin_in_graph,
 )
 from .split import (
     DENSE_MAX,
@@ -63,4 +64,5 @@ __all__ = [
     "remove_edges",
     "restrict_edges",
     "select_pin",
+    "select_pin_in_graph",
 ]

@@ -100,12 +100,13 @@ def proximity_edges(q: ArrayLike, r: float, active: ArrayLike | None = None) -> 
     pairs = tree.query_pairs(float(r) * (1.0 + 1e-12), output_type="ndarray")
     if pairs.shape[0] == 0:
         return _empty_edges()
-    pairs = np.sort(pairs.astype(np.int64), axis=1)
+    pairs = pairs.astype(np.int64)  # query_pairs gives i < j
     d = pts[pairs[:, 1]] - pts[pairs[:, 0]]
     keep = np.hypot(d[:, 0], d[:, 1]) < r
     e = idx[pairs[keep]]  # idx is increasing, so i < j is preserved
-    order = np.lexsort((e[:, 1], e[:, 0]))
-    return np.ascontiguousarray(e[order])
+    keys = e[:, 0] * n + e[:, 1]  # one sort on a single key: lexicographic (i, j) order
+    keys.sort()
+    return np.stack([keys // n, keys % n], axis=1)
 
 
 def _keys(edges: IntArray, base: int) -> IntArray:
@@ -170,6 +171,33 @@ def _adjacency(n: int, edges: IntArray, data: ArrayLike | None = None):
     return coo_matrix((data, (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
 
 
+SMALL_GRAPH = 64  # below this many nodes, a plain union-find beats building a sparse matrix
+
+
+def _small_components(n: int, e: IntArray, mask: NDArray[np.bool_]) -> IntArray:
+    """Union-find with the smallest id as root; same labels as the sparse path."""
+    parent = list(range(n))
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for a, b in e.tolist():
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    labels = np.full(n, -1, dtype=np.int64)
+    label_of: dict[int, int] = {}
+    for i in np.flatnonzero(mask).tolist():
+        root = find(i)
+        if root not in label_of:
+            label_of[root] = len(label_of)  # ids visited ascending: labels follow smallest members
+        labels[i] = label_of[root]
+    return labels
+
+
 def components(n: int, edges: ArrayLike, nodes: ArrayLike | None = None) -> IntArray:
     """Connected components of the graph induced by ``nodes``.
 
@@ -193,6 +221,8 @@ def components(n: int, edges: ArrayLike, nodes: ArrayLike | None = None) -> IntA
     if n == 0 or not mask.any():
         return labels
     e = e[mask[e[:, 0]] & mask[e[:, 1]]]
+    if n <= SMALL_GRAPH:
+        return _small_components(n, e, mask)
     _, raw = connected_components(_adjacency(n, e), directed=False)
     raw = raw[mask]
     # np.unique(..., return_index) gives the first (= smallest id) position of every raw label.

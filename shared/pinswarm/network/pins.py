@@ -214,3 +214,49 @@ def select_pin(
     log_t = gramian_log_traces(a, T)
     tied = np.flatnonzero(log_t >= log_t.max() + np.log1p(-PIN_TIE_RTOL))
     return _lowest_id(ids, tied)
+
+
+DENSE_PIN_LIMIT = 2000  # above this group size the Gramian rule uses its large-T limit (see below)
+
+
+def select_pin_in_graph(
+    method: str,
+    members: ArrayLike,
+    edges: ArrayLike,
+    *,
+    rng: np.random.Generator | None = None,
+    horizon: int | None = None,
+) -> int:
+    """``select_pin`` for a group given by its members and the graph's edge list, at any group size.
+
+    Up to ``DENSE_PIN_LIMIT`` members it is exactly ``select_pin`` on the dense adjacency. Above, the
+    "degree" and "random" rules work on the edge list, and the "gramian" rule uses the limit of eq 12 for
+    a long horizon: trace W_j = sum_k V_jk^2 sum_{tau<T} lambda_k^(2 tau) is dominated by the leading
+    eigenvalue, so the pin is the argmax of the leading eigenvector's |v_j| (eigenvector centrality),
+    from a sparse eigensolver with a fixed start vector (deterministic). This is exact as T -> inf when
+    lambda_1 is simple and the default T = |S| is then far beyond the point where the ranking settles.
+    """
+    ids = np.asarray(members, dtype=np.int64).ravel()
+    if ids.size <= DENSE_PIN_LIMIT or method == "random":
+        return select_pin(method, adjacency_matrix(ids, edges), ids, rng=rng, horizon=horizon)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.linalg import eigsh
+
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    order = np.argsort(ids, kind="stable")
+    sorted_ids = ids[order]
+    pos = np.minimum(np.searchsorted(sorted_ids, e), ids.size - 1)
+    inside = np.all(sorted_ids[pos] == e, axis=1)
+    loc = order[pos[inside]]
+    s = ids.size
+    if method == "degree":
+        deg = np.bincount(loc.ravel(), minlength=s)
+        return _lowest_id(ids, np.flatnonzero(deg == deg.max()))
+    if method not in PIN_METHODS:
+        raise ValueError(f"unknown pin selection method {method!r}; expected one of {PIN_METHODS}")
+    a = coo_matrix(
+        (np.ones(2 * len(loc)), (np.r_[loc[:, 0], loc[:, 1]], np.r_[loc[:, 1], loc[:, 0]])), shape=(s, s)
+    ).tocsr()
+    _, vec = eigsh(a, k=1, which="LA", v0=np.ones(s), tol=1e-10)
+    mag = np.abs(vec[:, 0])
+    return _lowest_id(ids, np.flatnonzero(mag >= mag.max() * (1.0 - 1e-9)))

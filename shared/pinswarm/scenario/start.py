@@ -41,11 +41,10 @@ def start_rng(seed: int) -> np.random.Generator:
 
 
 def proximity_edges(q: np.ndarray, r: float) -> np.ndarray:
-    """Edges ``(E, 2)`` with ``i < j``, sorted, of every pair strictly closer than ``r``."""
-    q = np.asarray(q, dtype=float).reshape(-1, 2)
-    i, j = np.triu_indices(len(q), k=1)
-    close = np.linalg.norm(q[i] - q[j], axis=1) < r
-    return np.stack([i[close], j[close]], axis=1).astype(int).reshape(-1, 2)
+    """Edges ``(E, 2)`` with ``i < j``, sorted, of every pair strictly closer than ``r`` (k-d tree)."""
+    from pinswarm.network import proximity_edges as tree_edges
+
+    return tree_edges(np.asarray(q, dtype=float).reshape(-1, 2), r)
 
 
 def is_connected(q: np.ndarray, r: float) -> bool:
