@@ -12,7 +12,7 @@ import sys
 from pinswarm.cli.errors import UsageError
 
 # Sub-command modules of ``pinswarm.cli``, in help order; each has ``register(subparsers)``.
-COMMANDS = ("scenarios_cmd", "simulate_cmd", "up_cmd", "experiment_cmd", "view_cmd")
+COMMANDS = ("scenarios_cmd", "simulate_cmd", "up_cmd", "experiment_cmd", "view_cmd", "bench_cmd")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,131 @@
+"""``pinswarm bench [--quick] [--json OUT]``: benchmarks that print figures (never timed tests)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+from pinswarm.cli.errors import UsageError
+
+ENTRIES = ("engine_scaling", "pin_selection", "planning", "distributed_tick", "experiment_wall")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "bench",
+        help="run the benchmarks; print a table and write JSON",
+        description="Benchmarks of the engine, pin selection, planning, the distributed tick "
+        "(beside a bare zenoh barrier measured in the same run) and the pin-selection study.",
+    )
+    p.add_argument("--quick", action="store_true", help="smaller sizes and fewer repeats (minutes, not tens)")
+    p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
+    p.add_argument("--only", action="append", choices=ENTRIES, help="run only these entries (repeatable)")
+    p.set_defaults(handler=run)
+
+
+def _experiment_wall(quick: bool) -> dict:
+    runs = 20 if quick else 100
+    cmd = [
+        sys.executable,
+        "-m",
+        "pinswarm.cli.main",
+        "experiment",
+        "pin-selection",
+        "--runs",
+        str(runs),
+        "--jobs",
+        "2",
+        "--out",
+        "runs/bench-pin-selection",
+        "--no-sensitivity",
+    ]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:  # older experiment CLI without --no-sensitivity: time the plain study
+        cmd.remove("--no-sensitivity")
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+    return {"command": " ".join(cmd[2:]), "runs": runs, "seconds": wall, "exit": proc.returncode}
+
+
+def run(args) -> int:
+    from pinswarm.bench import measure
+
+    only = set(args.only or ENTRIES)
+    quick = args.quick
+    results: dict = {"quick": quick}
+    if "engine_scaling" in only:
+        sizes = (10, 100, 1000, 10_000) if quick else (10, 100, 1000, 10_000, 100_000)
+        results["engine_scaling"] = measure.engine_scaling(sizes, repeats=2 if quick else 3)
+    if "pin_selection" in only:
+        results["pin_selection"] = measure.pin_selection(repeats=3 if quick else 5)
+    if "planning" in only:
+        results["planning"] = measure.planning(seeds=range(4) if quick else range(10))
+    if "distributed_tick" in only:
+        from pinswarm.services.distributed_bench import distributed_tick
+
+        sizes = (10,) if quick else (10, 20, 40)
+        results["distributed_tick"] = distributed_tick(sizes, ticks=150 if quick else 300)
+    if "experiment_wall" in only:
+        results["experiment_wall"] = _experiment_wall(quick)
+    print(format_report(results))
+    if args.json_out:
+        with open(args.json_out, "w") as fh:
+            json.dump(results, fh, indent=1)
+    return 0
+
+
+def format_report(r: dict) -> str:
+    lines = []
+    if "engine_scaling" in r:
+        e = r["engine_scaling"]
+        lines.append(
+            "engine_scaling (in-process, full monitoring every tick, open field at constant density)"
+        )
+        lines.append(
+            f"  {'N':>8} {'ticks':>6} {'agent-steps/s median':>22} {'min':>12} {'max':>12} {'peak MB':>8}"
+        )
+        for row in e["rows"]:
+            s = row["agent_steps_per_s"]
+            lines.append(
+                f"  {row['n']:>8} {row['ticks']:>6} {s['median']:>22,.0f} {s['min']:>12,.0f} "
+                f"{s['max']:>12,.0f} {row['peak_traced_mb']:>8.1f}"
+            )
+        lines.append(f"  fitted exponent of cost per tick vs N (N >= 100): {e['cost_exponent']:.3f}")
+    if "pin_selection" in r:
+        lines.append("pin_selection (Gramian, T = |S|)")
+        for row in r["pin_selection"]["rows"]:
+            s = row["seconds"]
+            lines.append(
+                f"  |S| = {row['size']:>5}: median {s['median'] * 1e3:8.2f} ms "
+                f"(min {s['min'] * 1e3:.2f}, max {s['max'] * 1e3:.2f})"
+            )
+    if "planning" in r:
+        lines.append("planning (same maps and seeds)")
+        for row in r["planning"]["rows"]:
+            lines.append(
+                f"  {row['backend']:>6} {row['planner']:<11} solved {row['solved']:>3}/{row['runs']:<3} "
+                f"median {row['median_ms']:8.2f} ms  length {row['median_length']:.2f} m"
+            )
+        for k, v in r["planning"]["ratios"].items():
+            lines.append(f"  ratio {k}: time {v['time_ratio']:.2f}x, length {v['length_ratio']:.3f}x")
+    if "distributed_tick" in r:
+        lines.append("distributed_tick (pinswarm up vs bare zenoh barrier, same run)")
+        for row in r["distributed_tick"]["rows"]:
+            lines.append(
+                f"  N={row['n']:>3} K={row['agents_per_process']}: up {row['up']['ticks_per_s']:7.1f} ticks/s "
+                f"({row['up']['processes']} procs), barrier {row['barrier']['ticks_per_s']:7.1f} ticks/s "
+                f"({row['barrier']['processes']} procs), ratio {row['ratio']:.3f}"
+            )
+    if "experiment_wall" in r:
+        x = r["experiment_wall"]
+        lines.append(
+            f"experiment_wall: `pinswarm {x['command']}` took {x['seconds']:.1f} s (exit {x['exit']})"
+        )
+    if not lines:
+        raise UsageError("--only: nothing selected")
+    return "\n".join(lines)

@@ -1,0 +1,1 @@
+"""Benchmarks: synthetic scenarios and in-process measurements (see `pinswarm bench`)."""
