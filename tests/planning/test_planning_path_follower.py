@@ -86,7 +86,9 @@ def test_follower_holds_last_and_chains():
     assert f.advance(3, (3.0, 0.0)) == 3 and f.is_final(3)
     assert f.advance(2, (3.0, 0.0)) == 3
     assert f.advance(3, (100.0, 0.0)) == 3  # never backwards, last waypoint held
-    assert f.advance(10, (0.0, 0.0)) == 3 and f.advance(-4, (9.0, 9.0)) == 0
+    assert f.advance(10, (0.0, 0.0)) == 3 and f.advance(-4, (-9.0, 9.0)) == 0
+    # Pushed past waypoints (the next one is closer than the current one): it moves on, never back.
+    assert f.advance(0, (9.0, 9.0)) == 3
     single = WaypointFollower([(5.0, 5.0)])
     assert single.advance(0, (5.0, 5.0)) == 0 and single.is_final(0)
 

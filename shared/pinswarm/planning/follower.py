@@ -2,8 +2,9 @@
 
 The paper's trajectory is a sequence of waypoints about 1 m apart (§4) that the tracked point must
 follow. :class:`WaypointFollower` decides *which* waypoint is the current reference: the index advances
-while the tracked position is within ``acceptance_radius`` of the current waypoint, and the last
-waypoint (the goal) is held forever.
+while the tracked position is within ``acceptance_radius`` of the current waypoint, or is already closer
+to the next waypoint than to the current one (a group pushed past a waypoint, e.g. by an obstacle or a
+neighbouring group, is never steered back along its own path), and the last waypoint (the goal) is held.
 
 ``acceptance_radius`` (default 0.5 m, half the default 1 m waypoint spacing) is the distance at which
 the current waypoint counts as reached (``<=``). Large enough that a tracked point that lags, or is
@@ -51,9 +52,11 @@ class WaypointFollower:
         i = min(max(int(index), 0), self.last_index)
         px, py = float(tracked_position[0]), float(tracked_position[1])
         while i < self.last_index:
-            dx = px - float(self.waypoints[i, 0])
-            dy = py - float(self.waypoints[i, 1])
-            if dx * dx + dy * dy > self._r2:
+            d_here = (px - float(self.waypoints[i, 0])) ** 2 + (py - float(self.waypoints[i, 1])) ** 2
+            d_next = (px - float(self.waypoints[i + 1, 0])) ** 2 + (py - float(self.waypoints[i + 1, 1])) ** 2
+            # Advance when the current waypoint is reached, or when the next one is already closer
+            # (the group was pushed past it): never steer a group backwards along its own path.
+            if d_here > self._r2 and d_next >= d_here:
                 break
             i += 1
         return i
