@@ -41,6 +41,7 @@ class AgentService:
         self.tables: dict[int, dict[int, list]] = {}
         self.own_out: dict[int, list] = {}
         self.need: dict[int, set[int]] = {}
+        self.tick = 0
         self.stop = Stop()
         bus = self.bus = Bus(f"agent-{self.shard}", args.run, args.connect, config_file=args.zenoh_config)
         k = bus.keys
@@ -68,7 +69,8 @@ class AgentService:
 
     def _on_ref(self, msg, key):
         op, _, ref, _ = pm.ref_from(msg, self.sc.operators)
-        self.refs.setdefault(msg["tick"], {})[op] = ref
+        if msg["tick"] >= self.tick:  # a reference this shard did not wait for may come after its tick
+            self.refs.setdefault(msg["tick"], {})[op] = ref
 
     def _on_tables(self, msg, key):
         shard, messages = pm.tables_from(msg, self.n)
@@ -79,10 +81,21 @@ class AgentService:
         if msg["body"].get("state") == "done":
             self.world_done = True
 
+    def _have_references(self, k: int) -> bool:
+        """Only the references the shard uses: its pins' groups (every group of the shard if informed)."""
+        a = self.assigns[k]
+        users = self.ids if self.sc.informed else self.ids[a.pin[self.ids]]
+        if len(users) == 0:
+            return True
+        gids = set(a.group[users].tolist())
+        ops = {g.operator for g in a.groups if g.gid in gids}
+        got = self.refs.get(k, {})
+        return all(op in got for op in ops)
+
     def _ready(self, k: int) -> bool:
         if k not in self.states or k not in self.assigns:
             return False
-        if len(self.refs.get(k, {})) < self.sc.operators:
+        if not self._have_references(k):
             return False
         need = self.need.get(k, set())
         if need:
@@ -108,9 +121,10 @@ class AgentService:
                             return 1
             except KeyboardInterrupt:
                 return 0
+            self.tick = k + 1
             state = self.states.pop(k)
             assignment = self.assigns.pop(k)
-            refs = {r.gid: r for op, r in sorted(self.refs.pop(k).items()) if r is not None}
+            refs = {r.gid: r for op, r in sorted(self.refs.pop(k, {}).items()) if r is not None}
             inbox = list(self.own_out.pop(k - self.c, []))
             for _, msgs in sorted(self.tables.pop(k - self.c, {}).items()):
                 inbox.extend(m for m in msgs if not state.failed[m.sender])

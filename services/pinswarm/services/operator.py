@@ -1,7 +1,7 @@
 """Operator service: one Operator component (RRT, Algorithm 1) per process.
 
-From the world's state of tick k and the assignment in force from k+1 it serves its group's reference
-for k+1; on tick 0 it first serves the reference for tick 0 from the initial assignment.
+From the world's state of tick k and the assignment in force at k it serves its group's reference for
+k+1; on tick 0 it first serves the reference for tick 0 from the initial assignment.
 Control (``control/operator-<i>``): ``claim`` {"claimant"}, ``release``, ``reference`` {"q_ref": [x, y]}.
 """
 
@@ -58,10 +58,10 @@ class OperatorService:
                 raise ProtocolError("control.args.q_ref: expected [x, y]")
             self.op.set_external_reference((float(q[0]), float(q[1])))
 
-    def _serve(self, state, assignment, observed: int) -> None:
-        ref, events = self.op.step(state, assignment)
+    def _serve(self, state, assignment, observed: int, tick: int) -> None:
+        ref, events = self.op.step(state, assignment, tick)
         body = pm.ref_body(self.op.op_id, observed, ref, [e.to_dict() for e in events])
-        self.bus.send(self.bus.keys.ref(self.op.op_id), "ref", assignment.tick, body)
+        self.bus.send(self.bus.keys.ref(self.op.op_id), "ref", tick, body)
 
     def _wait(self, ready) -> bool:
         while not ready():
@@ -75,11 +75,11 @@ class OperatorService:
     def run(self) -> int:
         if not self._wait(lambda: 0 in self.states and 0 in self.assigns):
             return 1
-        self._serve(self.states[0], self.assigns.pop(0), -1)
+        self._serve(self.states[0], self.assigns[0], -1, 0)
         for k in range(self.sc.n_ticks):
-            if not self._wait(lambda k=k: k in self.states and k + 1 in self.assigns):
+            if not self._wait(lambda k=k: k in self.states and k in self.assigns):
                 return 0 if self.stop.requested else 1
-            self._serve(self.states.pop(k), self.assigns.pop(k + 1), k)
+            self._serve(self.states.pop(k), self.assigns.pop(k), k, k + 1)
         return 0
 
 

@@ -2,6 +2,8 @@
 
 * The tracked point is the pin's position, or the group's centre (eq 13) in a minimal group, where the
   navigation term steers the virtual node.
+* It acts on tick k on the assignment in force at k and serves the reference for k+1; so a new group (in
+  force from k+1) is planned for on tick k+1 and navigates from k+2.
 * It replans when it gets a new group, when its group's membership changes (a split) and on a new goal,
   always from the tracked point. Plan seeds derive from the scenario seed, the operator id and the plan
   count, so every wiring plans the same path.
@@ -128,10 +130,17 @@ class Operator:
     def set_external_reference(self, q_ref: tuple[float, float]) -> None:
         self.external = (float(q_ref[0]), float(q_ref[1]))
 
-    def step(self, state: WorldState, assignment: Assignment) -> tuple[Reference | None, list[Event]]:
-        """Observe tick k and the assignment in force from k+1; return the reference for k+1."""
+    def step(
+        self, state: WorldState, assignment: Assignment, tick: int | None = None
+    ) -> tuple[Reference | None, list[Event]]:
+        """Observe tick k and the assignment in force at k; return the reference for ``tick`` (k+1).
+
+        The operator acts on the assignment in force at k, not on the monitor's decision of the same
+        tick: a group created at k+1 is planned for on tick k+1 and gets its reference from k+2. This keeps
+        the operators off the tick's critical path in the distributed runtime (DESIGN §3: fixed latencies).
+        """
         k = state.tick
-        tick = assignment.tick
+        tick = k + 1 if tick is None else int(tick)
         events: list[Event] = []
         info = next((g for g in assignment.groups if g.operator == self.op_id), None)
         if info is None:

@@ -6,7 +6,7 @@ Per tick k (DESIGN §3):
 2. the controller merges the tables sent at k - c, computes u[k] (eq 17) with the assignment and the
    references in force at k, and sends its tables for k + c;
 3. the monitor observes k and decides the assignment for k + 1;
-4. each operator observes k and the new assignment and serves its reference for k + 1;
+4. each operator observes k and the assignment in force at k and serves its reference for k + 1;
 5. the world integrates u[k] (semi-implicit Euler) to k + 1.
 
 All agents sit in one vectorised shard. Determinism: every random draw comes from the scenario seed.
@@ -95,11 +95,14 @@ def operator_config(scenario: Scenario) -> OperatorConfig:
     )
 
 
-def serve_references(operators: list[Operator], state: WorldState, assignment: Assignment):
+def serve_references(
+    operators: list[Operator], state: WorldState, assignment: Assignment, tick: int | None = None
+):
+    """Every operator's reference for ``tick`` (default k+1) from tick k and the assignment in force at k."""
     refs: dict[int, Reference] = {}
     events: list[Event] = []
     for op in operators:
-        ref, ev = op.step(state, assignment)
+        ref, ev = op.step(state, assignment, tick)
         events.extend(ev)
         if ref is not None:
             refs[ref.gid] = ref
@@ -186,7 +189,7 @@ class Engine:
         state = self.world.state()
         self.assignment, ev = self.monitor.initial(state)
         self.events.extend(ev)
-        self.references, ev = serve_references(self.operators, state, self.assignment)
+        self.references, ev = serve_references(self.operators, state, self.assignment, tick=0)
         self.events.extend(ev)
         for agent, tick in scenario.faults:
             if tick == 0:
@@ -213,7 +216,7 @@ class Engine:
             self.monitor.set_goal(group, goal)
         mon = self.monitor.step(state)
         self.events.extend(mon.events)
-        refs, ev = serve_references(self.operators, state, mon.assignment)
+        refs, ev = serve_references(self.operators, state, self.assignment)
         self.events.extend(ev)
         if self.record:
             self.recorder.add(sc.dt, state, cmd, self.assignment, mon)
