@@ -16,7 +16,7 @@ setup: $(STAMP)
 
 ## Set up and run the default scenario (paper-navigation) in-process; the record lands in runs/demo.
 demo: $(STAMP)
-	$(VENV)/bin/pinswarm simulate paper-navigation --out runs/demo
+	$(VENV)/bin/pinswarm simulate paper-navigation --out runs/demo --rerun
 
 ## Lint, then the whole test suite.
 test: $(STAMP)
