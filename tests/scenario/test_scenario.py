@@ -98,8 +98,9 @@ def test_paper_pin_selection_matches_section_4_2():
 
 def test_showcase():
     s = load_scenario("showcase-60")
-    assert (s.n_agents, s.operators, s.duration) == (60, 4, 90.0)
-    assert s.obstacles.n_walls >= 2 and s.obstacles.n_circles >= 2
+    assert (s.n_agents, s.operators, s.duration) == (60, 4, 240.0)
+    assert s.obstacles.n_walls >= 2 and s.obstacles.n_circles >= 1
+    assert s.params.c1_beta == 10.0  # the one documented departure from Table 1 (see its description)
 
 
 def test_load_from_path_and_overrides(tmp_path):

@@ -117,7 +117,8 @@ def format_report(r: dict) -> str:
         lines.append("distributed_tick (pinswarm up vs bare zenoh barrier, same run)")
         for row in r["distributed_tick"]["rows"]:
             lines.append(
-                f"  N={row['n']:>3} K={row['agents_per_process']}: up {row['up']['ticks_per_s']:7.1f} ticks/s "
+                f"  N={row['n']:>3} K={row['agents_per_process']}: "
+                f"up {row['up']['ticks_per_s']:7.1f} ticks/s "
                 f"({row['up']['processes']} procs), barrier {row['barrier']['ticks_per_s']:7.1f} ticks/s "
                 f"({row['barrier']['processes']} procs), ratio {row['ratio']:.3f}"
             )

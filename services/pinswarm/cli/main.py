@@ -12,7 +12,16 @@ import sys
 from pinswarm.cli.errors import UsageError
 
 # Sub-command modules of ``pinswarm.cli``, in help order; each has ``register(subparsers)``.
-COMMANDS = ("scenarios_cmd", "simulate_cmd", "up_cmd", "experiment_cmd", "view_cmd", "bench_cmd")
+COMMANDS = (
+    "scenarios_cmd",
+    "simulate_cmd",
+    "up_cmd",
+    "experiment_cmd",
+    "view_cmd",
+    "bench_cmd",
+    "serve_cmd",
+    "mission_cmd",
+)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -57,6 +57,7 @@ class AgentService:
         if self.c > 0:
             bus.subscribe(k.tables("*"))
         bus.subscribe(k.status("world"))
+        bus.watch_liveliness(k.alive("world"), self._on_world_liveliness)
         bus.announce()
 
     def _on_state(self, msg, key):
@@ -76,6 +77,11 @@ class AgentService:
         shard, messages = pm.tables_from(msg, self.n)
         if shard != self.shard:
             self.tables.setdefault(msg["tick"], {})[shard] = messages
+
+    def _on_world_liveliness(self, key: str, alive: bool) -> None:
+        if not alive:  # the world is gone: nothing will come any more (a pause keeps it alive)
+            log.warning("the world left; stopping")
+            self.stop.requested = True
 
     def _on_status(self, msg, key):
         if msg["body"].get("state") == "done":
@@ -159,7 +165,9 @@ class AgentService:
 def main(argv=None) -> int:
     p = base_parser("pinswarm agent shard service")
     p.add_argument("--shard", type=int, required=True)
-    p.add_argument("--tick-timeout", type=float, default=30.0)
+    p.add_argument(
+        "--tick-timeout", type=float, default=600.0, help="bound on any wait (a paused world is alive)"
+    )
     args = p.parse_args(argv)
     scenario = setup(args, f"agent-{args.shard}")
     svc = AgentService(args, scenario)

@@ -128,6 +128,7 @@ class Launcher:
             wait_port(port)
 
     def start_services(self) -> None:
+        self.work.mkdir(parents=True, exist_ok=True)
         sc_path = self.work / "scenario.json"
         sc_path.write_text(dumps_json(self.scenario.to_dict()))
         control_ep = self.endpoint(len(self.ports) - 1)  # world, monitor, operators: router B if two

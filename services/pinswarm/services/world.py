@@ -24,6 +24,7 @@ import numpy as np
 
 from pinswarm.components import Command, Event, World
 from pinswarm.engine import Recorder, make_result
+from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
 from pinswarm.record import write_run
 from pinswarm.services.bus import Bus
@@ -56,6 +57,7 @@ class WorldService:
         self.paused = False
         self.step_budget = 0
         self.pace = args.pace_factor
+        self.anchor: tuple[float, int] | None = None
         self.stop = Stop()
         self.stop_requested = False
         self.tick_latency: list[float] = []
@@ -93,11 +95,19 @@ class WorldService:
             self.paused = True
         elif command == "resume":
             self.paused = False
+            self.anchor = None
         elif command == "step":
-            self.step_budget += int(args.get("ticks", 1))
+            ticks = args.get("ticks", 1)
+            if not isinstance(ticks, int) or isinstance(ticks, bool) or not 1 <= ticks <= 1_000_000:
+                raise ProtocolError("control.args.ticks: expected an integer in [1, 1000000]")
+            self.step_budget += ticks
+            self.anchor = None
         elif command == "pace":
             f = args.get("factor")
+            if f is not None and (not isinstance(f, int | float) or isinstance(f, bool) or not f > 0):
+                raise ProtocolError("control.args.factor: expected a number > 0 or nil")
             self.pace = None if f is None else float(f)
+            self.anchor = None
 
     def _on_liveliness(self, key: str, alive: bool):
         name = key.rsplit("/", 1)[-1]
@@ -286,7 +296,9 @@ class WorldService:
                 self.bus.pump(0.05)
                 continue
             if self.pace:
-                due = started + k * self.sc.dt / self.pace
+                if self.anchor is None:  # re-anchored on every pace change, resume and step
+                    self.anchor = (time.monotonic(), k)
+                due = self.anchor[0] + (k - self.anchor[1]) * self.sc.dt / self.pace
                 if time.monotonic() < due:
                     self.bus.pump(min(0.05, due - time.monotonic()))
                     continue

@@ -55,6 +55,7 @@ class Operator:
         self.last_plan_tick = -(10**9)
         self.external: tuple[float, float] | None = None
         self.claimed_by: str | None = None
+        self._pending: list[tuple[str, dict]] = []  # claims, releases, references: logged with the next tick
 
     @staticmethod
     def tracked_point(info: GroupInfo, state: WorldState) -> np.ndarray:
@@ -121,14 +122,17 @@ class Operator:
 
     def claim(self, claimant: str) -> None:
         self.claimed_by = claimant
+        self._pending.append(("claim", {"claimant": claimant}))
 
     def release(self) -> None:
+        self._pending.append(("release", {"claimant": self.claimed_by}))
         self.claimed_by = None
         self.external = None
         self.gid = None  # replan from where the group is now
 
     def set_external_reference(self, q_ref: tuple[float, float]) -> None:
         self.external = (float(q_ref[0]), float(q_ref[1]))
+        self._pending.append(("external_reference", {"q_ref": list(self.external)}))
 
     def step(
         self, state: WorldState, assignment: Assignment, tick: int | None = None
@@ -141,7 +145,11 @@ class Operator:
         """
         k = state.tick
         tick = k + 1 if tick is None else int(tick)
-        events: list[Event] = []
+        events: list[Event] = [
+            Event(tick, kind, {"operator": self.op_id, "group": self.gid, **data})
+            for kind, data in self._pending
+        ]
+        self._pending = []
         info = next((g for g in assignment.groups if g.operator == self.op_id), None)
         if info is None:
             if self.gid is not None:

@@ -1,0 +1,193 @@
+"""Fixtures of the gateway tests: a real ``pinswarm serve`` (router + uvicorn) on loopback, real missions.
+
+Every process a test starts is ended by PID: the gateway (SIGTERM, then SIGKILL), and afterwards any
+service process its missions' manifests name that is still alive.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from pinswarm.client import ApiError, PinswarmClient
+
+ADMIN = "admin-token-0001"
+ALICE = "alice-token-0001"
+BOB = "bob-token-0000001"
+TOKENS = {"admin": ADMIN, "operators": {"alice": ALICE, "bob": BOB}}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split(") ")[1][0] != "Z"
+    except (FileNotFoundError, IndexError):
+        return False
+
+
+class Gateway:
+    """One ``python -m pinswarm.cli.serve_cmd`` subprocess with its own router and data folder."""
+
+    def __init__(
+        self,
+        root: Path,
+        *,
+        max_missions: int = 4,
+        env: dict | None = None,
+        tokens: bool = True,
+        data: Path | None = None,
+    ):
+        self.root = root
+        self.data = data or root / "data"
+        self.foreign = set(self.child_pids())  # processes of another gateway sharing the data folder
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        argv = [
+            sys.executable,
+            "-m",
+            "pinswarm.cli.serve_cmd",
+            "--port",
+            str(self.port),
+            "--data-dir",
+            str(self.data),
+            "--max-missions",
+            str(max_missions),
+        ]
+        if tokens:
+            tok = root / "tokens.json"
+            tok.write_text(json.dumps(TOKENS))
+            argv += ["--tokens", str(tok)]
+        clean = {k: v for k, v in os.environ.items() if not k.startswith("PINSWARM_")}
+        self.log = open(root / "gateway.log", "wb")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen(
+            argv,
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env={**clean, **(env or {})},
+        )
+
+    def wait_ready(self, timeout: float = 40.0) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"gateway exited with {self.proc.returncode}: {self.log_text()[-2000:]}")
+            try:
+                if httpx.get(self.url + "/healthz", timeout=1.0).status_code == 200:
+                    return
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.1)
+        raise TimeoutError(f"gateway not ready in {timeout} s: {self.log_text()[-2000:]}")
+
+    def log_text(self) -> str:
+        self.log.flush()
+        return (self.root / "gateway.log").read_text(errors="replace")
+
+    def client(self, token: str | None = ADMIN, timeout: float = 30.0) -> PinswarmClient:
+        return PinswarmClient(self.url, token=token, timeout=timeout)
+
+    def child_pids(self) -> list[int]:
+        pids = []
+        for manifest in self.data.glob("*/.pinswarm/processes.json"):
+            pids += list(json.loads(manifest.read_text())["pids"].values())
+        return pids
+
+    def stop(self) -> list[int]:
+        """End the gateway by PID, then any service process still alive; returns those leftovers."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+        time.sleep(0.3)
+        left = [p for p in self.child_pids() if p not in self.foreign and pid_alive(p)]
+        for p in left:
+            os.kill(p, signal.SIGKILL)
+        self.log.close()
+        return left
+
+
+def wait_for(predicate, timeout: float, what: str, interval: float = 0.05):
+    """Poll ``predicate`` until it returns a truthy value (returned); TimeoutError naming ``what``."""
+    deadline = time.monotonic() + timeout
+    last_exc = None
+    while time.monotonic() < deadline:
+        try:
+            value = predicate()
+            if value:
+                return value
+        except ApiError as exc:
+            last_exc = exc
+        time.sleep(interval)
+    raise TimeoutError(f"{what} within {timeout} s (last error: {last_exc})")
+
+
+def start_mission(gw: Gateway, **kw):
+    c = gw.client()
+    kw.setdefault("agents_per_process", 5)
+    m = c.start_mission(kw.pop("scenario", "paper-navigation"), wait=None, **kw)
+    wait_for(lambda: c.state(m.id), 90, f"first state of mission {m.id}", interval=0.2)
+    return m
+
+
+@pytest.fixture(scope="session")
+def gateway(tmp_path_factory):
+    gw = Gateway(tmp_path_factory.mktemp("gateway"))
+    try:
+        gw.wait_ready()
+        yield gw
+    finally:
+        left = gw.stop()
+        assert left == [], f"service processes outlived the gateway: {left}"
+
+
+@pytest.fixture(scope="session")
+def mission(gateway):
+    """A long real-time mission of the paper's navigation scenario (10 agents in 2 shards)."""
+    m = start_mission(gateway, duration=600, pace="realtime", id="main")
+    yield m
+    with gateway.client() as c:
+        try:
+            c.stop_mission(m.id)
+        except ApiError:
+            pass
+
+
+@pytest.fixture
+def admin(gateway):
+    with gateway.client(ADMIN) as c:
+        yield c
+
+
+@pytest.fixture
+def alice(gateway):
+    with gateway.client(ALICE) as c:
+        yield c
+
+
+@pytest.fixture
+def bob(gateway):
+    with gateway.client(BOB) as c:
+        yield c
