@@ -50,15 +50,15 @@ def manifest(out: Path, timeout: float = 60) -> dict:
     return json.loads(path.read_text())
 
 
-def wait_world_running(out: Path, min_rows: int = 0, timeout: float = 120) -> None:
-    """Wait until the world log shows it started (its status file is not needed: poll the router log)."""
+def wait_world_running(out: Path, timeout: float = 180) -> None:
+    """Wait until the world has every service up and starts ticking (it logs ``world: running``)."""
     deadline = time.monotonic() + timeout
     log = out / ".pinswarm" / "world.log"
     while time.monotonic() < deadline:
-        if log.exists() and (out / ".pinswarm" / "processes.json").exists():
+        if log.exists() and "world: running" in log.read_text(errors="replace"):
             return
         time.sleep(0.1)
-    raise TimeoutError("world never started")
+    raise TimeoutError("the world never started ticking")
 
 
 def pid_alive(pid: int) -> bool:

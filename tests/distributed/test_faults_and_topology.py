@@ -14,7 +14,15 @@ from pinswarm.protocol import encode
 from pinswarm.record import load_run
 from pinswarm.scenario import load_scenario
 
-from .helpers import assert_same_record, cli, free_port, kill_leftovers, manifest, start_up
+from .helpers import (
+    assert_same_record,
+    cli,
+    free_port,
+    kill_leftovers,
+    manifest,
+    start_up,
+    wait_world_running,
+)
 
 SHORT = ("--duration", "8")
 
@@ -91,7 +99,8 @@ def test_killed_agent_process_becomes_a_failed_agent_and_its_group_gets_a_new_pi
     try:
         pids = manifest(out)["pids"]
         # Let the run get going, then kill the pin's process without warning.
-        time.sleep(4.0)
+        wait_world_running(out)
+        time.sleep(2.0)
         os.kill(pids[f"agent-{pin}"], signal.SIGKILL)
         stdout, stderr = proc.communicate(timeout=300)
     finally:
@@ -141,7 +150,8 @@ def test_sigterm_saves_the_record_so_far_and_ends_every_process(tmp_path):
     pids = {}
     try:
         pids = manifest(out)["pids"]
-        time.sleep(5.0)
+        wait_world_running(out)
+        time.sleep(2.0)
         proc.send_signal(signal.SIGTERM)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
@@ -160,7 +170,8 @@ def test_a_dead_monitor_is_reported_by_name_and_the_record_is_kept(tmp_path):
     pids = {}
     try:
         pids = manifest(out)["pids"]
-        time.sleep(5.0)
+        wait_world_running(out)
+        time.sleep(2.0)
         os.kill(pids["monitor"], signal.SIGKILL)
         stdout, stderr = proc.communicate(timeout=120)
     finally:

@@ -217,6 +217,7 @@ class WorldService:
             print(f"world: services never came up: {sorted(needed - self.alive)}", file=sys.stderr)
             return 1
         self.bus.send(self.bus.keys.status("world"), "status", 0, {"service": "world", "state": "running"})
+        print("world: running", file=sys.stderr, flush=True)
         started = time.monotonic()
         completed = 0
         for k in range(sc.n_ticks):
