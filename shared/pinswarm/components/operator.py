@@ -122,17 +122,17 @@ class Operator:
 
     def claim(self, claimant: str) -> None:
         self.claimed_by = claimant
-        self._pending.append(("claim", {"claimant": claimant}))
+        self._pending.append(("operator_claimed", {"claimant": claimant}))
 
     def release(self) -> None:
-        self._pending.append(("release", {"claimant": self.claimed_by}))
+        self._pending.append(("operator_released", {"claimant": self.claimed_by}))
         self.claimed_by = None
         self.external = None
         self.gid = None  # replan from where the group is now
 
     def set_external_reference(self, q_ref: tuple[float, float]) -> None:
         self.external = (float(q_ref[0]), float(q_ref[1]))
-        self._pending.append(("external_reference", {"q_ref": list(self.external)}))
+        self._pending.append(("operator_external_reference", {"q_ref": list(self.external)}))
 
     def step(
         self, state: WorldState, assignment: Assignment, tick: int | None = None
