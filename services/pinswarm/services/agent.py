@@ -18,6 +18,7 @@ from pinswarm.components import AgentController, sense
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, setup, shard_ids, write_exit_report
+from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.agent")
 
@@ -42,6 +43,7 @@ class AgentService:
         self.own_out: dict[int, list] = {}
         self.need: dict[int, set[int]] = {}
         self.tick = 0
+        self.trace = Trace(f"agent-{self.shard}")
         self.stop = Stop()
         bus = self.bus = Bus(f"agent-{self.shard}", args.run, args.connect, config_file=args.zenoh_config)
         k = bus.keys
@@ -63,6 +65,7 @@ class AgentService:
     def _on_state(self, msg, key):
         s = pm.state_from(msg, self.n)
         self.states[s.tick] = s
+        self.trace.mark(s.tick, "state")
 
     def _on_assign(self, msg, key):
         a = pm.assign_from(msg, self.n)[0]
@@ -137,7 +140,9 @@ class AgentService:
             frame = sense(state, self.ids, sc.obstacles, sc.params)
             cmd, out = self.controller.step(frame, assignment, refs, inbox, exact_state=state)
             keys = self.bus.keys
+            self.trace.mark(k, "ready")
             self.bus.send(keys.cmd(self.shard), "cmd", k, pm.cmd_body(self.shard, cmd))
+            self.trace.mark(k, "sent")
             if self.c > 0:
                 external = [m for m in out if any(self.shard_of[r] != self.shard for r in m.recipients)]
                 if external:
@@ -175,6 +180,7 @@ def main(argv=None) -> int:
         return svc.run()
     finally:
         write_exit_report(args, f"agent-{args.shard}", svc.bus)
+        svc.trace.write()
         svc.bus.close()
 
 

@@ -18,6 +18,7 @@ from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, setup, write_exit_report
+from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.monitor")
 
@@ -43,6 +44,7 @@ class MonitorService:
         self.monitor = build_monitor(scenario)
         self.states: dict[int, object] = {}
         self.pending_goals: list[tuple[int, int | None, tuple[float, float]]] = []
+        self.trace = Trace("monitor")
         self.stop = Stop()
         bus = self.bus = Bus("monitor", args.run, args.connect, config_file=args.zenoh_config)
         bus.on("state", self._on_state)
@@ -91,6 +93,7 @@ class MonitorService:
                     log.error("no state for tick %d within %.1f s", k, self.args.tick_timeout)
                     return 1
             state = self.states.pop(k)
+            self.trace.mark(k, "state")
             if k == 0:
                 a0, events = self.monitor.initial(state)
                 self.bus.send(
@@ -109,6 +112,7 @@ class MonitorService:
                 out.assignment, k, out.metric, out.stranded, [e.to_dict() for e in out.events]
             )
             self.bus.send(keys.assign, "assign", out.assignment.tick, body)
+            self.trace.mark(k, "sent")
         return 0
 
 
@@ -121,6 +125,7 @@ def main(argv=None) -> int:
         return svc.run()
     finally:
         write_exit_report(args, "monitor", svc.bus)
+        svc.trace.write()
         svc.bus.close()
 
 

@@ -29,6 +29,7 @@ from pinswarm.protocol import messages as pm
 from pinswarm.record import write_run
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, setup, shard_ids, write_exit_report
+from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.world")
 
@@ -61,6 +62,7 @@ class WorldService:
         self.stop = Stop()
         self.stop_requested = False
         self.tick_latency: list[float] = []
+        self.trace = Trace("world")
         bus = self.bus = Bus("world", args.run, args.connect, config_file=args.zenoh_config)
         k = bus.keys
         bus.on("cmd", self._on_cmd)
@@ -225,6 +227,7 @@ class WorldService:
                 break
             t0 = time.perf_counter()
             state = self.world.state()
+            self.trace.mark(k, "publish")
             self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
             try:
                 ok = self._wait_commands(k)
@@ -236,6 +239,7 @@ class WorldService:
                 ok = True
             if not ok:
                 break
+            self.trace.mark(k, "commands")
             cmd = self._merged_command(k)
             self.pending.append((state, cmd))
             self.world.step(cmd.u)
@@ -351,6 +355,7 @@ def main(argv=None) -> int:
         return svc.run()
     finally:
         write_exit_report(args, "world", svc.bus)
+        svc.trace.write()
         svc.bus.close()
 
 
