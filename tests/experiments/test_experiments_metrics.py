@@ -76,3 +76,9 @@ def test_broken_edges_by_row():
     events = [{"tick": 2, "kind": "split", "broken_edges": [[3, 1]]}, {"tick": 0, "kind": "plan"}]
     rows = metrics.broken_edges_by_row(events, np.array([0, 1, 2, 3]))
     assert [r.tolist() for r in rows] == [[], [], [[1, 3]], [[1, 3]]]
+
+
+def test_centroid_progress():
+    a = _arrays()
+    # Centroid (1, 1) -> (2.5, 2); goal (5, 5): distance 5.657 -> 3.905.
+    assert metrics.centroid_progress(a, (5.0, 5.0)) == pytest.approx(np.hypot(4, 4) - np.hypot(2.5, 3.0))

@@ -98,3 +98,15 @@ def test_paired_rate_difference():
     assert (d["only_a"], d["only_b"]) == (0, 2)
     assert d["mcnemar_p"] == pytest.approx(0.5)  # 2 * (1/2)^2
     assert d["ci95"][0] <= -0.5 <= d["ci95"][1]
+
+
+def test_rounding_noise_is_a_tie():
+    c = stats.paired_comparison([1.0, 2.0], [1.0 + 1e-15, 2.0 - 1e-15], seed=0)
+    assert (c["wins"], c["ties"], c["losses"]) == (0, 2, 0)
+    assert c["mean_difference"] == 0.0 and c["p_value"] == 1.0
+
+
+def test_higher_is_better():
+    c = stats.paired_comparison([3.0, 1.0, 2.0], [1.0, 2.0, 2.0], seed=0, lower_is_better=False)
+    assert (c["wins"], c["ties"], c["losses"]) == (1, 1, 1)
+    assert c["mean_difference"] == pytest.approx(1 / 3) and c["lower_is_better"] is False

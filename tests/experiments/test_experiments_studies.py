@@ -127,3 +127,28 @@ def test_delay_tiny():
     assert res["summary"]["cohesion"]["0"]["vn_error_mean"]["mean"] == pytest.approx(0.0, abs=1e-12)
     assert res["summary"]["cohesion"]["2"]["vn_error_mean"]["mean"] > 0
     assert [r["delay_ticks"] for r in res["runs"]] == [0, 2, 0, 2]
+
+
+def test_ordering_reads_direction_and_significance():
+    def c(diff, lo, hi, p):
+        return {"mean_difference": diff, "ci95_difference": [lo, hi], "p_value": p}
+
+    o = pin_selection.ordering(
+        {
+            "rms_error": c(0.001, 0.0005, 0.002, 0.001),
+            "pin_effort": c(-0.01, -0.02, -0.005, 0.001),
+            "distance_travelled": c(-0.01, -0.03, 0.01, 0.2),
+        }
+    )
+    assert o["per_measure"]["rms_error"] == {
+        "direction": "above",
+        "gramian_below_random": False,
+        "significant": True,
+    }
+    assert (
+        o["per_measure"]["pin_effort"]["significant"]
+        and not o["per_measure"]["distance_travelled"]["significant"]
+    )
+    assert not o["holds"] and not o["holds_significantly"]
+    o = pin_selection.ordering({"a": c(-1, -2, -0.5, 0.01), "b": c(-1, -2, 0.5, 0.3)})
+    assert o["holds"] and not o["holds_significantly"]

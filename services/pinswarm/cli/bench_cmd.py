@@ -39,16 +39,11 @@ def _experiment_wall(quick: bool) -> dict:
         "2",
         "--out",
         "runs/bench-pin-selection",
-        "--no-sensitivity",
+        "--sensitivity-runs 0",
     ]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    if proc.returncode != 0:  # older experiment CLI without --no-sensitivity: time the plain study
-        cmd.remove("--no-sensitivity")
-        t0 = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
     return {"command": " ".join(cmd[2:]), "runs": runs, "seconds": wall, "exit": proc.returncode}
 
 

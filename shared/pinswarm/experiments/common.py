@@ -196,7 +196,7 @@ def fmt(x: Any, digits: int = 4) -> str:
     x = float(x)
     if x != x:
         return "—"
-    if x != 0 and (abs(x) < 10 ** -(digits - 1) or abs(x) >= 10**6):
+    if x != 0 and ((digits >= 3 and abs(x) < 10 ** -(digits - 1)) or abs(x) >= 10**6):
         return f"{x:.{max(1, digits - 1)}e}"
     return f"{x:.{digits}f}"
 

@@ -12,7 +12,7 @@ estimate).
 Measures per run: tracking RMS error (centroid − current waypoint), the group's spread (mean and max
 distance of members to its centre), the share of ticks its network graph is connected, the most
 network components, the closest approach of two agents, the error of the agents' own virtual-node
-estimates, the waypoints reached and the mean pin effort.
+estimates, the waypoints reached, the centroid's progress towards the goal and the mean pin effort.
 """
 
 from __future__ import annotations
@@ -46,6 +46,7 @@ MEASURES = {
     "min_pair_distance": "closest two agents came [m]",
     "vn_error_mean": "virtual-node estimate error [m]",
     "waypoints_reached": "waypoints reached",
+    "progress": "centroid progress towards the last waypoint [m]",
     "pin_effort": "mean pin effort ‖u_pin‖ [m/s²]",
 }
 
@@ -130,11 +131,15 @@ def simulate(task: Task) -> dict:
         "min_pair_distance": float(pair.min()),
         "vn_error_mean": float(np.nanmean(vn_err)) if np.isfinite(vn_err).any() else float("nan"),
         "waypoints_reached": int(_waypoint_index(a, sc)),
+        "progress": metrics.centroid_progress(a, sc.goal),
         "pin_effort": float(np.nanmean(metrics.pin_effort(a))),
         "finite": finite,
     }
     if task.series:
-        out["series"] = {"t": a["t"], "error": err, "spread": sp_mean, "vn_error": vn_err}
+        c = metrics.pin_group_centroid(a)
+        goal = np.asarray(sc.goal, dtype=float)
+        prog = np.linalg.norm(goal - c[0]) - np.linalg.norm(goal - c, axis=1)
+        out["series"] = {"t": a["t"], "error": err, "progress": prog, "spread": sp_mean, "vn_error": vn_err}
     return out
 
 
@@ -294,6 +299,19 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
     return output
 
 
+def _ablation_reading(s: dict, lo: str, hi: str, n: int) -> list[str]:
+    off = s["no_cohesion"]
+    return [
+        "",
+        f"With the cohesion term off: connected at every tick in {off[lo]['always_connected']['k']}/{n} "
+        f"(c = {lo}) and {off[hi]['always_connected']['k']}/{n} (c = {hi}) runs, mean spread "
+        f"{fmt(off[lo]['spread_mean']['mean'], 3)} → {fmt(off[hi]['spread_mean']['mean'], 3)} m, largest "
+        f"spread {fmt(off[lo]['spread_max']['mean'], 3)} → {fmt(off[hi]['spread_max']['mean'], 3)} m, "
+        f"virtual-node estimate error {fmt(off[lo]['vn_error_mean']['mean'], 3)} → "
+        f"{fmt(off[hi]['vn_error_mean']['mean'], 3)} m.",
+    ]
+
+
 def report(res: dict, conds, delays) -> str:
     cmd = res["command"]
     pr = res["protocol"]
@@ -405,14 +423,17 @@ def report(res: dict, conds, delays) -> str:
         f"largest spread {fmt(on[lo]['spread_max']['mean'], 3)} → {fmt(on[hi]['spread_max']['mean'], 3)} m, "
         f"connected at every tick in {on[lo]['always_connected']['k']}/{n} → "
         f"{on[hi]['always_connected']['k']}/{n} "
-        f"runs, waypoints reached {fmt(on[lo]['waypoints_reached']['mean'], 2)} → "
+        f"runs, centroid progress {fmt(on[lo]['progress']['mean'], 2)} → "
+        f"{fmt(on[hi]['progress']['mean'], 2)} m, "
+        f"waypoints reached {fmt(on[lo]['waypoints_reached']['mean'], 2)} → "
         f"{fmt(on[hi]['waypoints_reached']['mean'], 2)}, diverged {on[hi]['diverged']['k']}/{n} at c = {hi}.",
+        *(_ablation_reading(s, lo, hi, n) if "no_cohesion" in s else []),
         "",
         "## Figures",
         "",
         "- `fig_delay.png` — every measure against the delay (mean and 95 % CI), cohesion on and off.",
-        "- `fig_delay_series.png` — run 0 at every delay: tracking error, spread and virtual-node estimate "
-        "error over time.",
+        "- `fig_delay_series.png` — run 0 at every delay: the centroid's progress towards the goal, the "
+        "spread and the virtual-node estimate error over time.",
         "",
     ]
     return "\n".join(lines)

@@ -59,6 +59,7 @@ COUNT = (4, 7)
 START_MARGIN = 1.0  # m of free space around the start region
 GOAL_MARGIN = 1.5  # m of free space around the goal
 MAX_FIELD_DRAWS = 200
+NEAR_GOAL = 4.0  # m: a looser arrival test, every live agent this close to the goal at the end
 N_EXAMPLES = 2
 
 
@@ -195,6 +196,8 @@ def simulate(task: Task) -> dict:
         "components_final": int(comps[-1]),
         "physical_components_final": int(physical_final),
         "arrived": s["arrival_time"] is not None,
+        "near_goal_final": s["max_final_distance_to_goal"] is not None
+        and s["max_final_distance_to_goal"] <= NEAR_GOAL,
         "arrival_time": s["arrival_time"],
         "max_final_distance_to_goal": s["max_final_distance_to_goal"],
         "obstacle_penetrations": int(s["obstacle_penetrations"]),
@@ -243,7 +246,7 @@ def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None
 
 # -------------------------------------------------------------------------------------------- analysis
 
-RATES = ("stranded_any", "stranded_final", "arrived", "penetrated", "fragmented")
+RATES = ("stranded_any", "stranded_final", "arrived", "near_goal_final", "penetrated", "fragmented")
 MEASURES = (
     "stranded_agent_seconds",
     "max_stranded",
@@ -429,7 +432,9 @@ def report(res: dict) -> str:
             for m, v in pr["methods"].items()
         )
         + ".",
-        f"- Stranded: {pr['stranded']}. Arrival: {pr['arrival']}.",
+        f"- Stranded: {pr['stranded']}. Arrival: {pr['arrival']}. A 10-agent lattice at spacing d = 1 "
+        "around a pin parked on the goal can leave its edge agents beyond 2 m, so the looser "
+        f"'within {NEAR_GOAL:g} m at the end' rate is given too.",
         "",
         "## Results",
         "",
@@ -445,7 +450,8 @@ def report(res: dict) -> str:
     rate_names = {
         "stranded_any": "runs with stranded agents (any time)",
         "stranded_final": "runs with stranded agents at the end",
-        "arrived": "goal reached by every agent",
+        "arrived": "goal reached by every agent (all within 2 m at some tick)",
+        "near_goal_final": f"every agent within {NEAR_GOAL:g} m of the goal at the end",
         "penetrated": "runs with an obstacle penetration",
         "fragmented": "runs where a group fell apart unplanned",
     }

@@ -16,6 +16,7 @@ from scipy.spatial.distance import pdist
 
 __all__ = [
     "broken_edges_by_row",
+    "centroid_progress",
     "distance_travelled",
     "graph_components",
     "lead_pin",
@@ -81,6 +82,16 @@ def pin_effort(arrays: dict[str, np.ndarray]) -> np.ndarray:
     rows = np.arange(len(pins))
     eff = np.linalg.norm(arrays["u"][rows, np.maximum(pins, 0)], axis=1)
     return np.where(pins >= 0, eff, np.nan)
+
+
+def centroid_progress(arrays: dict[str, np.ndarray], goal) -> float:
+    """How much closer the lead pin's group centroid got to ``goal`` from the first to the last row [m]."""
+    c = pin_group_centroid(arrays)
+    g = np.asarray(goal, dtype=float)
+    ok = np.flatnonzero(np.isfinite(c).all(axis=1))
+    if len(ok) < 2:
+        return float("nan")
+    return float(np.linalg.norm(g - c[ok[0]]) - np.linalg.norm(g - c[ok[-1]]))
 
 
 def distance_travelled(q: np.ndarray) -> np.ndarray:

@@ -164,6 +164,7 @@ def simulate(task: Task) -> dict:
         "pin_effort": float(np.nanmean(eff)),
         "distance_travelled": float(dist.mean()),
         "waypoints_reached": int(_waypoint_index(a, scenario)),
+        "progress": metrics.centroid_progress(a, scenario.goal),
     }
     if task.series:
         out["series"] = {"t": a["t"], "error": err, "effort": eff}
@@ -266,6 +267,7 @@ def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOu
         results[m]["waypoints_reached"] = stats.describe(
             [r["waypoints_reached"] for r in main[m]], _bseed(seed, mi, 9)
         )
+        results[m]["progress"] = stats.describe([r["progress"] for r in main[m]], _bseed(seed, mi, 12))
     results["paired"] = {
         meas: stats.paired_comparison(
             [r[meas] for r in main["gramian"]],
@@ -284,6 +286,13 @@ def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOu
         )
         for k, meas in enumerate(MEASURES)
     }
+    results["paired_progress"] = stats.paired_comparison(
+        [r["progress"] for r in main["gramian"]],
+        [r["progress"] for r in main["random"]],
+        _bseed(seed, 13),
+        against="random",
+        lower_is_better=False,
+    )
     results["same_pin"] = {
         "random": int(
             sum(a["pin"] == b["pin"] for a, b in zip(main["gramian"], main["random"], strict=True))
@@ -374,16 +383,26 @@ def protocol(config: Config) -> dict:
 
 
 def ordering(paired: dict) -> dict:
-    """Does the paper's ordering (Gramian below random) hold, per measure and overall?"""
+    """Does the paper's ordering (Gramian below random) hold, per measure and overall?
+
+    Per measure: ``direction`` of the paired mean difference gramian − random (``below``, ``above``,
+    ``equal``) and ``significant`` (its bootstrap interval excludes 0 and the Wilcoxon p < 0.05).
+    """
     per = {}
     for meas, c in paired.items():
-        below = c["mean_difference"] is not None and c["mean_difference"] < 0
-        significant = below and c["ci95_difference"][1] < 0 and c["p_value"] < 0.05
-        per[meas] = {"gramian_below_random": bool(below), "significant": bool(significant)}
+        diff = c["mean_difference"]
+        direction = "equal" if not diff else ("below" if diff < 0 else "above")
+        lo, hi = c["ci95_difference"]
+        significant = direction != "equal" and (hi < 0 or lo > 0) and c["p_value"] < 0.05
+        per[meas] = {
+            "direction": direction,
+            "gramian_below_random": direction == "below",
+            "significant": bool(significant),
+        }
     return {
         "per_measure": per,
         "holds": all(v["gramian_below_random"] for v in per.values()),
-        "holds_significantly": all(v["significant"] for v in per.values()),
+        "holds_significantly": all(v["gramian_below_random"] and v["significant"] for v in per.values()),
     }
 
 
@@ -423,6 +442,9 @@ def sensitivity(config: Config, rows: list[dict], main: dict[str, list[dict]]) -
             c["gramian_below_random"] = bool(c["mean_difference"] < 0)
             c["significant"] = bool(
                 c["mean_difference"] < 0 and c["ci95_difference"][1] < 0 and c["p_value"] < 0.05
+            )
+            c["significantly_above"] = bool(
+                c["mean_difference"] > 0 and c["ci95_difference"][0] > 0 and c["p_value"] < 0.05
             )
             entry["measures"][meas] = c
         entry["holds"] = all(v["gramian_below_random"] for v in entry["measures"].values())
@@ -531,12 +553,22 @@ def report(res: dict) -> str:
             f"{fmt_p(c['p_value'])} | {fmt(c['win_rate'], 2)} ({c['wins']}/{c['ties']}/{c['losses']}) |"
         )
     o = res["ordering"]
+    pg, pr_, pp = res["gramian"]["progress"], res["random"]["progress"], res["paired_progress"]
     verdict = []
     for meas in MEASURES:
         v = o["per_measure"][meas]
-        word = "below" if v["gramian_below_random"] else "NOT below"
+        c = res["paired"][meas]
         sig = "significant" if v["significant"] else "not significant"
-        verdict.append(f"{MEASURE_LABEL[meas]}: Gramian {word} random ({sig} at 5 %)")
+        if v["direction"] == "equal":
+            text = "Gramian equal to random in every iteration"
+        else:
+            word = "below" if v["direction"] == "below" else "ABOVE"
+            text = f"Gramian {word} random, {sig} at 5 %"
+        verdict.append(
+            f"{MEASURE_LABEL[meas]}: {text} (Δ {fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])}, "
+            f"p = {fmt_p(c['p_value'])}, Gramian lower in {c['wins']} of {c['n']} iterations, ties "
+            f"{c['ties']})"
+        )
     holds = (
         "**holds**"
         + (
@@ -563,7 +595,15 @@ def report(res: dict) -> str:
         "waypoint in force, which is served until the centroid is within "
         f"{fmt(pr['acceptance_radius'], 2)} m "
         "and then jumps 1 m further, so it cycles between about the acceptance radius and the radius + 1 m. "
-        "The paper does not say how its target advanced.",
+        "The paper does not say how its target advanced. Because the error is a sawtooth with one tooth "
+        "per waypoint, its RMS over a fixed window also depends on where in a tooth the window ends, so "
+        "how far the centroid got is the cleaner measure of speed: centroid progress towards the goal, "
+        f"gramian {fmt(pg['mean'])} m, random {fmt(pr_['mean'])} m, degree "
+        f"{fmt(res['degree']['progress']['mean'])} m; paired Δ gramian − random "
+        f"{fmt(pp['mean_difference'])} {fmt_ci(pp['ci95_difference'])} m, p = {fmt_p(pp['p_value'])}, "
+        f"Gramian further in {pp['wins']} of {pp['n']} iterations (ties {pp['ties']}): "
+        + _speed_verdict(pp)
+        + ".",
         "",
         "Why the tracking errors nearly coincide: in a minimal group the α-forces are pairwise "
         "antisymmetric and the cohesion term (eq 15) sums to zero over the group when every agent uses the "
@@ -586,9 +626,8 @@ def report(res: dict) -> str:
             "```",
             "",
             "Δ = paired mean gramian − random with its 95 % bootstrap interval; ✓ marks Δ < 0 (Gramian "
-            "lower), "
-            "✓✓ a significant Δ < 0 (interval below 0 and Wilcoxon p < 0.05), = no difference in any run, "
-            "✗ Δ > 0.",
+            "lower), ✓✓ a significant Δ < 0 (interval below 0 and Wilcoxon p < 0.05), = no difference in "
+            "any run, ✗ Δ > 0, ✗✗ a significant Δ > 0.",
             "",
             "| variant | " + " | ".join(MEASURE_LABEL[m] for m in MEASURES) + " | ordering holds |",
             "|---|" + "---|" * (len(MEASURES) + 1),
@@ -597,11 +636,14 @@ def report(res: dict) -> str:
             cells = []
             for meas in MEASURES:
                 c = v["measures"][meas]
-                mark = (
-                    "✓✓"
-                    if c["significant"]
-                    else ("✓" if c["gramian_below_random"] else ("=" if c["mean_difference"] == 0 else "✗"))
-                )
+                if c["significant"]:
+                    mark = "✓✓"
+                elif c["gramian_below_random"]:
+                    mark = "✓"
+                elif c["mean_difference"] == 0:
+                    mark = "="
+                else:
+                    mark = "✗✗" if c.get("significantly_above") else "✗"
                 cells.append(f"{mark} {fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])}")
             name = v["name"]
             if "same_pin_as_paper_T" in v:
@@ -629,6 +671,15 @@ def report(res: dict) -> str:
         lines.append("- `fig_sensitivity.png` — the paired differences under each sensitivity variant.")
     lines.append("")
     return "\n".join(lines)
+
+
+def _speed_verdict(pp: dict) -> str:
+    diff, (lo, hi) = pp["mean_difference"], pp["ci95_difference"]
+    if not diff:
+        return "the groups got equally far"
+    sig = (lo > 0 or hi < 0) and pp["p_value"] < 0.05
+    word = "further (faster)" if diff > 0 else "less far (slower)"
+    return f"the Gramian-pinned group got {'significantly ' if sig else ''}{word}, by {fmt(abs(diff))} m"
 
 
 def _zero_delay_note(res: dict) -> str:

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle as CirclePatch  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 METHOD_STYLE = {
     "gramian": {"color": "tab:blue", "label": "Gramian"},
@@ -108,7 +109,7 @@ def distance_boxplot(path: Path, per_run: dict, n: int) -> None:
 
 def paired_differences_figure(path: Path, diffs: dict, paired: dict, labels: dict) -> None:
     """Per-iteration gramian − random differences of each measure (below 0: the Gramian pin is better)."""
-    fig, axes = plt.subplots(1, len(diffs), figsize=(4.2 * len(diffs), 3.8))
+    fig, axes = plt.subplots(1, len(diffs), figsize=(4.4 * len(diffs), 3.8), layout="constrained")
     for ax, (meas, d) in zip(np.atleast_1d(axes), diffs.items(), strict=True):
         d = _finite(d)
         c = paired[meas]
@@ -134,18 +135,26 @@ def sensitivity_figure(path: Path, sensitivity: dict, measures, labels: dict) ->
         for yy, v in zip(y, variants, strict=True):
             c = v["measures"][meas]
             lo, hi = c["ci95_difference"]
-            color = (
-                "tab:green" if c["significant"] else ("tab:blue" if c["gramian_below_random"] else "tab:red")
-            )
+            if c["mean_difference"] == 0:
+                color = "0.5"  # no difference in any run
+            elif c["significant"]:
+                color = "tab:green"
+            elif c.get("significantly_above"):
+                color = "darkred"
+            else:
+                color = "tab:blue" if c["gramian_below_random"] else "tab:red"
             ax.plot([lo, hi], [yy, yy], color=color, lw=2)
             ax.plot(c["mean_difference"], yy, "o", color=color)
         ax.axvline(0.0, color="k", lw=1)
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
         ax.set_xlabel(f"Δ gramian − random\n{labels[meas]}")
         ax.grid(alpha=0.3, axis="x")
     np.atleast_1d(axes)[0].set_yticks(y, [v["name"] for v in variants], fontsize=8)
     fig.suptitle(
         f"Sensitivity of the Gramian-vs-random difference ({sensitivity['runs']} iterations each; "
-        "left of 0 = Gramian better)",
+        "left of 0 = Gramian better)\ngreen / dark red: significantly lower / higher; blue / red: lower / "
+        "higher, not significant; grey: identical in every run",
         fontsize=10,
     )
     _save(fig, path)
@@ -331,10 +340,11 @@ def fragmentation_figure(path: Path, summary: dict, methods, labels: dict, title
     rate_keys = [
         ("stranded_any", "runs with stranded agents"),
         ("stranded_final", "stranded at the end"),
-        ("arrived", "goal reached (all agents)"),
-        ("penetrated", "runs with obstacle penetration"),
+        ("arrived", "all within 2 m of\nthe goal (arrival)"),
+        ("near_goal_final", "all within 4 m of\nthe goal at the end"),
+        ("penetrated", "runs with obstacle\npenetration"),
     ]
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6), gridspec_kw={"width_ratios": [2.2, 1, 1]})
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [2.6, 1, 1]})
     ax = axes[0]
     w = 0.8 / len(methods)
     x = np.arange(len(rate_keys))
@@ -433,24 +443,25 @@ def delay_figure(path: Path, delays, conditions: dict, measures: dict, dt: float
 
 
 def delay_series_figure(path: Path, series: dict, dt: float, title: str) -> None:
-    """One iteration at every delay: tracking error, group spread and virtual-node estimate error over "
-    "time."""
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4))
+    """One iteration at every delay: centroid progress, group spread and virtual-node estimate error."""
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.2), layout="constrained")
     cmap = plt.get_cmap("viridis")
     delays = sorted(series)
     for k, d in enumerate(delays):
         s = series[d]
         col = cmap(k / max(1, len(delays) - 1))
-        axes[0].plot(s["t"], s["error"], color=col, lw=0.9, label=f"c = {d} ({d * dt:.2f} s)")
+        axes[0].plot(s["t"], s["progress"], color=col, lw=1.1, label=f"c = {d} ({d * dt:.2f} s)")
         axes[1].plot(s["t"], s["spread"], color=col, lw=0.9)
         axes[2].plot(s["t"], s["vn_error"], color=col, lw=0.9)
-    axes[0].set_ylabel("‖centroid − current waypoint‖ [m]")
+    axes[0].set_ylabel("centroid progress towards the goal [m]")
     axes[1].set_ylabel("mean distance to the group centre [m]")
-    axes[2].set_ylabel("‖own virtual-node estimate − true centre‖ [m]")
+    axes[2].set_ylabel("mean ‖own virtual-node estimate − true centre‖ [m]")
+    axes[0].set_title("tracking: how far the centre got", fontsize=10)
+    axes[1].set_title("cohesion: spread of the group", fontsize=10)
+    axes[2].set_title("the agents' centre estimates (eq 14)", fontsize=10)
     for ax in axes:
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
     _save(fig, path)

@@ -117,11 +117,12 @@ def paired_comparison(
     *,
     against: str = "",
     tie_tol: float = TIE_TOL,
+    lower_is_better: bool = True,
 ) -> dict:
-    """Paired comparison of ``a`` against ``b`` where lower is better.
+    """Paired comparison of ``a`` against ``b`` (lower is better unless ``lower_is_better=False``).
 
     Differences within ``tie_tol`` (absolute) are floating-point noise and count as exact ties (0).
-    Returns ``n`` (pairs with both values finite), ``wins`` (a < b), ``ties`` (a == b), ``losses``,
+    Returns ``n`` (pairs with both values finite), ``wins`` (a better than b), ``ties`` (a == b), ``losses``,
     ``win_rate`` = wins / n, ``win_rate_excluding_ties`` = wins / (n - ties), ``mean_difference``
     (mean of a - b) with its bootstrap ``ci95_difference``, ``median_difference``, and the Wilcoxon
     signed-rank ``p_value``.
@@ -135,7 +136,7 @@ def paired_comparison(
     d = a - b
     d[np.abs(d) <= tie_tol] = 0.0
     n = int(d.size)
-    wins, ties = int((d < 0).sum()), int((d == 0).sum())
+    wins, ties = int(((d < 0) if lower_is_better else (d > 0)).sum()), int((d == 0).sum())
     out = {
         "n": n,
         "wins": wins,
@@ -150,6 +151,8 @@ def paired_comparison(
     }
     if against:
         out["against"] = against
+    if not lower_is_better:
+        out["lower_is_better"] = False
     return out
 
 
