@@ -39,7 +39,8 @@ def _experiment_wall(quick: bool) -> dict:
         "2",
         "--out",
         "runs/bench-pin-selection",
-        "--sensitivity-runs 0",
+        "--sensitivity-runs",
+        "0",
     ]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
