@@ -34,19 +34,22 @@ def engine_scaling(
     rows = []
     for n in sizes:
         t = ticks or max(10, min(400, 200_000 // n))
-        rates, peak = [], 0
+        rates = []
         for r in range(repeats):
             engine = Engine(open_field(n, ticks=t + 1, seed=r), record=False)
             engine.step()  # warm-up tick (first-touch allocations)
-            tracemalloc.start() if r == 0 else None
             t0 = time.perf_counter()
             for _ in range(t):
                 engine.step()
-            wall = time.perf_counter() - t0
-            if r == 0:
-                peak = tracemalloc.get_traced_memory()[1]
-                tracemalloc.stop()
-            rates.append(n * t / wall)
+            rates.append(n * t / (time.perf_counter() - t0))
+        # Peak memory in a separate, untimed run: tracemalloc slows allocation down several-fold.
+        tracemalloc.start()
+        engine = Engine(open_field(n, ticks=11, seed=0), record=False)
+        for _ in range(10):
+            engine.step()
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        del engine
         rows.append({"n": n, "ticks": t, "agent_steps_per_s": stats(rates), "peak_traced_mb": peak / 2**20})
     # Fitted exponent of cost per tick against N (log-log least squares, N >= 100).
     big = [r for r in rows if r["n"] >= 100]
@@ -59,7 +62,7 @@ def engine_scaling(
         "sizes": list(sizes),
         "rows": rows,
         "cost_exponent": exponent,
-        "note": "tracemalloc peak of the first repeat (Python allocations incl. numpy buffers)",
+        "note": "peak_traced_mb: tracemalloc peak of an untimed 10-tick run (Python allocations incl. numpy)",
     }
 
 
