@@ -38,13 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"pinswarm.cli.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"pinswarm.cli.{name}":
-                raise
-            continue  # a sub-command still being written
-        module.register(sub)
+        importlib.import_module(f"pinswarm.cli.{name}").register(sub)
     return parser
 
 
