@@ -318,7 +318,7 @@ class NetworkMonitor:
             for g in self.groups.values():
                 group[g.members] = g.gid
             same = group[graph[:, 0]] == group[graph[:, 1]]
-            intra = components(self.n, graph[same], live)
+            intra = labels if same.all() else components(self.n, graph[same], live)
         else:
             intra = np.arange(self.n)
         for g in self.groups.values():
