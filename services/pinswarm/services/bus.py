@@ -116,6 +116,16 @@ class Bus:
         self.dispatch(key, payload)
         return True
 
+    def pump_until_stop(self, timeout: float, stop) -> bool:
+        """``pump`` for at most ``timeout`` s in 0.2 s slices, so that a stop (SIGTERM) is seen promptly."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.pump(0.2):
+                return True
+            if stop.requested:
+                return False
+        return False
+
     def dispatch(self, key: str, payload) -> None:
         if key == LIVELINESS:
             self._liveliness_handler(*payload)

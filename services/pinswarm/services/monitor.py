@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import logging
 import sys
-import time
 
 from pinswarm.components import NetworkMonitor
 from pinswarm.protocol import ProtocolError
@@ -73,23 +72,13 @@ class MonitorService:
                 raise ProtocolError("control.args.at: expected a tick")
             self.pending_goals.append((at if at is not None else 0, group, (float(goal[0]), float(goal[1]))))
 
-    def _pump_slice(self) -> bool:
-        """Pump for at most ``--tick-timeout`` in 0.2 s slices, so that SIGTERM is seen promptly."""
-        deadline = time.monotonic() + self.args.tick_timeout
-        while time.monotonic() < deadline:
-            if self.bus.pump(0.2):
-                return True
-            if self.stop.requested:
-                return False
-        return False
-
     def run(self) -> int:
         keys = self.bus.keys
         for k in range(self.sc.n_ticks):
             while k not in self.states:
                 if self.stop.requested:
                     return 0
-                if not self._pump_slice() and k not in self.states:
+                if not self.bus.pump_until_stop(self.args.tick_timeout, self.stop) and k not in self.states:
                     log.error("no state for tick %d within %.1f s", k, self.args.tick_timeout)
                     return 1
             state = self.states.pop(k)

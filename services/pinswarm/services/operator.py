@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import sys
-import time
 
 from pinswarm.components import Operator
 from pinswarm.engine import operator_config
@@ -68,20 +67,10 @@ class OperatorService:
         while not ready():
             if self.stop.requested:
                 return False
-            if not self._pump_slice() and not ready():
+            if not self.bus.pump_until_stop(self.args.tick_timeout, self.stop) and not ready():
                 log.error("inputs did not arrive within %.1f s", self.args.tick_timeout)
                 return False
         return True
-
-    def _pump_slice(self) -> bool:
-        """Pump for at most ``--tick-timeout`` in 0.2 s slices, so that SIGTERM is seen promptly."""
-        deadline = time.monotonic() + self.args.tick_timeout
-        while time.monotonic() < deadline:
-            if self.bus.pump(0.2):
-                return True
-            if self.stop.requested:
-                return False
-        return False
 
     def run(self) -> int:
         if not self._wait(lambda: 0 in self.states and 0 in self.assigns):
