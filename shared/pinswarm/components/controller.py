@@ -164,26 +164,28 @@ class AgentController:
         p_vn = np.full((n, 2), np.nan)
         members_of = _MembersOf(assignment)
         if self.delay_ticks > 0 and inbox:
-            relaying = set(self.ids[minimal_rows].tolist())
-            self.tables.merge_all(inbox, relaying.__contains__)
-        for r in np.flatnonzero(minimal_rows):
-            agent = int(self.ids[r])
-            members = members_of(group[agent])
-            if self.delay_ticks > 0:
-                self.tables.set_own(agent, k, sense.q[r], sense.p[r])
-                q_vn[r], p_vn[r], _ = self.tables.virtual_node(agent, members)
-            else:
-                assert exact_state is not None, "c = 0 needs the exact state (eq 13)"
-                q_vn[r] = exact_state.q[members].sum(axis=0) / len(members)
-                p_vn[r] = exact_state.p[members].sum(axis=0) / len(members)
+            relaying = np.zeros(self.n_total, dtype=bool)
+            relaying[self.ids[minimal_rows]] = True
+            self.tables.merge_all(inbox, relaying)
+        relay_rows = np.flatnonzero(minimal_rows)
+        if len(relay_rows) and self.delay_ticks > 0:
+            agents = self.ids[relay_rows]
+            member_mask = group[None, :] == group[agents][:, None]
+            q_vn[relay_rows], p_vn[relay_rows] = self.tables.relay(
+                agents, k, sense.q[relay_rows], sense.p[relay_rows], member_mask
+            )
+        for r in relay_rows if self.delay_ticks == 0 else ():
+            assert exact_state is not None, "c = 0 needs the exact state (eq 13)"
+            members = members_of(group[self.ids[r]])
+            q_vn[r] = exact_state.q[members].sum(axis=0) / len(members)
+            p_vn[r] = exact_state.p[members].sum(axis=0) / len(members)
         gains, refs_q, refs_p = self._references(sense, assignment, references)
         terms = compute_terms(sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total)
         self.last_terms = terms
         outbox: list[TableMessage] = []
-        if self.delay_ticks > 0:
-            for agent, nbrs in self.expected_senders(sense, assignment).items():
-                members = members_of(group[agent])
-                outbox.append(self.tables.message(agent, k, members, tuple(nbrs)))
+        if self.delay_ticks > 0 and len(relay_rows):
+            senders = self.expected_senders(sense, assignment)
+            outbox = self.tables.messages(k, {a: tuple(nbrs) for a, nbrs in senders.items()})
         cmd = Command(
             tick=k,
             ids=self.ids,

@@ -60,28 +60,36 @@ class StateTables:
         return sorted(self._row_of)
 
     def merge_all(self, messages: list[TableMessage], accept) -> None:
-        """Merge every (recipient, entry) of ``messages`` whose recipient ``accept(recipient)`` allows."""
-        msgs = [m for m in messages if len(m.ids)]
-        pair_msg, pair_row = [], []
-        for i, m in enumerate(msgs):
-            for rec in m.recipients:
-                if accept(rec):
-                    pair_msg.append(i)
-                    pair_row.append(self._row(int(rec)))
-        if not pair_msg:
+        """Merge every (recipient, entry) of ``messages`` whose recipient is allowed by ``accept``.
+
+        ``accept``: a bool mask over the N agents (or a predicate, slower).
+        """
+        msgs = [m for m in messages if len(m.ids) and m.recipients]
+        if not msgs:
             return
+        n_rec = np.array([len(m.recipients) for m in msgs], dtype=np.int64)
+        rec = np.fromiter((r for m in msgs for r in m.recipients), dtype=np.int64, count=int(n_rec.sum()))
+        msg_of = np.repeat(np.arange(len(msgs)), n_rec)
+        ok = (
+            accept[rec]
+            if isinstance(accept, np.ndarray)
+            else np.array([bool(accept(r)) for r in rec.tolist()])
+        )
+        if not ok.any():
+            return
+        rec, pm = rec[ok], msg_of[ok]
+        pair_row = np.array([self._row(a) for a in rec.tolist()], dtype=np.int64)
         lengths = np.array([len(m.ids) for m in msgs], dtype=np.int64)
         offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
         all_ids = np.concatenate([m.ids for m in msgs]).astype(np.int64)
         all_stamps = np.concatenate([m.stamps for m in msgs]).astype(np.int64)
         all_q = np.concatenate([m.q for m in msgs])
         all_p = np.concatenate([m.p for m in msgs])
-        pm = np.asarray(pair_msg, dtype=np.int64)
         counts = lengths[pm]
         # Entry indices of every (message, recipient) pair, expanded without a Python loop.
         starts = np.repeat(offsets[pm] - (np.cumsum(counts) - counts), counts)
         entry = starts + np.arange(counts.sum())
-        row = np.repeat(np.asarray(pair_row, dtype=np.int64), counts)
+        row = np.repeat(pair_row, counts)
         col, stamp, q, p = all_ids[entry], all_stamps[entry], all_q[entry], all_p[entry]
         # Freshest entry per (row, col): sort by (row, col, stamp) and keep the last of each run.
         cell = row * self.n_total + col
@@ -133,6 +141,55 @@ class StateTables:
             q=self._q[r, known],
             p=self._p[r, known],
         )
+
+    def relay(
+        self, agents: np.ndarray, tick: int, q_own: np.ndarray, p_own: np.ndarray, member_mask: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Own entries, then eq 14 for every relaying agent at once; returns (q_vn, p_vn), each (R, 2).
+
+        ``member_mask[r, j]``: agent j is in the group of ``agents[r]``. Each row is reduced on its own
+        (a contiguous row of N values, unknown entries as 0.0), so a row's estimate does not depend on
+        which other agents share the shard: every wiring computes the same numbers.
+        """
+        rows = np.array([self._row(int(a)) for a in agents], dtype=np.int64)
+        self._stamp[rows, agents] = tick
+        self._q[rows, agents] = q_own
+        self._p[rows, agents] = p_own
+        known = (self._stamp[rows] >= 0) & member_mask
+        count = known.sum(axis=1)
+        out = []
+        for table in (self._q, self._p):
+            sub = table[rows]
+            out.append(
+                np.stack(
+                    [
+                        np.add.reduce(np.where(known, np.ascontiguousarray(sub[:, :, d]), 0.0), axis=1)
+                        for d in (0, 1)
+                    ],
+                    axis=1,
+                )
+                / count[:, None]
+            )
+        self._known = (agents, rows, known)
+        return out[0], out[1]
+
+    def messages(self, tick: int, recipients: dict[int, tuple[int, ...]]) -> list[TableMessage]:
+        """The tables sent at ``tick`` by the agents of the last ``relay`` call (entries of their groups)."""
+        agents, rows, known = self._known
+        r_idx, cols = np.nonzero(known)
+        stamps = self._stamp[rows[r_idx], cols]
+        q = self._q[rows[r_idx], cols]
+        p = self._p[rows[r_idx], cols]
+        bounds = np.searchsorted(r_idx, np.arange(len(agents) + 1))
+        out = []
+        for i, agent in enumerate(agents.tolist()):
+            if agent not in recipients:
+                continue
+            lo, hi = bounds[i], bounds[i + 1]
+            out.append(
+                TableMessage(tick, agent, recipients[agent], cols[lo:hi], stamps[lo:hi], q[lo:hi], p[lo:hi])
+            )
+        return out
 
     def stamps_of(self, agent: int) -> np.ndarray:
         return self._stamp[self._row(agent)].copy()
