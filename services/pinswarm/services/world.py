@@ -220,10 +220,9 @@ class WorldService:
             return 1
         self.bus.send(self.bus.keys.status("world"), "status", 0, {"service": "world", "state": "running"})
         print("world: running", file=sys.stderr, flush=True)
-        started = time.monotonic()
         completed = 0
         for k in range(sc.n_ticks):
-            if not self._wait_turn(k, started):
+            if not self._wait_turn(k):
                 break
             t0 = time.perf_counter()
             state = self.world.state()
@@ -292,7 +291,7 @@ class WorldService:
         if self.world.tick == k + 1:
             self.world.refresh()
 
-    def _wait_turn(self, k: int, started: float) -> bool:
+    def _wait_turn(self, k: int) -> bool:
         """Pacing, pause and single step; False when a stop was requested."""
         while True:
             if self.stop.requested or self.stop_requested:
