@@ -162,23 +162,24 @@ class AgentController:
                 self.tables.drop(agent)
         q_vn = np.full((n, 2), np.nan)
         p_vn = np.full((n, 2), np.nan)
-        members_of = _MembersOf(assignment)
         if self.delay_ticks > 0 and inbox:
             relaying = np.zeros(self.n_total, dtype=bool)
             relaying[self.ids[minimal_rows]] = True
             self.tables.merge_all(inbox, relaying)
         relay_rows = np.flatnonzero(minimal_rows)
-        if len(relay_rows) and self.delay_ticks > 0:
+        if len(relay_rows):
             agents = self.ids[relay_rows]
             member_mask = group[None, :] == group[agents][:, None]
-            q_vn[relay_rows], p_vn[relay_rows] = self.tables.relay(
-                agents, k, sense.q[relay_rows], sense.p[relay_rows], member_mask
-            )
-        for r in relay_rows if self.delay_ticks == 0 else ():
-            assert exact_state is not None, "c = 0 needs the exact state (eq 13)"
-            members = members_of(group[self.ids[r]])
-            q_vn[r] = exact_state.q[members].sum(axis=0) / len(members)
-            p_vn[r] = exact_state.p[members].sum(axis=0) / len(members)
+            if self.delay_ticks > 0:
+                q_vn[relay_rows], p_vn[relay_rows] = self.tables.relay(
+                    agents, k, sense.q[relay_rows], sense.p[relay_rows], member_mask
+                )
+            else:
+                assert exact_state is not None, "c = 0 needs the exact state (eq 13)"
+                for i, r in enumerate(relay_rows):
+                    members = np.flatnonzero(member_mask[i])
+                    q_vn[r] = exact_state.q[members].sum(axis=0) / len(members)
+                    p_vn[r] = exact_state.p[members].sum(axis=0) / len(members)
         gains, refs_q, refs_p = self._references(sense, assignment, references)
         terms = compute_terms(sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total)
         self.last_terms = terms
@@ -195,15 +196,3 @@ class AgentController:
             p_vn=p_vn,
         )
         return cmd, outbox
-
-
-class _MembersOf:
-    """Members of each group of an assignment, computed once per tick."""
-
-    def __init__(self, assignment: Assignment):
-        self._by_gid = {g.gid: np.asarray(g.members, dtype=np.int64) for g in assignment.groups}
-        self._group = assignment.group
-
-    def __call__(self, gid) -> np.ndarray:
-        got = self._by_gid.get(int(gid))
-        return got if got is not None else np.flatnonzero(self._group == gid)

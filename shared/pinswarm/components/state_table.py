@@ -59,22 +59,15 @@ class StateTables:
     def active_agents(self) -> list[int]:
         return sorted(self._row_of)
 
-    def merge_all(self, messages: list[TableMessage], accept) -> None:
-        """Merge every (recipient, entry) of ``messages`` whose recipient is allowed by ``accept``.
-
-        ``accept``: a bool mask over the N agents (or a predicate, slower).
-        """
+    def merge_all(self, messages: list[TableMessage], accept: np.ndarray) -> None:
+        """Merge every (recipient, entry) of ``messages`` whose recipient is set in ``accept`` (bool, N)."""
         msgs = [m for m in messages if len(m.ids) and m.recipients]
         if not msgs:
             return
         n_rec = np.array([len(m.recipients) for m in msgs], dtype=np.int64)
         rec = np.fromiter((r for m in msgs for r in m.recipients), dtype=np.int64, count=int(n_rec.sum()))
         msg_of = np.repeat(np.arange(len(msgs)), n_rec)
-        ok = (
-            accept[rec]
-            if isinstance(accept, np.ndarray)
-            else np.array([bool(accept(r)) for r in rec.tolist()])
-        )
+        ok = accept[rec]
         if not ok.any():
             return
         rec, pm = rec[ok], msg_of[ok]
@@ -104,43 +97,6 @@ class StateTables:
         self._stamp[row, col] = stamp[fresher]
         self._q[row, col] = q[pick][fresher]
         self._p[row, col] = p[pick][fresher]
-
-    def merge(self, agent: int, msg: TableMessage) -> None:
-        """Keep, for each entry of ``msg``, the fresher of the held and the received state."""
-        self.merge_all(
-            [TableMessage(msg.sent_tick, msg.sender, (agent,), msg.ids, msg.stamps, msg.q, msg.p)],
-            lambda rec: True,
-        )
-
-    def set_own(self, agent: int, tick: int, q_i: np.ndarray, p_i: np.ndarray) -> None:
-        r = self._row(agent)
-        self._stamp[r, agent] = tick
-        self._q[r, agent] = q_i
-        self._p[r, agent] = p_i
-
-    def virtual_node(self, agent: int, members: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        """Eq 14: mean (q, p) over the known entries of ``members``; returns (q_vn, p_vn, known count)."""
-        r = self._row(agent)
-        members = np.asarray(members, dtype=np.int64)
-        known = members[self._stamp[r, members] >= 0]
-        n = len(known)
-        return self._q[r, known].sum(axis=0) / n, self._p[r, known].sum(axis=0) / n, n
-
-    def message(
-        self, agent: int, tick: int, members: np.ndarray, recipients: tuple[int, ...]
-    ) -> TableMessage:
-        r = self._row(agent)
-        members = np.asarray(members, dtype=np.int64)
-        known = members[self._stamp[r, members] >= 0]
-        return TableMessage(
-            sent_tick=tick,
-            sender=agent,
-            recipients=recipients,
-            ids=known,
-            stamps=self._stamp[r, known],
-            q=self._q[r, known],
-            p=self._p[r, known],
-        )
 
     def relay(
         self, agents: np.ndarray, tick: int, q_own: np.ndarray, p_own: np.ndarray, member_mask: np.ndarray
