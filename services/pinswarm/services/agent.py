@@ -17,7 +17,7 @@ import numpy as np
 from pinswarm.components import AgentController, sense
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup, shard_ids, write_exit_report
+from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
 from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.agent")
@@ -160,7 +160,10 @@ class AgentService:
         # Stay alive until the world has the last command: a vanished shard is a failed one.
         try:
             self.bus.wait_until(
-                lambda: self.world_done or self.stop.requested, self.args.tick_timeout, "the world to finish"
+                lambda: self.world_done,
+                self.args.tick_timeout,
+                "the world to finish",
+                lambda: self.stop.requested,
             )
         except TimeoutError:
             pass
@@ -174,14 +177,7 @@ def main(argv=None) -> int:
         "--tick-timeout", type=float, default=600.0, help="bound on any wait (a paused world is alive)"
     )
     args = p.parse_args(argv)
-    scenario = setup(args, f"agent-{args.shard}")
-    svc = AgentService(args, scenario)
-    try:
-        return svc.run()
-    finally:
-        write_exit_report(args, f"agent-{args.shard}", svc.bus)
-        svc.trace.write()
-        svc.bus.close()
+    return run_service(AgentService, args, f"agent-{args.shard}")
 
 
 if __name__ == "__main__":

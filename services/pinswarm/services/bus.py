@@ -137,14 +137,19 @@ class Bus:
             self.drops[str(exc).split(":")[0]] += 1
             log.warning("%s dropped a message on %s: %s", self.service, key, exc)
 
-    def wait_until(self, done: Callable[[], bool], timeout: float, what: str) -> None:
-        """Pump messages until ``done()``; raises TimeoutError naming ``what`` after ``timeout`` s."""
+    def wait_until(
+        self, done: Callable[[], bool], timeout: float, what: str, stopped: Callable[[], bool] = lambda: False
+    ) -> bool:
+        """Pump messages until ``done()`` (True) or ``stopped()`` (False); TimeoutError naming ``what``."""
         deadline = time.monotonic() + timeout
         while not done():
+            if stopped():
+                return False
             left = deadline - time.monotonic()
             if left <= 0:
                 raise TimeoutError(f"{self.service}: timed out after {timeout:.1f} s waiting for {what}")
-            self.pump(min(left, 0.5))
+            self.pump(min(left, 0.2))
+        return True
 
     @property
     def dropped(self) -> int:

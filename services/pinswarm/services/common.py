@@ -66,3 +66,16 @@ def write_exit_report(args, service: str, bus) -> None:
 
     path = Path(args.status_dir) / f"{service}.exit.json"
     path.write_text(json.dumps({"service": service, "dropped": bus.dropped, "drops": dict(bus.drops)}))
+
+
+def run_service(service_class, args, name: str) -> int:
+    """Build and run a service; always leave its exit report (and trace) and close its zenoh session."""
+    svc = service_class(args, setup(args, name))
+    try:
+        return svc.run()
+    finally:
+        write_exit_report(args, name, svc.bus)
+        trace = getattr(svc, "trace", None)
+        if trace is not None:
+            trace.write()
+        svc.bus.close()

@@ -16,7 +16,7 @@ from pinswarm.components import NetworkMonitor
 from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup, write_exit_report
+from pinswarm.services.common import Stop, base_parser, run_service
 from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.monitor")
@@ -109,13 +109,7 @@ def main(argv=None) -> int:
     p = base_parser("pinswarm network monitor service")
     p.add_argument("--tick-timeout", type=float, default=600.0)
     args = p.parse_args(argv)
-    svc = MonitorService(args, setup(args, "monitor"))
-    try:
-        return svc.run()
-    finally:
-        write_exit_report(args, "monitor", svc.bus)
-        svc.trace.write()
-        svc.bus.close()
+    return run_service(MonitorService, args, "monitor")
 
 
 if __name__ == "__main__":

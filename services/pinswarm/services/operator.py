@@ -15,7 +15,7 @@ from pinswarm.engine import operator_config
 from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup, write_exit_report
+from pinswarm.services.common import Stop, base_parser, run_service
 
 log = logging.getLogger("pinswarm.operator")
 
@@ -88,12 +88,7 @@ def main(argv=None) -> int:
     p.add_argument("--op", type=int, required=True)
     p.add_argument("--tick-timeout", type=float, default=600.0)
     args = p.parse_args(argv)
-    svc = OperatorService(args, setup(args, f"operator-{args.op}"))
-    try:
-        return svc.run()
-    finally:
-        write_exit_report(args, f"operator-{args.op}", svc.bus)
-        svc.bus.close()
+    return run_service(OperatorService, args, f"operator-{args.op}")
 
 
 if __name__ == "__main__":

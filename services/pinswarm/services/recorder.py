@@ -14,7 +14,7 @@ from pathlib import Path
 
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup, write_exit_report
+from pinswarm.services.common import Stop, base_parser, run_service
 
 log = logging.getLogger("pinswarm.recorder")
 
@@ -72,12 +72,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="run folder: the recording goes to OUT/run.rrd")
     p.add_argument("--serve-port", type=int, default=None, help="also serve gRPC on 127.0.0.1:PORT")
     args = p.parse_args(argv)
-    svc = RecorderService(args, setup(args, "recorder"))
-    try:
-        return svc.run()
-    finally:
-        write_exit_report(args, "recorder", svc.bus)
-        svc.bus.close()
+    return run_service(RecorderService, args, "recorder")
 
 
 if __name__ == "__main__":

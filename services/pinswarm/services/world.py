@@ -28,7 +28,7 @@ from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
 from pinswarm.record import write_run
 from pinswarm.services.bus import Bus
-from pinswarm.services.common import Stop, base_parser, setup, shard_ids, write_exit_report
+from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
 from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.world")
@@ -197,15 +197,7 @@ class WorldService:
                 self.events.append(Event(tick, "fault_injected", {"agent": int(agent)}))
 
     def _pump_until(self, done, timeout: float, what: str) -> bool:
-        deadline = time.monotonic() + timeout
-        while not done():
-            if self.stop.requested or self.stop_requested:
-                return False
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise TimeoutError(what)
-            self.bus.pump(min(left, 0.2))
-        return True
+        return self.bus.wait_until(done, timeout, what, lambda: self.stop.requested or self.stop_requested)
 
     # ------------------------------------------------------------------ main loop
     def run(self) -> int:
@@ -348,14 +340,7 @@ def main(argv=None) -> int:
     p.add_argument("--drain-timeout", type=float, default=20.0)
     p.add_argument("--publish-rows", action="store_true", help="publish each recorded row (for the recorder)")
     args = p.parse_args(argv)
-    scenario = setup(args, "world")
-    svc = WorldService(args, scenario)
-    try:
-        return svc.run()
-    finally:
-        write_exit_report(args, "world", svc.bus)
-        svc.trace.write()
-        svc.bus.close()
+    return run_service(WorldService, args, "world")
 
 
 if __name__ == "__main__":
