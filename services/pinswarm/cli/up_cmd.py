@@ -8,22 +8,7 @@ import time
 
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
-
-
-def parse_pace(text: str) -> float | None:
-    """``fast`` -> None (as fast as possible); ``realtime`` -> 1.0; ``realtime:F`` -> F."""
-    if text == "fast":
-        return None
-    if text == "realtime":
-        return 1.0
-    if text.startswith("realtime:"):
-        try:
-            factor = float(text.split(":", 1)[1])
-        except ValueError:
-            factor = -1.0
-        if factor > 0:
-            return factor
-    raise UsageError(f"--pace: expected fast, realtime or realtime:FACTOR (> 0), got {text!r}")
+from pinswarm.services.pacing import parse_pace
 
 
 def register(sub) -> None:
@@ -65,7 +50,10 @@ def run(args) -> int:
 
     if args.agents_per_process < 1:
         raise UsageError("--agents-per-process: must be >= 1")
-    pace = parse_pace(args.pace)
+    try:
+        pace = parse_pace(args.pace)
+    except ValueError as exc:
+        raise UsageError(f"--{exc}") from exc
     if args.run_id is not None:
         from pinswarm.protocol import check_run_id
 

@@ -275,43 +275,29 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
 
     ctl = _errors(401, 403, 404, 409, 422, 503)
 
-    @app.post(
-        f"{api}/missions/{{mission_id}}/pause",
-        status_code=202,
-        response_model=ControlAccepted,
-        responses=ctl,
-        tags=["control"],
-    )
+    def control_route(command: str):
+        """POST .../missions/{id}/<command>: 202 with the tick it was sent at (tag "control")."""
+        return app.post(
+            f"{api}/missions/{{mission_id}}/{command}",
+            status_code=202,
+            response_model=ControlAccepted,
+            responses=ctl,
+            tags=["control"],
+        )
+
+    @control_route("pause")
     def pause(who: Admin, m: M):
         return _control(m, "pause")
 
-    @app.post(
-        f"{api}/missions/{{mission_id}}/resume",
-        status_code=202,
-        response_model=ControlAccepted,
-        responses=ctl,
-        tags=["control"],
-    )
+    @control_route("resume")
     def resume(who: Admin, m: M):
         return _control(m, "resume")
 
-    @app.post(
-        f"{api}/missions/{{mission_id}}/step",
-        status_code=202,
-        response_model=ControlAccepted,
-        responses=ctl,
-        tags=["control"],
-    )
+    @control_route("step")
     def step(who: Admin, m: M, body: StepRequest | None = None):
         return _control(m, "step", {"ticks": (body or StepRequest()).ticks})
 
-    @app.post(
-        f"{api}/missions/{{mission_id}}/pace",
-        status_code=202,
-        response_model=ControlAccepted,
-        responses=ctl,
-        tags=["control"],
-    )
+    @control_route("pace")
     def pace(who: Admin, m: M, body: PaceRequest):
         try:
             factor = parse_pace(body.pace)

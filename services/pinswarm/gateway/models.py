@@ -11,11 +11,11 @@ Units: metres, seconds, ticks. A point in a response is ``[x, y]``; a point in a
 
 from __future__ import annotations
 
-import math
-import re
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+
+from pinswarm.services.pacing import parse_pace  # noqa: F401  (re-exported for the gateway and client)
 
 API_PREFIX = "/api/v1"
 MISSION_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
@@ -94,22 +94,6 @@ class MissionCreate(_Model):
     id: str | None = Field(
         default=None, pattern=MISSION_ID_PATTERN, description="mission id (default: m-<random>)"
     )
-
-
-def parse_pace(text: str) -> float | None:
-    """``fast`` -> None (as fast as possible); ``realtime`` -> 1.0; ``realtime:F`` -> F (> 0)."""
-    if text == "fast":
-        return None
-    if text == "realtime":
-        return 1.0
-    m = re.fullmatch(r"realtime:([0-9]*\.?[0-9]*)", text)
-    try:
-        factor = float(m.group(1)) if m else -1.0
-    except ValueError:
-        factor = -1.0
-    if not (math.isfinite(factor) and factor > 0):
-        raise ValueError(f"pace: expected fast, realtime or realtime:FACTOR (FACTOR > 0), got {text!r}")
-    return factor
 
 
 # ----------------------------------------------------------------------------- missions
