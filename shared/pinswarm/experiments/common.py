@@ -210,3 +210,8 @@ def fmt_p(p: Any) -> str:
         return "—"
     p = float(p)
     return f"{p:.2e}" if p < 1e-3 else f"{p:.3f}"
+
+
+def section(title: str, cmd: str) -> list[str]:
+    """A report section's head: its title and, right under it, the command that regenerates its numbers."""
+    return [f"## {title}", "", "```sh", cmd, "```", ""]
