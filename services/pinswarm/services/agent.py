@@ -15,6 +15,7 @@ import sys
 import numpy as np
 
 from pinswarm.components import AgentController, sense
+from pinswarm.components.state_table import select_senders
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
@@ -77,9 +78,9 @@ class AgentService:
             self.refs.setdefault(msg["tick"], {})[op] = ref
 
     def _on_tables(self, msg, key):
-        shard, messages = pm.tables_from(msg, self.n)
+        shard, batch = pm.tables_from(msg, self.n)
         if shard != self.shard:
-            self.tables.setdefault(msg["tick"], {})[shard] = messages
+            self.tables.setdefault(msg["tick"], {})[shard] = batch
 
     def _on_world_liveliness(self, key: str, alive: bool) -> None:
         if not alive:  # the world is gone: nothing will come any more (a pause keeps it alive)
@@ -135,25 +136,23 @@ class AgentService:
             assignment = self.assigns.pop(k)
             refs = {r.gid: r for op, r in sorted(self.refs.pop(k, {}).items()) if r is not None}
             inbox = list(self.own_out.pop(k - self.c, []))
-            for _, msgs in sorted(self.tables.pop(k - self.c, {}).items()):
-                inbox.extend(m for m in msgs if not state.failed[m.sender])
+            for _, batch in sorted(self.tables.pop(k - self.c, {}).items()):
+                inbox.append(select_senders(batch, ~state.failed))
             frame = sense(state, self.ids, sc.obstacles, sc.params)
             cmd, out = self.controller.step(frame, assignment, refs, inbox, exact_state=state)
             keys = self.bus.keys
             self.trace.mark(k, "ready")
             self.bus.send(keys.cmd(self.shard), "cmd", k, pm.cmd_body(self.shard, cmd))
             self.trace.mark(k, "sent")
-            if self.c > 0:
-                external = [m for m in out if any(self.shard_of[r] != self.shard for r in m.recipients)]
-                if external:
-                    self.bus.send(keys.tables(self.shard), "tables", k, pm.tables_body(self.shard, external))
-                self.own_out[k] = [
-                    m for m in out if any(self.shard_of[r] == self.shard for r in m.recipients)
-                ]
-                senders = {
-                    j for nbrs in self.controller.expected_senders(frame, assignment).values() for j in nbrs
-                }
-                shards = {int(self.shard_of[j]) for j in senders} - {self.shard}
+            if self.c > 0 and out:
+                # One batch per tick: the recipients outside the shard get it over zenoh, and the
+                # shard keeps it for its own recipients (each merge accepts only its own agents).
+                (batch,) = out
+                if (self.shard_of[batch.recipients] != self.shard).any():
+                    self.bus.send(keys.tables(self.shard), "tables", k, pm.tables_body(self.shard, batch))
+                self.own_out[k] = out
+                _, neighbours = self.controller.relay_links(frame, assignment)
+                shards = set(self.shard_of[neighbours].tolist()) - {self.shard}
                 if shards:
                     self.need[k + self.c] = shards
             self.need.pop(k, None)

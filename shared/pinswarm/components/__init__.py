@@ -8,7 +8,7 @@ from pinswarm.components.messages import (
     GroupInfo,
     Reference,
     SenseFrame,
-    TableMessage,
+    TableBatch,
     WorldState,
 )
 from pinswarm.components.monitor import MonitorOutput, NetworkMonitor
@@ -28,7 +28,7 @@ __all__ = [
     "OperatorConfig",
     "Reference",
     "SenseFrame",
-    "TableMessage",
+    "TableBatch",
     "World",
     "WorldState",
     "compute_terms",

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pinswarm.components.messages import Assignment, Command, Reference, SenseFrame, TableMessage, WorldState
+from pinswarm.components.messages import Assignment, Command, Reference, SenseFrame, TableBatch, WorldState
 from pinswarm.components.state_table import StateTables
 from pinswarm.model import (
     alpha_pairs,
@@ -107,18 +107,23 @@ class AgentController:
         self.tables = StateTables(self.n_total)
         self.last_terms: ControlTerms | None = None
 
-    def expected_senders(self, sense: SenseFrame, assignment: Assignment) -> dict[int, list[int]]:
-        """For each own relaying agent, the neighbours whose tables it receives ``c`` ticks later."""
-        out: dict[int, list[int]] = {}
+    def relay_links(self, sense: SenseFrame, assignment: Assignment) -> tuple[np.ndarray, np.ndarray]:
+        """The links (own relaying agent i, neighbour j) along which tables travel (DESIGN §4).
+
+        i sends its table to j at k and receives j's table sent at k (both merged at k + c): j is an
+        α-neighbour of i (not broken by a split) in the same minimal group. Grouped by i, ascending.
+        """
         mask = alpha_neighbour_mask(sense, assignment, self.n_total)
+        owner_ids = self.ids[sense.nbr_owner]
         relaying = assignment.minimal[self.ids] & ~sense.failed
-        for row in np.flatnonzero(relaying):
-            agent = int(self.ids[row])
-            sel = mask & (sense.nbr_owner == row)
-            gid = assignment.group[agent]
-            nbrs = [int(j) for j in sense.nbr_id[sel] if assignment.group[j] == gid and assignment.minimal[j]]
-            out[int(agent)] = nbrs
-        return out
+        sel = (
+            mask
+            & relaying[sense.nbr_owner]
+            & assignment.minimal[sense.nbr_id]
+            & (assignment.group[sense.nbr_id] == assignment.group[owner_ids])
+        )
+        order = np.argsort(sense.nbr_owner[sel], kind="stable")
+        return owner_ids[sel][order], sense.nbr_id[sel][order]
 
     def _references(self, sense: SenseFrame, assignment: Assignment, references: dict[int, Reference]):
         """g_i and the navigation reference (q_goal, p_goal of eq 16) of every shard agent."""
@@ -144,9 +149,9 @@ class AgentController:
         sense: SenseFrame,
         assignment: Assignment,
         references: dict[int, Reference],
-        inbox: list[TableMessage],
+        inbox: list[TableBatch],
         exact_state: WorldState | None = None,
-    ) -> tuple[Command, list[TableMessage]]:
+    ) -> tuple[Command, list[TableBatch]]:
         """Tick k = ``sense.tick``: merge tables sent at k - c, compute eq 17, send tables for k + c.
 
         ``references`` maps group id -> operator reference in force at k. ``exact_state`` is used only
@@ -157,9 +162,7 @@ class AgentController:
         group = assignment.group
         minimal_rows = assignment.minimal[self.ids] & ~sense.failed
         # Agents that stopped relaying forget their tables.
-        for agent in self.tables.active_agents():
-            if not assignment.minimal[agent]:
-                self.tables.drop(agent)
+        self.tables.drop_except(assignment.minimal)
         q_vn = np.full((n, 2), np.nan)
         p_vn = np.full((n, 2), np.nan)
         if self.delay_ticks > 0 and inbox:
@@ -183,10 +186,9 @@ class AgentController:
         gains, refs_q, refs_p = self._references(sense, assignment, references)
         terms = compute_terms(sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total)
         self.last_terms = terms
-        outbox: list[TableMessage] = []
+        outbox: list[TableBatch] = []
         if self.delay_ticks > 0 and len(relay_rows):
-            senders = self.expected_senders(sense, assignment)
-            outbox = self.tables.messages(k, {a: tuple(nbrs) for a, nbrs in senders.items()})
+            outbox = [self.tables.batch(k, *self.relay_links(sense, assignment))]
         cmd = Command(
             tick=k,
             ids=self.ids,

@@ -5,7 +5,7 @@ Fixed latencies (identical in every wiring; DESIGN §3):
 * ``WorldState`` for tick k is published after integrating ``u[k-1]``.
 * ``Assignment`` decided by the monitor at tick k applies at tick k+1 (``tick`` = k+1).
 * ``Reference`` computed by an operator at tick k applies at tick k+1.
-* ``TableMessage`` sent by agent l at tick k is merged by its recipients at tick k + c, c = Δt/dt.
+* ``TableBatch`` (the tables agents send at tick k) is merged by its recipients at tick k + c, c = Δt/dt.
 * ``Command`` (u for a shard) computed at tick k is integrated by the world from k to k+1.
 
 The dataclasses hold numpy arrays; ``pinswarm.protocol`` turns them into versioned payloads.
@@ -111,20 +111,35 @@ class Reference:
     status: str
 
 
-@dataclass(frozen=True)
-class TableMessage:
-    """An agent's freshest-state table (DESIGN §4), sent at ``sent_tick`` to ``recipients``.
+@dataclass(frozen=True, eq=False)
+class TableBatch:
+    """Freshest-state tables (DESIGN §4) sent at ``sent_tick`` by the agents ``senders``, in flat arrays.
 
-    Entries: the agent ids ``ids`` with the tick ``stamps`` of the state ``q``, ``p`` they carry.
+    Sender ``senders[m]`` sends the entries ``e`` in ``[entry_start[m], entry_start[m + 1])`` (agent
+    ``ids[e]`` with the tick ``stamps[e]`` of the state ``q[e]``, ``p[e]``) to the agents
+    ``recipients[recipient_start[m]:recipient_start[m + 1]]``. One batch carries every table a shard
+    sends at a tick, so the merge and the wire handle a tick in a fixed number of array operations.
     """
 
     sent_tick: int
-    sender: int
-    recipients: tuple[int, ...]
-    ids: np.ndarray  # (M,) int
-    stamps: np.ndarray  # (M,) int
-    q: np.ndarray  # (M, 2)
-    p: np.ndarray  # (M, 2)
+    senders: np.ndarray  # (M,) int
+    recipient_start: np.ndarray  # (M + 1,) int, non-decreasing, from 0
+    recipients: np.ndarray  # (R,) int
+    entry_start: np.ndarray  # (M + 1,) int, non-decreasing, from 0
+    ids: np.ndarray  # (E,) int
+    stamps: np.ndarray  # (E,) int
+    q: np.ndarray  # (E, 2)
+    p: np.ndarray  # (E, 2)
+
+    def __len__(self) -> int:
+        return len(self.senders)
+
+    def recipients_of(self, m: int) -> np.ndarray:
+        return self.recipients[self.recipient_start[m] : self.recipient_start[m + 1]]
+
+    def entries_of(self, m: int) -> np.ndarray:
+        """Entry indices of sender ``m`` (into ``ids``, ``stamps``, ``q``, ``p``)."""
+        return np.arange(self.entry_start[m], self.entry_start[m + 1])
 
 
 @dataclass(frozen=True)

@@ -309,9 +309,10 @@ class NetworkMonitor:
     def _stranded_and_fragments(self, k: int, graph: np.ndarray, events: list[Event]) -> np.ndarray:
         live = np.flatnonzero(~self.failed)
         labels = components(self.n, graph, live)
-        pinned_labels = {int(labels[g.pin]) for g in self.groups.values() if g.pin >= 0}
+        pinned_label = np.zeros(self.n + 1, dtype=bool)
+        pinned_label[[int(labels[g.pin]) for g in self.groups.values() if g.pin >= 0]] = True
         stranded = np.zeros(self.n, dtype=bool)
-        stranded[live] = ~np.isin(labels[live], list(pinned_labels))
+        stranded[live] = ~pinned_label[labels[live]]
         # A group whose own induced graph falls apart is fragmented (not by a split).
         if len(graph):
             group = np.full(self.n, -1, dtype=np.int64)

@@ -12,15 +12,64 @@ So j's state reaches i exactly ``h_ij * c`` ticks late along the shortest hop pa
 Only members of minimal groups relay: eqs 13-15 are defined for minimal groups only.
 With c = 0 there is no delay at all and the estimate is the exact centroid (eq 13); the caller supplies it.
 
-The merge is order-independent (an entry is a pure function of (agent, stamp)), so the whole inbox of a
-tick is merged in one vectorised pass.
+The merge is order-independent (an entry is a pure function of (agent, stamp)), so every batch of a tick
+is merged in one vectorised pass, and the tables a shard sends at a tick travel as one
+:class:`~pinswarm.components.messages.TableBatch`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pinswarm.components.messages import TableMessage
+from pinswarm.components.messages import TableBatch
+
+
+def concat_batches(batches: list[TableBatch]) -> TableBatch:
+    """One batch holding every sender of ``batches`` (same send tick), in the given order."""
+    if len(batches) == 1:
+        return batches[0]
+    rec_counts = np.concatenate([np.diff(b.recipient_start) for b in batches])
+    ent_counts = np.concatenate([np.diff(b.entry_start) for b in batches])
+    return TableBatch(
+        sent_tick=batches[0].sent_tick,
+        senders=np.concatenate([b.senders for b in batches]),
+        recipient_start=np.concatenate([[0], np.cumsum(rec_counts)]).astype(np.int64),
+        recipients=np.concatenate([b.recipients for b in batches]),
+        entry_start=np.concatenate([[0], np.cumsum(ent_counts)]).astype(np.int64),
+        ids=np.concatenate([b.ids for b in batches]),
+        stamps=np.concatenate([b.stamps for b in batches]),
+        q=np.concatenate([b.q for b in batches]),
+        p=np.concatenate([b.p for b in batches]),
+    )
+
+
+def select_senders(batch: TableBatch, keep: np.ndarray) -> TableBatch:
+    """The batch without the tables of the senders where ``keep`` (bool, N) is False."""
+    mine = keep[batch.senders]
+    if mine.all():
+        return batch
+    rec_counts = np.diff(batch.recipient_start)[mine]
+    ent_counts = np.diff(batch.entry_start)[mine]
+    rec = _expand(batch.recipient_start[:-1][mine], rec_counts)
+    ent = _expand(batch.entry_start[:-1][mine], ent_counts)
+    return TableBatch(
+        sent_tick=batch.sent_tick,
+        senders=batch.senders[mine],
+        recipient_start=np.concatenate([[0], np.cumsum(rec_counts)]).astype(np.int64),
+        recipients=batch.recipients[rec],
+        entry_start=np.concatenate([[0], np.cumsum(ent_counts)]).astype(np.int64),
+        ids=batch.ids[ent],
+        stamps=batch.stamps[ent],
+        q=batch.q[ent],
+        p=batch.p[ent],
+    )
+
+
+def _expand(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Concatenated ranges ``[starts[i], starts[i] + counts[i])`` without a Python loop."""
+    total = int(counts.sum())
+    offsets = np.cumsum(counts) - counts
+    return np.repeat(starts - offsets, counts) + np.arange(total)
 
 
 class StateTables:
@@ -28,75 +77,77 @@ class StateTables:
 
     def __init__(self, n_total: int):
         self.n_total = n_total
-        self._row_of: dict[int, int] = {}
+        self._row_of = np.full(n_total, -1, dtype=np.int64)
         self._free: list[int] = []
         self._stamp = np.zeros((0, n_total), dtype=np.int64)
         self._q = np.zeros((0, n_total, 2))
         self._p = np.zeros((0, n_total, 2))
+        self._sent: tuple | None = None
 
-    def _row(self, agent: int) -> int:
-        r = self._row_of.get(agent)
-        if r is not None:
-            return r
-        if not self._free:
-            grow = max(1, len(self._stamp))
-            base = len(self._stamp)
-            self._stamp = np.concatenate([self._stamp, np.full((grow, self.n_total), -1, dtype=np.int64)])
-            self._q = np.concatenate([self._q, np.zeros((grow, self.n_total, 2))])
-            self._p = np.concatenate([self._p, np.zeros((grow, self.n_total, 2))])
-            self._free = list(range(base + grow - 1, base - 1, -1))
-        r = self._free.pop()
-        self._stamp[r] = -1
-        self._row_of[agent] = r
-        return r
+    def _rows(self, agents: np.ndarray) -> np.ndarray:
+        """Table rows of ``agents`` (int array), allocating a fresh row (all entries unknown) if needed."""
+        rows = self._row_of[agents]
+        missing = rows < 0
+        if missing.any():
+            for agent in np.unique(agents[missing]).tolist():
+                if not self._free:
+                    grow = max(1, len(self._stamp))
+                    base = len(self._stamp)
+                    self._stamp = np.concatenate([self._stamp, np.full((grow, self.n_total), -1, np.int64)])
+                    self._q = np.concatenate([self._q, np.zeros((grow, self.n_total, 2))])
+                    self._p = np.concatenate([self._p, np.zeros((grow, self.n_total, 2))])
+                    self._free = list(range(base + grow - 1, base - 1, -1))
+                r = self._free.pop()
+                self._stamp[r] = -1
+                self._row_of[agent] = r
+            rows = self._row_of[agents]
+        return rows
 
-    def drop(self, agent: int) -> None:
-        """Forget the table of an agent that stopped relaying."""
-        r = self._row_of.pop(agent, None)
-        if r is not None:
-            self._free.append(r)
+    def drop_except(self, keep: np.ndarray) -> None:
+        """Forget the tables of the agents that stopped relaying (``keep[agent]`` False)."""
+        gone = np.flatnonzero((self._row_of >= 0) & ~keep)
+        for agent in gone.tolist():
+            self._free.append(int(self._row_of[agent]))
+            self._row_of[agent] = -1
 
     def active_agents(self) -> list[int]:
-        return sorted(self._row_of)
+        return np.flatnonzero(self._row_of >= 0).tolist()
 
-    def merge_all(self, messages: list[TableMessage], accept: np.ndarray) -> None:
-        """Merge every (recipient, entry) of ``messages`` whose recipient is set in ``accept`` (bool, N)."""
-        msgs = [m for m in messages if len(m.ids) and m.recipients]
-        if not msgs:
+    def merge_all(
+        self, batches: list[TableBatch], accept: np.ndarray, sender_ok: np.ndarray | None = None
+    ) -> None:
+        """Merge every (recipient, entry) of ``batches`` whose recipient is set in ``accept`` (bool, N).
+
+        ``sender_ok`` (bool, N), if given, drops the tables of senders where it is False.
+        """
+        batches = [b for b in batches if len(b)]
+        if not batches:
             return
-        n_rec = np.array([len(m.recipients) for m in msgs], dtype=np.int64)
-        rec = np.fromiter((r for m in msgs for r in m.recipients), dtype=np.int64, count=int(n_rec.sum()))
-        msg_of = np.repeat(np.arange(len(msgs)), n_rec)
-        ok = accept[rec]
+        b = concat_batches(batches)
+        n_rec = np.diff(b.recipient_start)
+        msg_of = np.repeat(np.arange(len(b.senders)), n_rec)
+        ok = accept[b.recipients]
+        if sender_ok is not None:
+            ok &= sender_ok[b.senders[msg_of]]
         if not ok.any():
             return
-        rec, pm = rec[ok], msg_of[ok]
-        pair_row = np.array([self._row(a) for a in rec.tolist()], dtype=np.int64)
-        lengths = np.array([len(m.ids) for m in msgs], dtype=np.int64)
-        offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
-        all_ids = np.concatenate([m.ids for m in msgs]).astype(np.int64)
-        all_stamps = np.concatenate([m.stamps for m in msgs]).astype(np.int64)
-        all_q = np.concatenate([m.q for m in msgs])
-        all_p = np.concatenate([m.p for m in msgs])
-        counts = lengths[pm]
-        # Entry indices of every (message, recipient) pair, expanded without a Python loop.
-        starts = np.repeat(offsets[pm] - (np.cumsum(counts) - counts), counts)
-        entry = starts + np.arange(counts.sum())
+        pm = msg_of[ok]
+        pair_row = self._rows(b.recipients[ok])
+        counts = np.diff(b.entry_start)[pm]
+        entry = _expand(b.entry_start[pm], counts)
         row = np.repeat(pair_row, counts)
-        col, stamp, q, p = all_ids[entry], all_stamps[entry], all_q[entry], all_p[entry]
-        # Freshest entry per (row, col): sort by (row, col, stamp) and keep the last of each run.
+        col, stamp = b.ids[entry], b.stamps[entry]
+        # Freshest entry per (row, col): a group-wise max of the stamps straight into the table, then
+        # copy the values of the entries that won. Equal stamps carry equal values (an entry is a pure
+        # function of (agent, stamp)), so which of several winners is copied does not matter.
         cell = row * self.n_total + col
-        order = np.lexsort((stamp, cell))
-        cell_sorted = cell[order]
-        last = np.ones(len(order), dtype=bool)
-        last[:-1] = cell_sorted[1:] != cell_sorted[:-1]
-        pick = order[last]
-        row, col, stamp = row[pick], col[pick], stamp[pick]
-        fresher = stamp > self._stamp[row, col]
-        row, col = row[fresher], col[fresher]
-        self._stamp[row, col] = stamp[fresher]
-        self._q[row, col] = q[pick][fresher]
-        self._p[row, col] = p[pick][fresher]
+        flat = self._stamp.reshape(-1)
+        before = flat[cell]
+        np.maximum.at(flat, cell, stamp)
+        won = (stamp > before) & (stamp == flat[cell])
+        cell, src = cell[won], entry[won]
+        self._q.reshape(-1, 2)[cell] = b.q[src]
+        self._p.reshape(-1, 2)[cell] = b.p[src]
 
     def relay(
         self, agents: np.ndarray, tick: int, q_own: np.ndarray, p_own: np.ndarray, member_mask: np.ndarray
@@ -107,45 +158,43 @@ class StateTables:
         (a contiguous row of N values, unknown entries as 0.0), so a row's estimate does not depend on
         which other agents share the shard: every wiring computes the same numbers.
         """
-        rows = np.array([self._row(int(a)) for a in agents], dtype=np.int64)
+        rows = self._rows(agents)
         self._stamp[rows, agents] = tick
         self._q[rows, agents] = q_own
         self._p[rows, agents] = p_own
         known = (self._stamp[rows] >= 0) & member_mask
         count = known.sum(axis=1)
-        out = []
-        for table in (self._q, self._p):
-            sub = table[rows]
-            out.append(
-                np.stack(
-                    [
-                        np.add.reduce(np.where(known, np.ascontiguousarray(sub[:, :, d]), 0.0), axis=1)
-                        for d in (0, 1)
-                    ],
-                    axis=1,
-                )
-                / count[:, None]
-            )
-        self._known = (agents, rows, known)
-        return out[0], out[1]
+        both = np.concatenate([self._q[rows], self._p[rows]], axis=2)  # (R, N, 4): q_x, q_y, p_x, p_y
+        both = np.where(known[:, :, None], both, 0.0)
+        sums = np.add.reduce(np.ascontiguousarray(both.transpose(0, 2, 1)), axis=2)  # rows of N values
+        mean = sums / count[:, None]
+        self._sent = (agents, rows, known)
+        return mean[:, :2], mean[:, 2:]
 
-    def messages(self, tick: int, recipients: dict[int, tuple[int, ...]]) -> list[TableMessage]:
-        """The tables sent at ``tick`` by the agents of the last ``relay`` call (entries of their groups)."""
-        agents, rows, known = self._known
+    def batch(self, tick: int, senders: np.ndarray, recipients: np.ndarray) -> TableBatch:
+        """The tables sent at ``tick`` by the agents of the last ``relay`` call (entries of their groups).
+
+        ``senders``/``recipients`` are the links (own agent, neighbour), grouped by sender in the order of
+        the last ``relay`` call's agents.
+        """
+        agents, rows, known = self._sent
         r_idx, cols = np.nonzero(known)
-        stamps = self._stamp[rows[r_idx], cols]
-        q = self._q[rows[r_idx], cols]
-        p = self._p[rows[r_idx], cols]
-        bounds = np.searchsorted(r_idx, np.arange(len(agents) + 1))
-        out = []
-        for i, agent in enumerate(agents.tolist()):
-            if agent not in recipients:
-                continue
-            lo, hi = bounds[i], bounds[i + 1]
-            out.append(
-                TableMessage(tick, agent, recipients[agent], cols[lo:hi], stamps[lo:hi], q[lo:hi], p[lo:hi])
-            )
-        return out
+        rec_counts = np.zeros(len(agents), dtype=np.int64)
+        if len(senders):
+            pos = np.searchsorted(agents, senders)
+            rec_counts = np.bincount(pos, minlength=len(agents)).astype(np.int64)
+        ent_counts = np.bincount(r_idx, minlength=len(agents)).astype(np.int64)
+        return TableBatch(
+            sent_tick=tick,
+            senders=agents.astype(np.int64),
+            recipient_start=np.concatenate([[0], np.cumsum(rec_counts)]).astype(np.int64),
+            recipients=np.asarray(recipients, dtype=np.int64),
+            entry_start=np.concatenate([[0], np.cumsum(ent_counts)]).astype(np.int64),
+            ids=cols.astype(np.int64),
+            stamps=self._stamp[rows[r_idx], cols],
+            q=self._q[rows[r_idx], cols],
+            p=self._p[rows[r_idx], cols],
+        )
 
     def stamps_of(self, agent: int) -> np.ndarray:
-        return self._stamp[self._row(agent)].copy()
+        return self._stamp[self._rows(np.array([agent]))[0]].copy()

@@ -30,7 +30,7 @@ from pinswarm.components import (
     Operator,
     OperatorConfig,
     Reference,
-    TableMessage,
+    TableBatch,
     World,
     WorldState,
     sense,
@@ -42,17 +42,17 @@ EXTRA_TERMS: tuple[str, ...] = ()  # terms beyond eq 17 (none: the recorded u is
 
 
 class DelayLine:
-    """The in-memory bus for agent-to-agent messages: a message sent at k is delivered at k + c."""
+    """The in-memory bus for agent-to-agent tables: a batch sent at k is delivered at k + c."""
 
     def __init__(self, delay_ticks: int):
         self.delay = int(delay_ticks)
-        self._queue: dict[int, list[TableMessage]] = defaultdict(list)
+        self._queue: dict[int, list[TableBatch]] = defaultdict(list)
 
-    def send(self, messages: list[TableMessage]) -> None:
-        for m in messages:
-            self._queue[m.sent_tick + self.delay].append(m)
+    def send(self, batches: list[TableBatch]) -> None:
+        for b in batches:
+            self._queue[b.sent_tick + self.delay].append(b)
 
-    def deliver(self, tick: int) -> list[TableMessage]:
+    def deliver(self, tick: int) -> list[TableBatch]:
         return self._queue.pop(tick, [])
 
 

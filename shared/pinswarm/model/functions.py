@@ -94,9 +94,10 @@ def bump(x, h: float):
     if not 0.0 < h < 1.0:
         raise ValueError(f"bump plateau h must lie in (0, 1), got {h!r}")
     x = np.asarray(x, dtype=float)
-    # Evaluate the ramp on x clipped to [h, 1] (no overflow for huge x); other entries use other branches.
-    ramp = 0.5 * (1.0 + np.cos(np.pi * (np.clip(x, h, 1.0) - h) / (1.0 - h)))
-    out = np.where((x >= 0.0) & (x < h), 1.0, np.where((x >= h) & (x <= 1.0), ramp, 0.0))
+    # The ramp on x clipped to [h, 1] (no overflow for huge x) is exactly 1.0 on [0, h): there the
+    # clipped argument is h, and 0.5 (1 + cos 0) = 1. Only x outside [0, 1] (or NaN) needs its own value, 0.
+    out = np.asarray(0.5 * (1.0 + np.cos(np.pi * (np.clip(x, h, 1.0) - h) / (1.0 - h))))
+    out[~((x >= 0.0) & (x <= 1.0))] = 0.0
     return _scalar_or_array(out)
 
 

@@ -10,15 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pinswarm.model.functions import (
-    adjacency_alpha,
-    adjacency_beta,
-    phi_alpha,
-    phi_beta,
-    sigma1_vec,
-    sigma_grad,
-    sigma_norm,
-)
+from pinswarm.model.functions import bump, phi, sigma1, sigma1_vec
 from pinswarm.params import Params
 
 __all__ = [
@@ -38,6 +30,16 @@ def _pairs(x, name: str) -> np.ndarray:
     return x
 
 
+def _sigma_parts(z: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """‖z‖_σ (eq 5, corrected) and its gradient n = z / sqrt(1 + ε‖z‖²) (eq 6), sharing one sqrt.
+
+    The same operations as :func:`sigma_norm` and :func:`sigma_grad`, so the values are identical.
+    """
+    z2 = np.einsum("...d,...d->...", z, z)
+    root = np.sqrt(1.0 + eps * z2)
+    return z2 / (root + 1.0), z / root[:, None]
+
+
 def alpha_pairs(dq, dp, params: Params) -> np.ndarray:
     """Per-pair α contributions (eq 3, first line, with eqs 6, 7, 10).
 
@@ -47,13 +49,17 @@ def alpha_pairs(dq, dp, params: Params) -> np.ndarray:
 
     Rows beyond the sensing range (‖dq‖ >= r) contribute exactly 0, so the caller may pass a superset of
     the neighbours. Antisymmetric: the row for (j, i) is the negation of the row for (i, j).
+    φ_α(s) = ρ_h(s / r_α) φ(s - d_α) (eq 7) and a_ij share the bump ρ_h(s / r_α), evaluated once.
     """
     dq = _pairs(dq, "dq")
     dp = _pairs(dp, "dp")
-    eps = params.epsilon
-    s = sigma_norm(dq, eps)
-    gradient = params.c1_alpha * phi_alpha(s, params)[:, None] * sigma_grad(dq, eps)
-    consensus = params.c2_alpha * adjacency_alpha(s, params)[:, None] * dp
+    if len(dq) == 0:
+        return np.zeros((0, 2))
+    s, n_ij = _sigma_parts(dq, params.epsilon)
+    a_ij = bump(s / params.r_alpha, params.h)
+    phi_a = a_ij * phi(s - params.d_alpha, params.a, params.b)
+    gradient = params.c1_alpha * phi_a[:, None] * n_ij
+    consensus = params.c2_alpha * a_ij[:, None] * dp
     return gradient + consensus
 
 
@@ -66,14 +72,17 @@ def beta_pairs(dq_hat, dp_hat, params: Params) -> np.ndarray:
 
     φ_β <= 0, so the position term points from q̂ towards q_i (away from the obstacle). Agents inside an
     obstacle need no special case here: :func:`pinswarm.model.beta_agents` mirrors their q̂ so that this
-    same formula pushes them out.
+    same formula pushes them out. φ_β(s) = ρ_h(s / d_β) (σ₁(s - d_β) - 1) (eq 8) and b_ik share the bump.
     """
     dq_hat = _pairs(dq_hat, "dq_hat")
     dp_hat = _pairs(dp_hat, "dp_hat")
-    eps = params.epsilon
-    s = sigma_norm(dq_hat, eps)
-    gradient = params.c1_beta * phi_beta(s, params)[:, None] * sigma_grad(dq_hat, eps)
-    damping = params.c2_beta * adjacency_beta(s, params)[:, None] * dp_hat
+    if len(dq_hat) == 0:
+        return np.zeros((0, 2))
+    s, n_ik = _sigma_parts(dq_hat, params.epsilon)
+    b_ik = bump(s / params.d_beta, params.h)
+    phi_b = b_ik * (sigma1(s - params.d_beta) - 1.0)
+    gradient = params.c1_beta * phi_b[:, None] * n_ik
+    damping = params.c2_beta * b_ik[:, None] * dp_hat
     return gradient + damping
 
 
@@ -88,7 +97,9 @@ def sum_by_owner(values, owner, n: int) -> np.ndarray:
         raise ValueError(
             f"values must have shape (E, D) with E = len(owner) = {len(owner)}, got {values.shape}"
         )
-    if len(owner) and (owner.min() < 0 or owner.max() >= n):
+    if len(owner) == 0:
+        return np.zeros((n, values.shape[1]))
+    if owner.min() < 0 or owner.max() >= n:
         raise ValueError(f"owner indices must lie in [0, {n}), got range [{owner.min()}, {owner.max()}]")
     out = np.empty((n, values.shape[1]))
     for dim in range(values.shape[1]):

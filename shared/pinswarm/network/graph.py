@@ -9,6 +9,8 @@ Every function here is pure and vectorised (numpy / scipy), with no I/O.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
@@ -96,6 +98,8 @@ def proximity_edges(q: ArrayLike, r: float, active: ArrayLike | None = None) -> 
     if not r > 0 or idx.size < 2:
         return _empty_edges()
     pts = q[idx]
+    if idx.size <= SMALL_GRAPH:
+        return _small_proximity_edges(pts, idx, float(r), n)
     tree = cKDTree(pts)
     pairs = tree.query_pairs(float(r) * (1.0 + 1e-12), output_type="ndarray")
     if pairs.shape[0] == 0:
@@ -171,7 +175,26 @@ def _adjacency(n: int, edges: IntArray, data: ArrayLike | None = None):
     return coo_matrix((data, (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
 
 
-SMALL_GRAPH = 64  # below this many nodes, a plain union-find beats building a sparse matrix
+SMALL_GRAPH = 64  # up to this many nodes, dense pairwise arrays and a plain union-find beat scipy
+
+
+@functools.lru_cache(maxsize=SMALL_GRAPH + 1)
+def _upper_pairs(m: int) -> tuple[IntArray, IntArray]:
+    i, j = np.triu_indices(m, k=1)
+    i.flags.writeable = False
+    j.flags.writeable = False
+    return i, j
+
+
+def _small_proximity_edges(pts: FloatArray, idx: IntArray, r: float, n: int) -> IntArray:
+    """All-pairs version of :func:`proximity_edges` for a few points: the same strict test on the same
+    ``np.hypot`` lengths, so the same edges in the same (lexicographic) order."""
+    i, j = _upper_pairs(len(pts))
+    d = pts[j] - pts[i]
+    keep = np.hypot(d[:, 0], d[:, 1]) < r
+    if not keep.any():
+        return _empty_edges()
+    return np.stack([idx[i[keep]], idx[j[keep]]], axis=1)
 
 
 def _small_components(n: int, e: IntArray, mask: NDArray[np.bool_]) -> IntArray:

@@ -5,7 +5,8 @@ kind       key (see ``keys``)              body
 =========  ==============================  ======================================================
 state      ``world/state``                 q (N,2) f8, p (N,2) f8, failed (N,) bool, edges (E,2) i8
 cmd        ``agents/<shard>/cmd``          shard, ids (n,), u, q_ref, q_vn, p_vn (n,2) f8
-tables     ``agents/<shard>/tables``       shard, messages: [{sender, recipients, ids, stamps, q, p}]
+tables     ``agents/<shard>/tables``       shard, senders (M,), recipient_start (M+1,), recipients,
+                                           entry_start (M+1,), ids, stamps (E,) i8, q, p (E,2) f8
 assign     ``monitor/assign``              assignment {group, pin, minimal, broken, groups[]},
                                            observed (tick seen, -1 initial), metric, stranded, events
 ref        ``operator/<op>/ref``           operator, observed, ref {gid, q_ref, p_ref, index, status}
@@ -31,7 +32,7 @@ from pinswarm.components.messages import (
     Command,
     GroupInfo,
     Reference,
-    TableMessage,
+    TableBatch,
     WorldState,
 )
 from pinswarm.protocol.codec import ProtocolError
@@ -122,53 +123,47 @@ def cmd_from(msg: dict, n: int, shard_ids: dict[int, np.ndarray]) -> tuple[int, 
 
 
 # ----------------------------------------------------------------------------- tables
-def tables_body(shard: int, messages: list[TableMessage]) -> dict:
+def tables_body(shard: int, batch: TableBatch) -> dict:
     return {
         "shard": shard,
-        "messages": [
-            {
-                "sender": m.sender,
-                "recipients": list(m.recipients),
-                "ids": m.ids,
-                "stamps": m.stamps,
-                "q": m.q,
-                "p": m.p,
-            }
-            for m in messages
-        ],
+        "senders": batch.senders,
+        "recipient_start": batch.recipient_start,
+        "recipients": batch.recipients,
+        "entry_start": batch.entry_start,
+        "ids": batch.ids,
+        "stamps": batch.stamps,
+        "q": batch.q,
+        "p": batch.p,
     }
 
 
-def tables_from(msg: dict, n: int) -> tuple[int, list[TableMessage]]:
+def _offsets(body: dict, name: str, m: int, total: int) -> np.ndarray:
+    v = _arr(body, name, "tables", "<i8", (m + 1,))
+    if v[0] != 0 or v[-1] != total or (np.diff(v) < 0).any():
+        raise ProtocolError(f"tables.{name}: expected non-decreasing offsets from 0 to {total}")
+    return v
+
+
+def tables_from(msg: dict, n: int) -> tuple[int, TableBatch]:
     b = msg["body"]
     shard = _int(b, "shard", "tables")
-    raw = _get(b, "messages", "tables")
-    if not isinstance(raw, list):
-        raise ProtocolError("tables.messages: expected a list")
-    out = []
-    for i, m in enumerate(raw):
-        where = f"tables.messages[{i}]"
-        if not isinstance(m, dict):
-            raise ProtocolError(f"{where}: expected a map")
-        sender = _int(m, "sender", where, 0, n - 1)
-        rec = _get(m, "recipients", where)
-        if not isinstance(rec, list) or not all(isinstance(r, int) and 0 <= r < n for r in rec):
-            raise ProtocolError(f"{where}.recipients: expected agent ids")
-        ids = _ids(_arr(m, "ids", where, "<i8", (None,)), n, f"{where}.ids")
-        k = len(ids)
-        stamps = _arr(m, "stamps", where, "<i8", (k,))
-        out.append(
-            TableMessage(
-                sent_tick=msg["tick"],
-                sender=sender,
-                recipients=tuple(rec),
-                ids=ids,
-                stamps=stamps,
-                q=_arr(m, "q", where, "<f8", (k, 2)),
-                p=_arr(m, "p", where, "<f8", (k, 2)),
-            )
-        )
-    return shard, out
+    senders = _ids(_arr(b, "senders", "tables", "<i8", (None,)), n, "tables.senders")
+    m = len(senders)
+    recipients = _ids(_arr(b, "recipients", "tables", "<i8", (None,)), n, "tables.recipients")
+    ids = _ids(_arr(b, "ids", "tables", "<i8", (None,)), n, "tables.ids")
+    e = len(ids)
+    batch = TableBatch(
+        sent_tick=msg["tick"],
+        senders=senders,
+        recipient_start=_offsets(b, "recipient_start", m, len(recipients)),
+        recipients=recipients,
+        entry_start=_offsets(b, "entry_start", m, e),
+        ids=ids,
+        stamps=_arr(b, "stamps", "tables", "<i8", (e,)),
+        q=_arr(b, "q", "tables", "<f8", (e, 2)),
+        p=_arr(b, "p", "tables", "<f8", (e, 2)),
+    )
+    return shard, batch
 
 
 # ----------------------------------------------------------------------------- assign
