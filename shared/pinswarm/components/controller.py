@@ -98,13 +98,23 @@ def compute_terms(
 class AgentController:
     """Controllers of the agents ``ids``; ``step`` computes u[k] and the table messages sent at k."""
 
-    def __init__(self, ids, n_total: int, params: Params, delay_ticks: int, informed: bool = False):
+    def __init__(
+        self,
+        ids,
+        n_total: int,
+        params: Params,
+        delay_ticks: int,
+        informed: bool = False,
+        block: int | None = None,
+    ):
+        """``block``: agents come in independent swarms of ``block`` (the batched engine; default one)."""
         self.ids = np.asarray(sorted(int(i) for i in ids), dtype=np.int64)
         self.n_total = int(n_total)
         self.params = params
         self.delay_ticks = int(delay_ticks)
         self.informed = bool(informed)
-        self.tables = StateTables(self.n_total)
+        self.block = int(block or n_total)
+        self.tables = StateTables(self.n_total, self.block)
         self.last_terms: ControlTerms | None = None
 
     def relay_links(self, sense: SenseFrame, assignment: Assignment) -> tuple[np.ndarray, np.ndarray]:
@@ -172,7 +182,9 @@ class AgentController:
         relay_rows = np.flatnonzero(minimal_rows)
         if len(relay_rows):
             agents = self.ids[relay_rows]
-            member_mask = group[None, :] == group[agents][:, None]
+            # member_mask[r, j]: agent j of the swarm of agents[r] is in its group.
+            swarm_groups = group.reshape(-1, self.block)[agents // self.block]
+            member_mask = swarm_groups == group[agents][:, None]
             if self.delay_ticks > 0:
                 q_vn[relay_rows], p_vn[relay_rows] = self.tables.relay(
                     agents, k, sense.q[relay_rows], sense.p[relay_rows], member_mask
@@ -180,7 +192,7 @@ class AgentController:
             else:
                 assert exact_state is not None, "c = 0 needs the exact state (eq 13)"
                 for i, r in enumerate(relay_rows):
-                    members = np.flatnonzero(member_mask[i])
+                    members = np.flatnonzero(member_mask[i]) + agents[i] // self.block * self.block
                     q_vn[r] = exact_state.q[members].sum(axis=0) / len(members)
                     p_vn[r] = exact_state.p[members].sum(axis=0) / len(members)
         gains, refs_q, refs_p = self._references(sense, assignment, references)

@@ -83,6 +83,7 @@ class NetworkMonitor:
         self.broken = np.zeros((0, 2), dtype=np.int64)
         self.next_gid = 0
         self.failed = np.zeros(self.n, dtype=bool)
+        self._labels_cache: tuple | None = None
         self._assignment: Assignment | None = None
         self._pending_goals: list[tuple[int | None, tuple[float, float]]] = []
 
@@ -306,24 +307,35 @@ class NetworkMonitor:
             )
         return events
 
+    def _labels(self, graph: np.ndarray, live: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Components of the live graph, and of its intra-group part (both cached: the graph of a
+        flock changes far less often than every tick)."""
+        group = np.full(self.n, -1, dtype=np.int64)
+        for g in self.groups.values():
+            group[g.members] = g.gid
+        key = (graph.tobytes(), live.tobytes(), group.tobytes())
+        if self._labels_cache is not None and self._labels_cache[0] == key:
+            return self._labels_cache[1]
+        labels = components(self.n, graph, live)
+        if len(graph):
+            same = group[graph[:, 0]] == group[graph[:, 1]]
+            intra = labels if same.all() else components(self.n, graph[same], live)
+        else:
+            intra = np.arange(self.n)
+        self._labels_cache = (key, (labels, intra))
+        return labels, intra
+
     def _stranded_and_fragments(self, k: int, graph: np.ndarray, events: list[Event]) -> np.ndarray:
         live = np.flatnonzero(~self.failed)
-        labels = components(self.n, graph, live)
+        labels, intra = self._labels(graph, live)
         pinned_label = np.zeros(self.n + 1, dtype=bool)
         pinned_label[[int(labels[g.pin]) for g in self.groups.values() if g.pin >= 0]] = True
         stranded = np.zeros(self.n, dtype=bool)
         stranded[live] = ~pinned_label[labels[live]]
         # A group whose own induced graph falls apart is fragmented (not by a split).
-        if len(graph):
-            group = np.full(self.n, -1, dtype=np.int64)
-            for g in self.groups.values():
-                group[g.members] = g.gid
-            same = group[graph[:, 0]] == group[graph[:, 1]]
-            intra = labels if same.all() else components(self.n, graph[same], live)
-        else:
-            intra = np.arange(self.n)
         for g in self.groups.values():
-            frag = len(np.unique(intra[g.members])) > 1
+            parts = intra[g.members]
+            frag = bool(len(parts)) and bool((parts != parts[0]).any())
             if frag != g.fragmented:
                 g.fragmented = frag
                 events.append(Event(k, "fragmented" if frag else "reconnected", {"group": g.gid}))

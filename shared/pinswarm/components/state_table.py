@@ -73,15 +73,24 @@ def _expand(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
 
 
 class StateTables:
-    """Tables of the agents of one shard: one dense row over the N agents per relaying agent."""
+    """Tables of the agents of one shard: one dense row per relaying agent over the agents of its swarm.
 
-    def __init__(self, n_total: int):
+    Normally the swarm is all ``n_total`` agents. With ``block`` (the batched engine: independent swarms
+    of ``block`` agents stacked in one array, agent ``a`` in swarm ``a // block``) a row spans only its
+    own swarm's ``block`` agents, so every row, and every estimate reduced from it, is exactly the one
+    of a swarm run alone.
+    """
+
+    def __init__(self, n_total: int, block: int | None = None):
         self.n_total = n_total
+        self.block = width = int(block or n_total)
+        if n_total % width:
+            raise ValueError(f"block {width} does not divide the {n_total} agents")
         self._row_of = np.full(n_total, -1, dtype=np.int64)
         self._free: list[int] = []
-        self._stamp = np.zeros((0, n_total), dtype=np.int64)
-        self._q = np.zeros((0, n_total, 2))
-        self._p = np.zeros((0, n_total, 2))
+        self._stamp = np.zeros((0, width), dtype=np.int64)
+        self._q = np.zeros((0, width, 2))
+        self._p = np.zeros((0, width, 2))
         self._sent: tuple | None = None
 
     def _rows(self, agents: np.ndarray) -> np.ndarray:
@@ -93,9 +102,9 @@ class StateTables:
                 if not self._free:
                     grow = max(1, len(self._stamp))
                     base = len(self._stamp)
-                    self._stamp = np.concatenate([self._stamp, np.full((grow, self.n_total), -1, np.int64)])
-                    self._q = np.concatenate([self._q, np.zeros((grow, self.n_total, 2))])
-                    self._p = np.concatenate([self._p, np.zeros((grow, self.n_total, 2))])
+                    self._stamp = np.concatenate([self._stamp, np.full((grow, self.block), -1, np.int64)])
+                    self._q = np.concatenate([self._q, np.zeros((grow, self.block, 2))])
+                    self._p = np.concatenate([self._p, np.zeros((grow, self.block, 2))])
                     self._free = list(range(base + grow - 1, base - 1, -1))
                 r = self._free.pop()
                 self._stamp[r] = -1
@@ -136,11 +145,11 @@ class StateTables:
         counts = np.diff(b.entry_start)[pm]
         entry = _expand(b.entry_start[pm], counts)
         row = np.repeat(pair_row, counts)
-        col, stamp = b.ids[entry], b.stamps[entry]
+        col, stamp = b.ids[entry] % self.block, b.stamps[entry]  # tables never cross swarms
         # Freshest entry per (row, col): a group-wise max of the stamps straight into the table, then
         # copy the values of the entries that won. Equal stamps carry equal values (an entry is a pure
         # function of (agent, stamp)), so which of several winners is copied does not matter.
-        cell = row * self.n_total + col
+        cell = row * self.block + col
         flat = self._stamp.reshape(-1)
         before = flat[cell]
         np.maximum.at(flat, cell, stamp)
@@ -154,14 +163,16 @@ class StateTables:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Own entries, then eq 14 for every relaying agent at once; returns (q_vn, p_vn), each (R, 2).
 
-        ``member_mask[r, j]``: agent j is in the group of ``agents[r]``. Each row is reduced on its own
-        (a contiguous row of N values, unknown entries as 0.0), so a row's estimate does not depend on
-        which other agents share the shard: every wiring computes the same numbers.
+        ``member_mask[r, j]``: agent j of the swarm of ``agents[r]`` (column j of its row) is in the group of
+        ``agents[r]``. Each row is reduced on its own (a contiguous row of the swarm's values, unknown
+        entries as 0.0), so a row's estimate does not depend on which other agents share the shard: every
+        wiring computes the same numbers.
         """
         rows = self._rows(agents)
-        self._stamp[rows, agents] = tick
-        self._q[rows, agents] = q_own
-        self._p[rows, agents] = p_own
+        own = agents % self.block
+        self._stamp[rows, own] = tick
+        self._q[rows, own] = q_own
+        self._p[rows, own] = p_own
         known = (self._stamp[rows] >= 0) & member_mask
         count = known.sum(axis=1)
         both = np.concatenate([self._q[rows], self._p[rows]], axis=2)  # (R, N, 4): q_x, q_y, p_x, p_y
@@ -190,7 +201,7 @@ class StateTables:
             recipient_start=np.concatenate([[0], np.cumsum(rec_counts)]).astype(np.int64),
             recipients=np.asarray(recipients, dtype=np.int64),
             entry_start=np.concatenate([[0], np.cumsum(ent_counts)]).astype(np.int64),
-            ids=cols.astype(np.int64),
+            ids=(agents[r_idx] - agents[r_idx] % self.block + cols).astype(np.int64),
             stamps=self._stamp[rows[r_idx], cols],
             q=self._q[rows[r_idx], cols],
             p=self._p[rows[r_idx], cols],

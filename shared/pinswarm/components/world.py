@@ -12,7 +12,7 @@ import numpy as np
 from pinswarm.components.messages import SenseFrame, WorldState
 from pinswarm.geometry import ObstacleSet
 from pinswarm.model import beta_agents_for_params
-from pinswarm.network import proximity_edges
+from pinswarm.network import block_proximity_edges, proximity_edges
 from pinswarm.params import Params
 
 
@@ -27,7 +27,11 @@ class World:
         params: Params,
         dt: float,
         faults: tuple[tuple[int, int], ...] = (),
+        block: int | None = None,
     ):
+        """``block``: the agents form independent swarms of ``block`` (the batched engine) that never
+        sense each other; by default they are one swarm."""
+        self.block = block
         self.q = np.array(q0, dtype=float).reshape(-1, 2).copy()
         self.p = np.array(p0, dtype=float).reshape(-1, 2).copy()
         self.n = len(self.q)
@@ -55,7 +59,10 @@ class World:
 
     def _make_state(self) -> WorldState:
         active = ~self.failed
-        edges = proximity_edges(self.q, self.params.r, active)
+        if self.block is None:
+            edges = proximity_edges(self.q, self.params.r, active)
+        else:
+            edges = block_proximity_edges(self.q, self.params.r, self.block, active)
         return WorldState(
             tick=self.tick, q=self.q.copy(), p=self.p.copy(), failed=self.failed.copy(), edges=edges
         )

@@ -18,13 +18,33 @@ def group_sizes(group_row: np.ndarray) -> np.ndarray:
     return counts
 
 
+def _group_counts(group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per recorded row: the number of groups and the smallest group's size (0 without live agents);
+    the values of :func:`group_sizes` on every row, computed for all rows at once."""
+    if group.size == 0:
+        return np.zeros(len(group), dtype=np.int64), np.zeros(len(group), dtype=np.int64)
+    t, n = group.shape
+    ordered = np.sort(group, axis=1)
+    starts = np.ones((t, n), dtype=bool)
+    starts[:, 1:] = ordered[:, 1:] != ordered[:, :-1]
+    starts &= ordered >= 0  # the run of -1 (failed agents) is not a group
+    n_groups = starts.sum(axis=1)
+    # Size of each run: distance to the next run start (or the row end).
+    idx = np.where(starts, np.arange(n)[None, :], n)
+    next_start = np.minimum.accumulate(idx[:, ::-1], axis=1)[:, ::-1]
+    nxt = np.concatenate([next_start[:, 1:], np.full((t, 1), n)], axis=1)
+    sizes = np.where(starts, nxt - np.arange(n)[None, :], n + 1)
+    min_sizes = np.where(n_groups > 0, sizes.min(axis=1), 0)
+    return n_groups, min_sizes
+
+
 def summarize(
     scenario: Scenario, arrays: dict[str, np.ndarray], events: list[dict], final: WorldState
 ) -> dict:
     goal = np.asarray(scenario.goal, dtype=float)
     group = arrays["group"]
-    n_groups = np.array([len(group_sizes(row)) for row in group])
-    min_size = min((int(group_sizes(row).min()) for row in group if (row >= 0).any()), default=0)
+    n_groups, min_sizes = _group_counts(group)
+    min_size = int(min_sizes[min_sizes > 0].min()) if (min_sizes > 0).any() else 0
     q = arrays["q"]
     live = group >= 0
     clearance = scenario.obstacles.clearance(q.reshape(-1, 2)).reshape(q.shape[:2])

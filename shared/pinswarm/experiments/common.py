@@ -5,7 +5,8 @@
   never on ``--jobs``, the order runs finish in, or which other runs were asked for.
 * Runner: :func:`run_tasks` maps a top-level function over task descriptions, in this process
   (``jobs = 1``) or in a ``spawn`` pool of ``jobs`` workers with one BLAS thread each, with a tqdm bar on
-  stderr; results come back in task order.
+  stderr; results come back in task order. :func:`run_batches` does the same for batches of runs that
+  share one :class:`~pinswarm.engine.batched.BatchedEngine` (bit-identical to running them alone).
 * Output: ``results.json`` (sorted keys, no wall-clock content: same seed and code, same bytes; ``code``
   fingerprints the core's sources), PNG figures,
   ``report.md``; the wall time goes to ``timing.json`` and the terminal only.
@@ -14,12 +15,13 @@
 from __future__ import annotations
 
 import contextlib
+import math
 import multiprocessing as mp
 import os
 import shlex
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +39,7 @@ __all__ = [
     "fmt_p",
     "iteration_seed",
     "render_command",
+    "run_batches",
     "run_tasks",
     "source_fingerprint",
     "write_output",
@@ -119,6 +122,69 @@ def run_tasks(
                 for idx, res in pool.imap_unordered(_call, items, chunksize=1):
                     results[idx] = res
                     bar.update(1)
+    finally:
+        bar.close()
+    return results
+
+
+BATCH_RUNS = 50  # runs stacked in one BatchedEngine (bit-identical to running them one by one)
+
+
+def _call_batch(item: tuple[list[int], Callable[[list[Any]], list[Any]], list[Any]]) -> tuple[list[int], Any]:
+    idxs, func, tasks = item
+    try:
+        return idxs, func(tasks)
+    except Exception as exc:
+        raise TaskError(f"runs {idxs[0]}..{idxs[-1]} failed: {type(exc).__name__}: {exc}") from None
+
+
+def run_batches(
+    func: Callable[[list[Any]], list[Any]],
+    tasks: Sequence[Any],
+    *,
+    key: Callable[[Any], Hashable],
+    jobs: int = 1,
+    desc: str = "runs",
+    progress: bool = True,
+    batch_size: int = BATCH_RUNS,
+) -> list[Any]:
+    """Like :func:`run_tasks`, but ``func`` takes a batch: a list of tasks with the same ``key(task)``
+    (runs that can share one :class:`~pinswarm.engine.batched.BatchedEngine`), and returns one result per
+    task. Batches hold at most ``batch_size`` tasks and are spread over ``jobs`` worker processes; the
+    results come back in task order. Every run is bit-identical to running it alone, so the batch
+    size and ``jobs`` never change a number.
+    """
+    tasks = list(tasks)
+    by_key: dict[Hashable, list[int]] = {}
+    for i, t in enumerate(tasks):
+        by_key.setdefault(key(t), []).append(i)
+    # Split each family into near-equal batches, at least one per job so that every worker has work.
+    batches: list[list[int]] = []
+    for idxs in by_key.values():
+        count = max(math.ceil(len(idxs) / batch_size), min(jobs, len(idxs)))
+        size = math.ceil(len(idxs) / count)
+        batches += [idxs[j : j + size] for j in range(0, len(idxs), size)]
+    results: list[Any] = [None] * len(tasks)
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=len(tasks), desc=desc, unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True
+    )
+    items = [(b, func, [tasks[i] for i in b]) for b in batches]
+    try:
+        if jobs <= 1 or len(items) <= 1:
+            outputs = (_call_batch(item) for item in items)
+            for idxs, res in outputs:
+                for i, r in zip(idxs, res, strict=True):
+                    results[i] = r
+                bar.update(len(idxs))
+        else:
+            ctx = mp.get_context("spawn")
+            with _single_threaded_blas(), ctx.Pool(processes=min(jobs, len(items))) as pool:
+                for idxs, res in pool.imap_unordered(_call_batch, items, chunksize=1):
+                    for i, r in zip(idxs, res, strict=True):
+                        results[i] = r
+                    bar.update(len(idxs))
     finally:
         bar.close()
     return results

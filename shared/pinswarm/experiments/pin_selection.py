@@ -34,7 +34,7 @@ from pinswarm.experiments.common import (
     fmt_p,
     iteration_seed,
     render_command,
-    run_tasks,
+    run_batches,
     section,
 )
 
@@ -132,19 +132,45 @@ def fingerprint(q: np.ndarray) -> str:
     return hashlib.sha1(np.ascontiguousarray(q, dtype=np.float64).tobytes()).hexdigest()[:16]
 
 
-def simulate(task: Task) -> dict:
-    """Run one task and measure it (module-level: the worker processes call it)."""
-    from pinswarm.engine import Engine
-    from pinswarm.network import adjacency_matrix
+def scenario_for(task: Task):
+    """The scenario of one task: the study's scenario with the task's seed, method and overrides."""
     from pinswarm.scenario import load_scenario
-    from pinswarm.scenario.start import proximity_edges
 
     overrides = {"seed": task.seed, "control.pin_selection": task.method, **dict(task.overrides)}
     delay_ticks = overrides.pop(DELAY_KEY, None)
     scenario = load_scenario(task.scenario, overrides=overrides)
     if delay_ticks is not None:
         scenario = scenario.replace(delay_ticks=int(delay_ticks))
-    result = Engine(scenario).run()
+    return scenario
+
+
+def simulate(task: Task) -> dict:
+    """Run one task alone and measure it."""
+    from pinswarm.engine import Engine
+
+    scenario = scenario_for(task)
+    return measure(task, scenario, Engine(scenario).run())
+
+
+def simulate_batch(tasks: list[Task]) -> list[dict]:
+    """Run tasks of one variant together in a batched engine (module-level: the workers call it)."""
+    from pinswarm.engine.batched import BatchedEngine
+
+    scenarios = [scenario_for(t) for t in tasks]
+    results = BatchedEngine(scenarios).run()
+    return [measure(t, sc, r) for t, sc, r in zip(tasks, scenarios, results, strict=True)]
+
+
+def batch_key(task: Task) -> tuple:
+    """Tasks that may share a batch: the same scenario and variant (one variant, one set of overrides)."""
+    return (task.scenario, task.variant)
+
+
+def measure(task: Task, scenario, result) -> dict:
+    """The study's measures of one finished run."""
+    from pinswarm.network import adjacency_matrix
+    from pinswarm.scenario.start import proximity_edges
+
     a = result.arrays
     err = metrics.tracking_error(a)
     eff = metrics.pin_effort(a)
@@ -211,7 +237,7 @@ def build_tasks(config: Config) -> list[Task]:
 
 def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
     tasks = build_tasks(config)
-    rows = run_tasks(simulate, tasks, jobs=jobs, desc=STUDY, progress=progress)
+    rows = run_batches(simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress)
     return analyse(config, rows, out=out)
 
 

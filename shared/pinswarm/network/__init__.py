@@ -2,6 +2,7 @@
 selection (§3.3, eq 12). Pure, vectorised, no I/O."""
 
 from .graph import (
+    block_proximity_edges,
     canonical_edges,
     components,
     connectivity_metric,
@@ -60,6 +61,7 @@ __all__ = [
     "hop_counts",
     "is_minimal",
     "n_min",
+    "block_proximity_edges",
     "proximity_edges",
     "remove_edges",
     "restrict_edges",

@@ -178,6 +178,35 @@ def _adjacency(n: int, edges: IntArray, data: ArrayLike | None = None):
 SMALL_GRAPH = 64  # up to this many nodes, dense pairwise arrays and a plain union-find beat scipy
 
 
+def block_proximity_edges(q: ArrayLike, r: float, block: int, active: ArrayLike | None = None) -> IntArray:
+    """:func:`proximity_edges` of independent swarms of ``block`` agents stacked in one array.
+
+    Agent ``a`` belongs to swarm ``a // block``; agents of different swarms are never neighbours. The
+    result equals the concatenation, in swarm order, of each swarm's own :func:`proximity_edges`
+    offset by its first id: the same strict test on the same ``np.hypot`` lengths, in the same
+    (lexicographic) order, so a swarm sees exactly the graph it would see alone.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    n = q.shape[0]
+    if block <= 0 or n % block:
+        raise ValueError(f"block {block} does not divide the {n} agents")
+    mask = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+    if not r > 0 or block < 2:
+        return _empty_edges()
+    if block > SMALL_GRAPH:
+        parts = [proximity_edges(q[s : s + block], r, mask[s : s + block]) + s for s in range(0, n, block)]
+        return np.concatenate(parts) if parts else _empty_edges()
+    i, j = _upper_pairs(block)
+    qb = q.reshape(-1, block, 2)
+    d = qb[:, j] - qb[:, i]
+    keep = np.hypot(d[..., 0], d[..., 1]) < r
+    mb = mask.reshape(-1, block)
+    keep &= mb[:, i] & mb[:, j]
+    swarm, pair = np.nonzero(keep)
+    base = swarm.astype(np.int64) * block
+    return np.stack([base + i[pair], base + j[pair]], axis=1)
+
+
 @functools.lru_cache(maxsize=SMALL_GRAPH + 1)
 def _upper_pairs(m: int) -> tuple[IntArray, IntArray]:
     i, j = np.triu_indices(m, k=1)

@@ -1,0 +1,253 @@
+"""Batched in-process engine: many independent runs of one scenario family in lockstep (VMAS-style).
+
+A Monte Carlo study runs the same scenario hundreds of times with different seeds (start, pin
+selection, planner). Small swarms cost mostly the fixed per-tick overhead of numpy calls, so
+:class:`BatchedEngine` stacks B runs of N agents into one :class:`~pinswarm.components.World` and one
+:class:`~pinswarm.components.AgentController` over B·N agents (agent ``b·N + i`` is agent i of run b),
+and keeps one :class:`~pinswarm.components.NetworkMonitor` and one operator set per run:
+
+* the world senses within each run only (:func:`~pinswarm.network.block_proximity_edges`);
+* the controller's tables span one run (``block = N``), and group ids are made unique per run
+  (``b·GID_STRIDE + gid``) only inside the controller's merged assignment;
+* each monitor and operator sees exactly its own run's :class:`~pinswarm.components.WorldState`.
+
+Every run is bit-identical to ``Engine(scenario).run()`` (tests/engine/test_batched.py): each value is
+computed by the same elementwise operations, per-agent sums run over the same pairs in the same order,
+and every reduction spans the same contiguous values. The runs must share what the stacked
+components share: agent count, ticks, dt, parameters, obstacles, delay, informed flag and recording
+stride. Same seeds, same numbers, whatever the batch they run in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pinswarm.components import (
+    AgentController,
+    Assignment,
+    Event,
+    Reference,
+    World,
+    WorldState,
+    sense,
+)
+from pinswarm.engine.inprocess import DelayLine, RunResult, build_components, make_result, serve_references
+from pinswarm.scenario import Scenario
+
+GID_STRIDE = 1 << 20  # group ids of run b become b * GID_STRIDE + gid inside the controller
+SHARED_FIELDS = (
+    "n_agents",
+    "n_ticks",
+    "dt",
+    "params",
+    "obstacles",
+    "delay_ticks",
+    "informed",
+    "record_every",
+)
+
+
+def check_batchable(scenarios: list[Scenario]) -> None:
+    """Raise ``ValueError`` naming the first field in which a scenario differs from the first one."""
+    if not scenarios:
+        raise ValueError("a batch needs at least one scenario")
+    first = scenarios[0]
+    for b, sc in enumerate(scenarios[1:], start=1):
+        for name in SHARED_FIELDS:
+            if getattr(sc, name) != getattr(first, name):
+                raise ValueError(f"scenario {b} differs from scenario 0 in {name}: a batch shares it")
+
+
+@dataclass
+class _Rows:
+    """Recorded rows of the whole batch; split into runs at the end."""
+
+    every: int
+
+    def __post_init__(self) -> None:
+        self.rows: dict[str, list] = {}
+
+    def add(self, name: str, value) -> None:
+        self.rows.setdefault(name, []).append(value)
+
+
+class _RunRecord:
+    """The per-run arrays of a batch, in the shape ``make_result`` expects of a recorder."""
+
+    def __init__(self, arrays: dict[str, np.ndarray]):
+        self._arrays = arrays
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return self._arrays
+
+
+class BatchedEngine:
+    """Runs ``scenarios`` (B runs of N agents) in lockstep; ``run()`` returns one result per scenario."""
+
+    def __init__(self, scenarios: list[Scenario], *, record: bool = True):
+        check_batchable(scenarios)
+        self.scenarios = list(scenarios)
+        self.record = record
+        first = self.scenarios[0]
+        self.n = n = first.n_agents
+        self.b = len(self.scenarios)
+        faults = tuple((b * n + a, t) for b, sc in enumerate(self.scenarios) for a, t in sc.faults)
+        self.world = World(
+            np.concatenate([np.asarray(sc.initial_q, dtype=float) for sc in self.scenarios]),
+            np.concatenate([np.asarray(sc.initial_p, dtype=float) for sc in self.scenarios]),
+            first.obstacles,
+            first.params,
+            first.dt,
+            faults=faults,
+            block=n,
+        )
+        self.controller = AgentController(
+            range(self.b * n), self.b * n, first.params, first.delay_ticks, informed=first.informed, block=n
+        )
+        self.bus = DelayLine(first.delay_ticks)
+        self.monitors = []
+        self.operators = []
+        for sc in self.scenarios:
+            _, monitor, operators = build_components(sc)
+            self.monitors.append(monitor)
+            self.operators.append(operators)
+        self.events: list[list[Event]] = [[] for _ in self.scenarios]
+        self._rows = _Rows(first.record_every)
+        states = self._run_states(self.world.state())
+        self.assignments: list[Assignment] = []
+        self.references: list[dict[int, Reference]] = []
+        for b, state in enumerate(states):
+            a, ev = self.monitors[b].initial(state)
+            self.events[b].extend(ev)
+            refs, ev = serve_references(self.operators[b], state, a, tick=0)
+            self.events[b].extend(ev)
+            self.assignments.append(a)
+            self.references.append(refs)
+            for agent, tick in self.scenarios[b].faults:
+                if tick == 0:
+                    self.events[b].append(Event(0, "fault_injected", {"agent": int(agent)}))
+        self.tick = 0
+
+    # ------------------------------------------------------------------ views of the batch
+    def _run_states(self, state: WorldState) -> list[WorldState]:
+        """Each run's own state: slices of the batch state and its edges, renumbered from 0."""
+        n = self.n
+        e = state.edges
+        bounds = np.searchsorted(e[:, 0], np.arange(self.b + 1) * n) if len(e) else np.zeros(self.b + 1, int)
+        out = []
+        for b in range(self.b):
+            lo, hi = b * n, (b + 1) * n
+            out.append(
+                WorldState(
+                    tick=state.tick,
+                    q=state.q[lo:hi],
+                    p=state.p[lo:hi],
+                    failed=state.failed[lo:hi],
+                    edges=e[bounds[b] : bounds[b + 1]] - lo,
+                )
+            )
+        return out
+
+    def _merged_assignment(self) -> tuple[Assignment, dict[int, Reference]]:
+        """One assignment over the batch for the controller (group ids unique per run)."""
+        n = self.n
+        group = np.concatenate(
+            [np.where(a.group >= 0, a.group + b * GID_STRIDE, -1) for b, a in enumerate(self.assignments)]
+        )
+        broken = [a.broken + b * n for b, a in enumerate(self.assignments) if len(a.broken)]
+        merged = Assignment(
+            tick=self.assignments[0].tick,
+            group=group,
+            pin=np.concatenate([a.pin for a in self.assignments]),
+            minimal=np.concatenate([a.minimal for a in self.assignments]),
+            broken=np.concatenate(broken).astype(np.int64) if broken else np.zeros((0, 2), dtype=np.int64),
+            groups=(),
+        )
+        refs = {b * GID_STRIDE + gid: r for b, rs in enumerate(self.references) for gid, r in rs.items()}
+        return merged, refs
+
+    # ------------------------------------------------------------------ one tick
+    def step(self) -> None:
+        first = self.scenarios[0]
+        state = self.world.state()
+        k = state.tick
+        assignment, refs = self._merged_assignment()
+        frame = sense(state, self.controller.ids, first.obstacles, first.params)
+        cmd, outbox = self.controller.step(frame, assignment, refs, self.bus.deliver(k), exact_state=state)
+        self.bus.send(outbox)
+        states = self._run_states(state)
+        outputs = []
+        for b, run_state in enumerate(states):
+            mon = self.monitors[b].step(run_state)
+            self.events[b].extend(mon.events)
+            new_refs, ev = serve_references(self.operators[b], run_state, self.assignments[b])
+            self.events[b].extend(ev)
+            outputs.append((mon, new_refs))
+        if self.record and k % self._rows.every == 0:
+            self._record(state, cmd, outputs)
+        self.world.step(cmd.u)
+        for b, sc in enumerate(self.scenarios):
+            for agent, tick in sc.faults:
+                if tick == k + 1:
+                    self.events[b].append(Event(k + 1, "fault_injected", {"agent": int(agent)}))
+        self.assignments = [mon.assignment for mon, _ in outputs]
+        self.references = [refs for _, refs in outputs]
+        self.tick = k + 1
+
+    def _record(self, state: WorldState, cmd, outputs) -> None:
+        """Row k of every run at once (the values ``Recorder.add`` stores for each run)."""
+        r = self._rows
+        k = state.tick
+        r.add("t", k * self.scenarios[0].dt)
+        r.add("tick", k)
+        r.add("q", state.q)
+        r.add("p", state.p)
+        u = np.zeros((self.b * self.n, 2))
+        u[cmd.ids] = cmd.u
+        r.add("u", u)
+        local_group = np.concatenate([a.group for a in self.assignments])
+        r.add("group", np.where(state.failed, -1, local_group))
+        r.add("pin", np.concatenate([a.pin for a in self.assignments]) & ~state.failed)
+        r.add("minimal", np.concatenate([a.minimal for a in self.assignments]) & ~state.failed)
+        r.add("metric", np.concatenate([mon.metric for mon, _ in outputs]))
+        for name, val in (("q_ref", cmd.q_ref), ("q_vn", cmd.q_vn), ("p_vn", cmd.p_vn)):
+            full = np.full((self.b * self.n, 2), np.nan)
+            full[cmd.ids] = val
+            r.add(name, full)
+        r.add("stranded", np.concatenate([mon.stranded for mon, _ in outputs]))
+
+    # ------------------------------------------------------------------ results
+    def run(self) -> list[RunResult]:
+        for _ in range(self.tick, self.scenarios[0].n_ticks):
+            self.step()
+        return self.results()
+
+    def _run_arrays(self) -> list[dict[str, np.ndarray]]:
+        dtypes = {"tick": np.int64, "group": np.int64, "pin": bool, "minimal": bool, "stranded": bool}
+        out: list[dict[str, np.ndarray]] = [{} for _ in range(self.b)]
+        for name, values in self._rows.rows.items():
+            arr = np.asarray(values, dtype=dtypes.get(name, np.float64))
+            if name in ("t", "tick"):
+                for d in out:
+                    d[name] = arr.copy()
+                continue
+            per_run = arr.reshape(arr.shape[0], self.b, self.n, *arr.shape[2:])
+            for b, d in enumerate(out):
+                d[name] = np.ascontiguousarray(per_run[:, b])
+        return out
+
+    def results(self) -> list[RunResult]:
+        final = self._run_states(self.world.state())
+        arrays = self._run_arrays() if self.record else [None] * self.b
+        return [
+            make_result(
+                sc,
+                _RunRecord(arrays[b]) if arrays[b] is not None else None,
+                self.events[b],
+                final[b],
+                wiring="inprocess",
+            )
+            for b, sc in enumerate(self.scenarios)
+        ]
