@@ -29,7 +29,7 @@ from pinswarm.experiments.common import (
     fmt_p,
     iteration_seed,
     render_command,
-    run_tasks,
+    run_batches,
     section,
 )
 
@@ -101,11 +101,31 @@ def scenario_for(task: Task):
 
 
 def simulate(task: Task) -> dict:
+    """Run one task alone and measure it."""
     from pinswarm.engine import Engine
-    from pinswarm.experiments.pin_selection import _waypoint_index, fingerprint
 
     sc = scenario_for(task)
-    res = Engine(sc).run()
+    return measure(task, sc, Engine(sc).run())
+
+
+def simulate_batch(tasks: list[Task]) -> list[dict]:
+    """Run tasks of one (delay, condition) together in a batched engine (the workers call it)."""
+    from pinswarm.engine.batched import BatchedEngine
+
+    scenarios = [scenario_for(t) for t in tasks]
+    results = BatchedEngine(scenarios).run()
+    return [measure(t, sc, r) for t, sc, r in zip(tasks, scenarios, results, strict=True)]
+
+
+def batch_key(task: Task) -> tuple:
+    """Tasks that may share a batch: one scenario, delay, condition and duration."""
+    return (task.scenario, task.delay, task.condition, task.duration)
+
+
+def measure(task: Task, sc, res) -> dict:
+    """The study's measures of one finished run."""
+    from pinswarm.experiments.pin_selection import _waypoint_index, fingerprint
+
     a = res.arrays
     err = metrics.tracking_error(a)
     sp_mean, sp_max = metrics.spread(a)
@@ -163,7 +183,8 @@ def build_tasks(config: Config) -> list[Task]:
 
 
 def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
-    rows = run_tasks(simulate, build_tasks(config), jobs=jobs, desc=STUDY, progress=progress)
+    tasks = build_tasks(config)
+    rows = run_batches(simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress)
     return analyse(config, rows, out)
 
 
