@@ -48,7 +48,8 @@ def _garbage(run: str) -> list[tuple[str, bytes]]:
             encode("ref", run, 5, {"operator": 99, "observed": 0, "ref": None, "events": []}),
         ),
         (f"{root}/agents/0/cmd", encode("cmd", "someone-else", 4, {"shard": 0})),
-        (f"{root}/agents/3/tables", encode("tables", run, 2, {"shard": 3, "messages": [{"sender": -5}]})),
+        (f"{root}/world/tick", encode("tick", run, 2, {"state": {"q": 1}, "refs": [], "tables": []})),
+        (f"{root}/agents/2/cmd", encode("cmd", run, 2, {"shard": 2, "tables": {"shard": 3}})),
         (f"{root}/agents/1/cmd", encode("state", run, 1, {})),
         (f"{root}/control/world", encode("control", run, 0, {"command": 7})),
     ]

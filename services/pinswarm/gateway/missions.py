@@ -5,7 +5,7 @@ operators, agent shards; ``pinswarm.services.launcher``) connected to the gatewa
 its run namespace ``pinswarm/<mission id>/...``. The gateway's one zenoh client session subscribes per
 mission to ``world/state``, ``monitor/assign``, ``operator/*/ref``, ``agents/*/cmd`` and the liveliness
 tokens ``alive/*``, feeding a :class:`~pinswarm.gateway.snapshot.MissionSnapshot`, and publishes the
-``control/<service>`` commands of protocol v1.
+``control/<service>`` commands of protocol v2.
 
 Threads. Zenoh callbacks file samples under the mission's lock. Service processes are spawned by one
 long-lived supervisor thread: the launcher gives each child PR_SET_PDEATHSIG, which fires when the
@@ -411,7 +411,7 @@ class MissionManager:
         return self.router_reachable
 
     def publish(self, m: Mission, target: str, command: str, args: dict) -> None:
-        """One control command of protocol v1 to ``control/<target>`` of the mission's run."""
+        """One control command of protocol v2 to ``control/<target>`` of the mission's run."""
         if self.session is None:
             raise ApiError(503, "gateway: no zenoh session")
         key = m.keys.control(target)

@@ -195,7 +195,7 @@ class MissionSnapshot:
                 del self.plans[op][:-4]
 
     def _on_cmd(self, msg: dict) -> None:
-        _shard, cmd = pm.cmd_from(msg, self.n, self.shards)
+        _shard, cmd, _tables = pm.cmd_from(msg, self.n, self.shards)
         self.received["cmd"] += 1
         for i, agent in enumerate(cmd.ids):
             self.u_pin[int(agent)] = (cmd.tick, _pt(cmd.u[i]))

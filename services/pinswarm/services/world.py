@@ -1,9 +1,13 @@
 """World service: the lockstep clock, the physics (World component) and the run record.
 
-Per tick k it publishes ``state`` (tick k), waits for every live shard's ``cmd`` for k, integrates, and
-records row k once the monitor's observation of k and the operators' references for k+1 are in. Events
-are appended in the in-process order (monitor, operators by id, injected faults), so the record equals
-``pinswarm simulate``'s.
+Per tick k it publishes ``state`` (tick k) for the monitor and the operators; once the assignment and
+every operator's reference in force at k are in (they were computed from tick k - 1 while the shards
+computed k - 1), it publishes ``tick`` (k) for the agent shards: the state, that assignment and those
+references, and the tables the shards sent with their commands of k - 1 (the world relays them like a
+radio channel). It then waits for every live shard's ``cmd`` for k, integrates, and records row k once
+the monitor's observation of k and the operators' references for k+1 are in. Events are appended in the
+in-process order (monitor, operators by id, injected faults), so the record equals ``pinswarm
+simulate``'s.
 
 Faults: a shard whose liveliness token disappears, or that misses ``--tick-timeout``, is a failed shard:
 its agents get u = 0 for the tick it missed and are failed from the next tick on.
@@ -47,9 +51,12 @@ class WorldService:
         self.world = World(sc.initial_q, sc.initial_p, sc.obstacles, sc.params, sc.dt, faults=sc.faults)
         self.recorder = Recorder(self.n, sc.record_every)
         self.events: list[Event] = []
-        self.cmds: dict[int, dict[int, Command]] = {}
+        self.cmds: dict[int, dict[int, tuple]] = {}  # tick -> shard -> (Command, raw tables body or None)
+        self.relay: dict[int, list[dict]] = {}  # tick k -> the tables bodies sent at k - 1, for tick(k)
         self.assigns: dict[int, tuple] = {}
+        self.assign_maps: dict[int, dict] = {}  # tick -> the raw assignment map in force at it
         self.refs: dict[int, dict[int, tuple]] = {}
+        self.ref_bodies: dict[int, dict[int, dict]] = {}
         self.pending: list[tuple] = []  # (state_k, cmd_k) awaiting the monitor/operator messages of k
         self.alive: set[str] = set()
         self.dead_shards: set[int] = set()
@@ -78,16 +85,21 @@ class WorldService:
 
     # ------------------------------------------------------------------ handlers
     def _on_cmd(self, msg, key):
-        shard, cmd = pm.cmd_from(msg, self.n, self.shards)
-        self.cmds.setdefault(cmd.tick, {})[shard] = cmd
+        shard, cmd, tables = pm.cmd_from(msg, self.n, self.shards)
+        if cmd.tick < self.world.tick:
+            return  # too late: the tick is done and the shard was failed
+        raw = msg["body"]["tables"] if tables is not None else None
+        self.cmds.setdefault(cmd.tick, {})[shard] = (cmd, raw)
 
     def _on_assign(self, msg, key):
         a, observed, metric, stranded, events = pm.assign_from(msg, self.n)
         self.assigns[a.tick] = (a, observed, metric, stranded, events)
+        self.assign_maps[a.tick] = msg["body"]["assignment"]
 
     def _on_ref(self, msg, key):
         op, observed, ref, events = pm.ref_from(msg, self.sc.operators)
         self.refs.setdefault(msg["tick"], {})[op] = (ref, events)
+        self.ref_bodies.setdefault(msg["tick"], {})[op] = msg["body"]
 
     def _on_control(self, msg, key):
         command, args = pm.control_from(msg)
@@ -134,11 +146,13 @@ class WorldService:
 
     def _merged_command(self, k: int) -> Command:
         got = self.cmds.pop(k, {})
+        # The tables of exactly the commands integrated travel on in tick(k + 1).
+        self.relay[k + 1] = [raw for _, (_, raw) in sorted(got.items()) if raw is not None]
         u = np.zeros((self.n, 2))
         q_ref = np.full((self.n, 2), np.nan)
         q_vn = np.full((self.n, 2), np.nan)
         p_vn = np.full((self.n, 2), np.nan)
-        for cmd in got.values():
+        for cmd, _ in got.values():
             u[cmd.ids] = cmd.u
             q_ref[cmd.ids] = cmd.q_ref
             q_vn[cmd.ids] = cmd.q_vn
@@ -221,6 +235,17 @@ class WorldService:
             self.trace.mark(k, "publish")
             self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
             try:
+                self._pump_until(
+                    lambda k=k: self._tick_inputs_in(k), self.args.tick_timeout, f"inputs of {k}"
+                )
+            except TimeoutError:
+                log.error("tick %d: the assignment or a reference never came", k)
+                break
+            if self.stop.requested or self.stop_requested:
+                break
+            self._publish_tick(k, state)
+            self.trace.mark(k, "tick")
+            try:
                 ok = self._wait_commands(k)
             except TimeoutError:
                 missing = [s for s in self._live_shards() if s not in self.cmds.get(k, {})]
@@ -256,6 +281,19 @@ class WorldService:
             {"service": "world", "state": "done", "ticks": completed},
         )
         return 0 if completed == sc.n_ticks else 1
+
+    def _tick_inputs_in(self, k: int) -> bool:
+        return k in self.assign_maps and all(
+            op in self.ref_bodies.get(k, {}) for op in range(self.sc.operators)
+        )
+
+    def _publish_tick(self, k: int, state) -> None:
+        """tick(k): the agent shards' inputs of tick k in one message."""
+        assignment = self.assign_maps.pop(k)
+        bodies = self.ref_bodies.pop(k)
+        refs = [bodies[op] for op in range(self.sc.operators)]
+        body = pm.tick_body(state, assignment, refs, self.relay.pop(k, []))
+        self.bus.send(self.bus.keys.tick, "tick", k, body)
 
     def _all_commands(self, k: int) -> bool:
         got = self.cmds.get(k, {})

@@ -1,4 +1,4 @@
-"""Wire protocol v1 of the distributed runtime: codec, message kinds, key layout (see docs/protocol.md)."""
+"""Wire protocol v2 of the distributed runtime: codec, message kinds, key layout (see docs/protocol.md)."""
 
 from pinswarm.protocol.codec import PROTOCOL_VERSION, ProtocolError, decode, encode
 from pinswarm.protocol.keys import Keys, check_run_id

@@ -1,14 +1,14 @@
-"""Key-expression layout, namespaced by run: ``pinswarm/<run>/...`` (protocol v1).
+"""Key-expression layout, namespaced by run: ``pinswarm/<run>/...`` (protocol v2).
 
 =================================  ===========================================================
 key                                what
 =================================  ===========================================================
-``pinswarm/<run>/world/state``     WorldState of tick k (world -> all)
+``pinswarm/<run>/world/state``     WorldState of tick k (world -> monitor, operators, observers)
+``pinswarm/<run>/world/tick``      all inputs of tick k for the agent shards (world -> shards)
 ``pinswarm/<run>/world/row``       the recorded row k and its events (world -> recorder)
-``pinswarm/<run>/agents/<s>/cmd``  Command of shard s for tick k (shard -> world)
-``pinswarm/<run>/agents/<s>/tables``  freshest-state tables sent at k (shard -> shards)
-``pinswarm/<run>/monitor/assign``  Assignment in force from tick k (monitor -> all)
-``pinswarm/<run>/operator/<o>/ref``  Reference of operator o for tick k (operator -> all)
+``pinswarm/<run>/agents/<s>/cmd``  Command of shard s for tick k, with its tables (shard -> world)
+``pinswarm/<run>/monitor/assign``  Assignment in force from tick k (monitor -> world, operators)
+``pinswarm/<run>/operator/<o>/ref``  Reference of operator o for tick k (operator -> world)
 ``pinswarm/<run>/control/<target>``  control commands (launcher, gateway -> a service)
 ``pinswarm/<run>/status/<service>``  readiness, completion, errors (service -> launcher)
 ``pinswarm/<run>/alive/<service>``   liveliness tokens (one per process)
@@ -44,8 +44,9 @@ class Keys:
     def cmd(self, shard: int | str) -> str:
         return f"{self.root}/agents/{shard}/cmd"
 
-    def tables(self, shard: int | str) -> str:
-        return f"{self.root}/agents/{shard}/tables"
+    @property
+    def tick(self) -> str:
+        return f"{self.root}/world/tick"
 
     @property
     def assign(self) -> str:

@@ -1,11 +1,13 @@
-"""Message kinds of protocol v1: component messages <-> validated msgpack bodies.
+"""Message kinds of protocol v2: component messages <-> validated msgpack bodies.
 
 =========  ==============================  ======================================================
 kind       key (see ``keys``)              body
 =========  ==============================  ======================================================
 state      ``world/state``                 q (N,2) f8, p (N,2) f8, failed (N,) bool, edges (E,2) i8
-cmd        ``agents/<shard>/cmd``          shard, ids (n,), u, q_ref, q_vn, p_vn (n,2) f8
-tables     ``agents/<shard>/tables``       shard, senders (M,), recipient_start (M+1,), recipients,
+tick       ``world/tick``                  state (a state body), assignment (the map of an assign),
+                                           refs [ref bodies, operator order], tables [tables bodies]
+cmd        ``agents/<shard>/cmd``          shard, ids (n,), u, q_ref, q_vn, p_vn (n,2) f8, tables or nil
+(tables)   inside cmd and tick             shard, senders (M,), recipient_start (M+1,), recipients,
                                            entry_start (M+1,), ids, stamps (E,) i8, q, p (E,2) f8
 assign     ``monitor/assign``              assignment {group, pin, minimal, broken, groups[]},
                                            observed (tick seen, -1 initial), metric, stranded, events
@@ -37,7 +39,7 @@ from pinswarm.components.messages import (
 )
 from pinswarm.protocol.codec import ProtocolError
 
-KINDS = {"state", "cmd", "tables", "assign", "ref", "control", "status", "row"}
+KINDS = {"state", "tick", "cmd", "assign", "ref", "control", "status", "row"}
 REFERENCE_STATUSES = {"ok", "arrived", "no_path", "idle", "external"}
 
 
@@ -105,11 +107,20 @@ def state_from(msg: dict, n: int) -> WorldState:
 
 
 # ----------------------------------------------------------------------------- cmd
-def cmd_body(shard: int, c: Command) -> dict:
-    return {"shard": shard, "ids": c.ids, "u": c.u, "q_ref": c.q_ref, "q_vn": c.q_vn, "p_vn": c.p_vn}
+def cmd_body(shard: int, c: Command, tables: TableBatch | None = None) -> dict:
+    """A shard's command for tick k, with the tables its agents send at k (the world relays them)."""
+    return {
+        "shard": shard,
+        "ids": c.ids,
+        "u": c.u,
+        "q_ref": c.q_ref,
+        "q_vn": c.q_vn,
+        "p_vn": c.p_vn,
+        "tables": None if tables is None else tables_body(shard, tables),
+    }
 
 
-def cmd_from(msg: dict, n: int, shard_ids: dict[int, np.ndarray]) -> tuple[int, Command]:
+def cmd_from(msg: dict, n: int, shard_ids: dict[int, np.ndarray]) -> tuple[int, Command, TableBatch | None]:
     b = msg["body"]
     shard = _int(b, "shard", "cmd")
     if shard not in shard_ids:
@@ -119,7 +130,15 @@ def cmd_from(msg: dict, n: int, shard_ids: dict[int, np.ndarray]) -> tuple[int, 
         raise ProtocolError("cmd.ids: not the shard's agents")
     m = len(ids)
     arrays = {k: _arr(b, k, "cmd", "<f8", (m, 2)) for k in ("u", "q_ref", "q_vn", "p_vn")}
-    return shard, Command(tick=msg["tick"], ids=ids, **arrays)
+    raw = _get(b, "tables", "cmd")
+    tables = None
+    if raw is not None:
+        if not isinstance(raw, dict):
+            raise ProtocolError("cmd.tables: expected a map or nil")
+        owner, tables = tables_from({"tick": msg["tick"], "body": raw}, n, "cmd.tables")
+        if owner != shard or not np.isin(tables.senders, ids).all():
+            raise ProtocolError("cmd.tables: senders outside the shard")
+    return shard, Command(tick=msg["tick"], ids=ids, **arrays), tables
 
 
 # ----------------------------------------------------------------------------- tables
@@ -137,31 +156,31 @@ def tables_body(shard: int, batch: TableBatch) -> dict:
     }
 
 
-def _offsets(body: dict, name: str, m: int, total: int) -> np.ndarray:
-    v = _arr(body, name, "tables", "<i8", (m + 1,))
+def _offsets(body: dict, name: str, m: int, total: int, where: str) -> np.ndarray:
+    v = _arr(body, name, where, "<i8", (m + 1,))
     if v[0] != 0 or v[-1] != total or (np.diff(v) < 0).any():
-        raise ProtocolError(f"tables.{name}: expected non-decreasing offsets from 0 to {total}")
+        raise ProtocolError(f"{where}.{name}: expected non-decreasing offsets from 0 to {total}")
     return v
 
 
-def tables_from(msg: dict, n: int) -> tuple[int, TableBatch]:
+def tables_from(msg: dict, n: int, where: str = "tables") -> tuple[int, TableBatch]:
     b = msg["body"]
-    shard = _int(b, "shard", "tables")
-    senders = _ids(_arr(b, "senders", "tables", "<i8", (None,)), n, "tables.senders")
+    shard = _int(b, "shard", where)
+    senders = _ids(_arr(b, "senders", where, "<i8", (None,)), n, f"{where}.senders")
     m = len(senders)
-    recipients = _ids(_arr(b, "recipients", "tables", "<i8", (None,)), n, "tables.recipients")
-    ids = _ids(_arr(b, "ids", "tables", "<i8", (None,)), n, "tables.ids")
+    recipients = _ids(_arr(b, "recipients", where, "<i8", (None,)), n, f"{where}.recipients")
+    ids = _ids(_arr(b, "ids", where, "<i8", (None,)), n, f"{where}.ids")
     e = len(ids)
     batch = TableBatch(
         sent_tick=msg["tick"],
         senders=senders,
-        recipient_start=_offsets(b, "recipient_start", m, len(recipients)),
+        recipient_start=_offsets(b, "recipient_start", m, len(recipients), where),
         recipients=recipients,
-        entry_start=_offsets(b, "entry_start", m, e),
+        entry_start=_offsets(b, "entry_start", m, e, where),
         ids=ids,
-        stamps=_arr(b, "stamps", "tables", "<i8", (e,)),
-        q=_arr(b, "q", "tables", "<f8", (e, 2)),
-        p=_arr(b, "p", "tables", "<f8", (e, 2)),
+        stamps=_arr(b, "stamps", where, "<i8", (e,)),
+        q=_arr(b, "q", where, "<f8", (e, 2)),
+        p=_arr(b, "p", where, "<f8", (e, 2)),
     )
     return shard, batch
 
@@ -169,23 +188,7 @@ def tables_from(msg: dict, n: int) -> tuple[int, TableBatch]:
 # ----------------------------------------------------------------------------- assign
 def assign_body(a: Assignment, observed: int, metric, stranded, events: list[dict]) -> dict:
     return {
-        "assignment": {
-            "group": a.group,
-            "pin": a.pin,
-            "minimal": a.minimal,
-            "broken": a.broken.astype(np.int64),
-            "groups": [
-                {
-                    "gid": g.gid,
-                    "members": list(g.members),
-                    "pin": g.pin,
-                    "minimal": g.minimal,
-                    "operator": g.operator,
-                    "goal": list(g.goal),
-                }
-                for g in a.groups
-            ],
-        },
+        "assignment": assignment_body(a),
         "observed": observed,
         "metric": metric,
         "stranded": stranded,
@@ -193,39 +196,67 @@ def assign_body(a: Assignment, observed: int, metric, stranded, events: list[dic
     }
 
 
-def assign_from(msg: dict, n: int) -> tuple[Assignment, int, np.ndarray | None, np.ndarray | None, list]:
-    b = msg["body"]
-    a = _get(b, "assignment", "assign")
+def assignment_body(a: Assignment) -> dict:
+    return {
+        "group": a.group,
+        "pin": a.pin,
+        "minimal": a.minimal,
+        "broken": a.broken.astype(np.int64),
+        "groups": [
+            {
+                "gid": g.gid,
+                "members": list(g.members),
+                "pin": g.pin,
+                "minimal": g.minimal,
+                "operator": g.operator,
+                "goal": list(g.goal),
+            }
+            for g in a.groups
+        ],
+    }
+
+
+def assignment_from(a: Any, tick: int, n: int, where: str) -> Assignment:
+    """An ``assignment`` map (of an ``assign`` or a ``tick`` body) in force from ``tick``."""
     if not isinstance(a, dict):
-        raise ProtocolError("assign.assignment: expected a map")
-    group = _arr(a, "group", "assign.assignment", "<i8", (n,))
-    pin = _arr(a, "pin", "assign.assignment", "|b1", (n,))
-    minimal = _arr(a, "minimal", "assign.assignment", "|b1", (n,))
-    broken = _arr(a, "broken", "assign.assignment", "<i8", (None, 2))
-    raw_groups = _get(a, "groups", "assign.assignment")
+        raise ProtocolError(f"{where}: expected a map")
+    group = _arr(a, "group", where, "<i8", (n,))
+    pin = _arr(a, "pin", where, "|b1", (n,))
+    minimal = _arr(a, "minimal", where, "|b1", (n,))
+    broken = _arr(a, "broken", where, "<i8", (None, 2))
+    _ids(broken.reshape(-1), n, f"{where}.broken")
+    raw_groups = _get(a, "groups", where)
     if not isinstance(raw_groups, list):
-        raise ProtocolError("assign.assignment.groups: expected a list")
+        raise ProtocolError(f"{where}.groups: expected a list")
     groups = []
     for i, g in enumerate(raw_groups):
-        where = f"assign.assignment.groups[{i}]"
-        if not isinstance(g, dict):
-            raise ProtocolError(f"{where}: expected a map")
-        members = _get(g, "members", where)
-        if not isinstance(members, list) or not all(isinstance(m, int) and 0 <= m < n for m in members):
-            raise ProtocolError(f"{where}.members: expected agent ids")
-        mini = _get(g, "minimal", where)
-        if not isinstance(mini, bool):
-            raise ProtocolError(f"{where}.minimal: expected a bool")
-        groups.append(
-            GroupInfo(
-                gid=_int(g, "gid", where),
-                members=tuple(members),
-                pin=_int(g, "pin", where, -1),
-                minimal=mini,
-                operator=_int(g, "operator", where),
-                goal=_xy(_get(g, "goal", where), f"{where}.goal"),
-            )
-        )
+        where_g = f"{where}.groups[{i}]"
+        groups.append(_group_info(g, n, where_g))
+    return Assignment(tick=tick, group=group, pin=pin, minimal=minimal, broken=broken, groups=tuple(groups))
+
+
+def _group_info(g: Any, n: int, where: str) -> GroupInfo:
+    if not isinstance(g, dict):
+        raise ProtocolError(f"{where}: expected a map")
+    members = _get(g, "members", where)
+    if not isinstance(members, list) or not all(isinstance(m, int) and 0 <= m < n for m in members):
+        raise ProtocolError(f"{where}.members: expected agent ids")
+    mini = _get(g, "minimal", where)
+    if not isinstance(mini, bool):
+        raise ProtocolError(f"{where}.minimal: expected a bool")
+    return GroupInfo(
+        gid=_int(g, "gid", where),
+        members=tuple(members),
+        pin=_int(g, "pin", where, -1),
+        minimal=mini,
+        operator=_int(g, "operator", where),
+        goal=_xy(_get(g, "goal", where), f"{where}.goal"),
+    )
+
+
+def assign_from(msg: dict, n: int) -> tuple[Assignment, int, np.ndarray | None, np.ndarray | None, list]:
+    b = msg["body"]
+    assignment = assignment_from(_get(b, "assignment", "assign"), msg["tick"], n, "assign.assignment")
     observed = _get(b, "observed", "assign")
     if not isinstance(observed, int) or observed < -1:
         raise ProtocolError("assign.observed: expected an integer >= -1")
@@ -234,9 +265,6 @@ def assign_from(msg: dict, n: int) -> tuple[Assignment, int, np.ndarray | None, 
     if observed >= 0:
         metric = _arr(b, "metric", "assign", "<f8", (n,))
         stranded = _arr(b, "stranded", "assign", "|b1", (n,))
-    assignment = Assignment(
-        tick=msg["tick"], group=group, pin=pin, minimal=minimal, broken=broken, groups=tuple(groups)
-    )
     return assignment, observed, metric, stranded, _events(b, "assign")
 
 
@@ -278,6 +306,42 @@ def ref_from(msg: dict, operators: int) -> tuple[int, int, Reference | None, lis
             status=status,
         )
     return op, observed, ref, _events(b, "ref")
+
+
+# ----------------------------------------------------------------------------- tick
+def tick_body(state: WorldState, assignment: dict, refs: list[dict], tables: list[dict]) -> dict:
+    """Everything an agent shard needs for tick k, in one message (the world relays it).
+
+    ``assignment``: the ``assignment`` map in force at k (from the monitor's ``assign``); ``refs``: every
+    operator's ``ref`` body for k, in operator order; ``tables``: the ``tables`` bodies the shards sent
+    with their commands of k - 1.
+    """
+    return {"state": state_body(state), "assignment": assignment, "refs": refs, "tables": tables}
+
+
+def tick_from(
+    msg: dict, n: int, operators: int
+) -> tuple[WorldState, Assignment, dict[int, Reference | None], list[TableBatch]]:
+    b = msg["body"]
+    k = msg["tick"]
+    state = state_from({"tick": k, "body": _get(b, "state", "tick")}, n)
+    assignment = assignment_from(_get(b, "assignment", "tick"), k, n, "tick.assignment")
+    raw_refs = _get(b, "refs", "tick")
+    if not isinstance(raw_refs, list) or len(raw_refs) != operators:
+        raise ProtocolError(f"tick.refs: expected {operators} ref bodies")
+    refs: dict[int, Reference | None] = {}
+    for body in raw_refs:
+        if not isinstance(body, dict):
+            raise ProtocolError("tick.refs: expected maps")
+        op, _, ref, _ = ref_from({"tick": k, "body": body}, operators)
+        refs[op] = ref
+    if len(refs) != operators:
+        raise ProtocolError("tick.refs: an operator appears twice")
+    raw_tables = _get(b, "tables", "tick")
+    if not isinstance(raw_tables, list) or not all(isinstance(t, dict) for t in raw_tables):
+        raise ProtocolError("tick.tables: expected a list of tables bodies")
+    tables = [tables_from({"tick": k - 1, "body": t}, n, "tick.tables")[1] for t in raw_tables]
+    return state, assignment, refs, tables
 
 
 # ----------------------------------------------------------------------------- control / status
