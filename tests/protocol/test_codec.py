@@ -100,30 +100,19 @@ def _batch(sent: int) -> TableBatch:
     )
 
 
+def _cmd(ids: list[int]) -> Command:
+    zeros = np.zeros((len(ids), 2))
+    return Command(tick=4, ids=np.array(ids), u=np.ones((len(ids), 2)), q_ref=zeros, q_vn=zeros, p_vn=zeros)
+
+
 def test_a_command_carries_its_tables_and_the_world_checks_their_senders():
     shards = {0: np.array([0, 1]), 1: np.array([2, 3])}
-    cmd = Command(
-        tick=4,
-        ids=np.array([0, 1]),
-        u=np.ones((2, 2)),
-        q_ref=np.zeros((2, 2)),
-        q_vn=np.zeros((2, 2)),
-        p_vn=np.zeros((2, 2)),
-    )
-    msg = decode(encode("cmd", "r", 4, pm.cmd_body(0, cmd, _batch(4))), run="r")
-    shard, got, tables = pm.cmd_from(msg, 4, shards)
+    msg = decode(encode("cmd", "r", 4, pm.cmd_body(0, _cmd([0, 1]), _batch(4))), run="r")
+    shard, _, tables = pm.cmd_from(msg, 4, shards)
     assert shard == 0 and tables.sent_tick == 4
     np.testing.assert_array_equal(tables.q, _batch(4).q)
     # The same tables claimed by shard 1, whose agents are 2 and 3: refused.
-    cmd1 = Command(
-        tick=4,
-        ids=np.array([2, 3]),
-        u=np.ones((2, 2)),
-        q_ref=np.zeros((2, 2)),
-        q_vn=np.zeros((2, 2)),
-        p_vn=np.zeros((2, 2)),
-    )
-    bad = decode(encode("cmd", "r", 4, pm.cmd_body(1, cmd1, _batch(4))), run="r")
+    bad = decode(encode("cmd", "r", 4, pm.cmd_body(1, _cmd([2, 3]), _batch(4))), run="r")
     with pytest.raises(ProtocolError, match="cmd.tables"):
         pm.cmd_from(bad, 4, shards)
 
