@@ -65,7 +65,9 @@ def run(args) -> int:
         from pinswarm.services.distributed_bench import distributed_tick
 
         sizes = (10,) if quick else (10, 20, 40)
-        results["distributed_tick"] = distributed_tick(sizes, ticks=150 if quick else 300)
+        results["distributed_tick"] = distributed_tick(
+            sizes, ticks=150 if quick else 300, repeats=2 if quick else 3
+        )
     if "experiment_wall" in only:
         results["experiment_wall"] = _experiment_wall(quick)
     print(format_report(results))
@@ -113,10 +115,13 @@ def format_report(r: dict) -> str:
         lines.append("distributed_tick (pinswarm up vs bare zenoh barrier, same run)")
         for row in r["distributed_tick"]["rows"]:
             lines.append(
-                f"  N={row['n']:>3} K={row['agents_per_process']}: "
-                f"up {row['up']['ticks_per_s']:7.1f} ticks/s "
-                f"({row['up']['processes']} procs), barrier {row['barrier']['ticks_per_s']:7.1f} ticks/s "
-                f"({row['barrier']['processes']} procs), ratio {row['ratio']:.3f}"
+                f"  N={row['n']:>3} K={row['agents_per_process']} ({row['processes']} procs): "
+                f"up {row['up_ticks_per_s']['median']:7.1f} ticks/s, barrier with as many processes "
+                f"{row['barrier_same_processes_ticks_per_s']['median']:7.1f}: "
+                f"ratio {row['ratio']['median']:.3f} "
+                f"[{row['ratio']['min']:.3f}, {row['ratio']['max']:.3f}]; barrier with one replier per shard "
+                f"{row['barrier_one_replier_per_shard_ticks_per_s']['median']:7.1f}: "
+                f"ratio {row['ratio_vs_one_replier_per_shard']['median']:.3f}"
             )
     if "experiment_wall" in r:
         x = r["experiment_wall"]

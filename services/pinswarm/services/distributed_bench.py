@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -104,20 +105,50 @@ def barrier_rate(repliers: int, ticks: int) -> dict:
     return result
 
 
-def distributed_tick(sizes=(10, 20, 40), per_process=(1, 5), *, ticks: int = 300) -> dict:
+def _spread(values: list[float]) -> dict:
+    return {
+        "median": statistics.median(values),
+        "min": min(values),
+        "max": max(values),
+        "repeats": len(values),
+    }
+
+
+def distributed_tick(sizes=(10, 20, 40), per_process=(1, 5), *, ticks: int = 300, repeats: int = 3) -> dict:
+    """``pinswarm up`` ticks/s beside the bare barrier with the same process count, back to back.
+
+    Each repeat runs ``up``, then the barrier with as many processes in all (router + driver + repliers
+    = router + world + monitor + operators + agent shards), then the barrier with one replier per agent
+    shard; the ratios are taken within a repeat and their median is reported.
+    """
     rows = []
     for n in sizes:
         for k in per_process:
-            up = up_tick_rate(n, k, ticks)
-            time.sleep(0.5)
-            bare = barrier_rate(up["agent_processes"], ticks)
+            ups, same, shards, ratios, ratios_shards = [], [], [], [], []
+            for _ in range(repeats):
+                up = up_tick_rate(n, k, ticks)
+                time.sleep(0.5)
+                bare = barrier_rate(up["processes"] - 2, ticks)
+                time.sleep(0.5)
+                bare_shards = barrier_rate(up["agent_processes"], ticks)
+                ups.append(up["ticks_per_s"])
+                same.append(bare["ticks_per_s"])
+                shards.append(bare_shards["ticks_per_s"])
+                ratios.append(up["ticks_per_s"] / bare["ticks_per_s"])
+                ratios_shards.append(up["ticks_per_s"] / bare_shards["ticks_per_s"])
             rows.append(
                 {
                     "n": n,
                     "agents_per_process": k,
-                    "up": up,
-                    "barrier": bare,
-                    "ratio": up["ticks_per_s"] / bare["ticks_per_s"],
+                    "processes": up["processes"],
+                    "up_ticks_per_s": _spread(ups),
+                    "barrier_same_processes_ticks_per_s": _spread(same),
+                    "barrier_one_replier_per_shard_ticks_per_s": _spread(shards),
+                    "ratio": _spread(ratios),
+                    "ratio_vs_one_replier_per_shard": _spread(ratios_shards),
                 }
             )
-    return {"rows": rows, "note": "barrier repliers = agent processes of the same run; measured back to back"}
+    return {
+        "rows": rows,
+        "note": "ratio: up / barrier with the same process count (the issue's yardstick), per repeat",
+    }
