@@ -1,13 +1,19 @@
 """Exact collision checks against an independent dense-sampling oracle."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from planning_helpers import BOUNDS, INFLATE, dense_min_clearance, mixed_map
+from planning_helpers import BOUNDS, INFLATE, dense_min_clearance, eight_circles, mixed_map
 
 from pinswarm.geometry import Bounds, Circle, ObstacleSet, Wall
 from pinswarm.planning import CollisionChecker, points_valid, segments_valid
-from pinswarm.planning.collision import point_segment_distance2, segment_segment_distance2
+from pinswarm.planning.collision import (
+    SCALAR_MAX_CIRCLES,
+    SPARSE_MIN_SEGMENTS,
+    point_segment_distance2,
+    segment_segment_distance2,
+)
 
 coord = st.floats(min_value=-1.0, max_value=21.0, allow_nan=False)
 point = st.tuples(coord, coord)
@@ -123,3 +129,78 @@ def test_empty_obstacles_and_bounds_only():
     assert chk.segment_valid((0.0, 0.0), (1.0, 1.0))
     assert not chk.segment_valid((0.0, 0.0), (1.0, 1.1))
     assert chk.points_valid(np.zeros((0, 2))).shape == (0,)
+
+
+# ------------------------------------------------ fast paths == the dense vectorised formulas
+def _dense_reference(obs: ObstacleSet, bounds: Bounds, inflate: float, a, b) -> np.ndarray:
+    """Segment validity from the plain broadcast formulas (``segment_distance2``), no fast path."""
+    chk = CollisionChecker(obs, bounds, inflate)
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    ok = np.array([bounds.contains(*p) and bounds.contains(*q) for p, q in zip(a, b, strict=True)])
+    cd2, wd2 = chk.segment_distance2(a, b)
+    rr = np.asarray(obs.circle_radii, dtype=float).reshape(-1) + float(inflate)
+    ok &= np.all(cd2 >= (rr * rr)[None, :], axis=1)
+    ok &= np.all(wd2 >= float(inflate) * float(inflate), axis=1)
+    return ok
+
+
+def _tangent_segments(obs: ObstacleSet, inflate: float, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Segments tangent to the inflated circles (up to rounding), nudged by +-1e-12..1e-9, plus
+    zero-length ones on the inflated boundary: the cases where rounding decides."""
+    rng = np.random.default_rng(seed)
+    cc = np.asarray(obs.circle_centers, dtype=float)
+    rr = np.asarray(obs.circle_radii, dtype=float) + inflate
+    k = rng.integers(0, cc.shape[0], n)
+    ang = rng.uniform(0.0, 2.0 * np.pi, n)
+    normal = np.column_stack([np.cos(ang), np.sin(ang)])
+    nudge = rng.choice([-1e-9, -1e-12, 0.0, 1e-12, 1e-9], n)
+    touch = cc[k] + (rr[k] + nudge)[:, None] * normal
+    half = np.column_stack([-normal[:, 1], normal[:, 0]]) * rng.uniform(0.05, 6.0, (n, 1))
+    half[: n // 10] = 0.0
+    return touch - half, touch + half
+
+
+@pytest.mark.parametrize("obs", [eight_circles(), mixed_map()], ids=["circles", "mixed"])
+def test_fast_paths_equal_dense_formula_bit_for_bit(obs):
+    rng = np.random.default_rng(7)
+    ta, tb = _tangent_segments(obs, INFLATE, 3000, 1)
+    ra = rng.uniform(-1.0, 21.0, (3000, 2))
+    rb = ra + rng.uniform(-4.0, 4.0, (3000, 2))
+    a, b = np.vstack([ta, ra]), np.vstack([tb, rb])
+    ref = _dense_reference(obs, BOUNDS, INFLATE, a, b)
+    chk = CollisionChecker(obs, BOUNDS, INFLATE)
+    assert chk._circles_py is not None  # the scalar loops are in use for these maps
+    assert a.shape[0] >= SPARSE_MIN_SEGMENTS  # ... and the sparse vectorised path
+    assert np.array_equal(chk.segments_valid(a, b), ref)
+    small = np.concatenate([chk.segments_valid(a[i : i + 50], b[i : i + 50]) for i in range(0, len(a), 50)])
+    assert np.array_equal(small, ref)  # dense path (fewer than SPARSE_MIN_SEGMENTS per call)
+    assert np.array_equal(np.array([chk.segment_valid(p, q) for p, q in zip(a, b, strict=True)]), ref)
+    assert 0 < ref[:3000].sum() < 3000  # the tangent set really straddles the boundary
+    pts = np.vstack([ta, tb])
+    assert np.array_equal(np.array([chk.point_valid(p) for p in pts]), chk.points_valid(pts))
+
+
+def test_many_circles_use_the_vectorised_fallback():
+    rng = np.random.default_rng(3)
+    circles = tuple(
+        Circle((float(x), float(y)), 0.3) for x, y in rng.uniform(1, 19, (SCALAR_MAX_CIRCLES + 6, 2))
+    )
+    obs = ObstacleSet(circles=circles)
+    chk = CollisionChecker(obs, BOUNDS, INFLATE)
+    assert chk._circles_py is None
+    a = rng.uniform(0, 20, (400, 2))
+    b = a + rng.uniform(-2, 2, (400, 2))
+    ref = _dense_reference(obs, BOUNDS, INFLATE, a, b)
+    assert np.array_equal(chk.segments_valid(a, b), ref)
+    assert np.array_equal(np.array([chk.segment_valid(p, q) for p, q in zip(a, b, strict=True)]), ref)
+
+
+@settings(max_examples=150)
+@given(point, point, st.sampled_from([0.0, 0.3, INFLATE]), st.integers(0, 3))
+def test_scalar_segment_equals_dense_formula(a, b, inflate, which):
+    obs = [eight_circles(), mixed_map(), ObstacleSet(circles=(Circle((10.0, 10.0), 3.0),)), ObstacleSet()][
+        which
+    ]
+    chk = CollisionChecker(obs, BOUNDS, inflate)
+    assert chk.segment_valid(a, b) == bool(_dense_reference(obs, BOUNDS, inflate, [a], [b])[0])

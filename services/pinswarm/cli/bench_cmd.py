@@ -106,11 +106,15 @@ def format_report(r: dict) -> str:
         lines.append("planning (same maps and seeds)")
         for row in r["planning"]["rows"]:
             lines.append(
-                f"  {row['backend']:>6} {row['planner']:<11} solved {row['solved']:>3}/{row['runs']:<3} "
-                f"median {row['median_ms']:8.2f} ms  length {row['median_length']:.2f} m"
+                f"  {row['backend']:>6} {row['planner']:<11} {row['setting']:<8} "
+                f"solved {row['solved']:>3}/{row['runs']:<3} median {row['median_ms']:8.2f} ms  "
+                f"length {row['median_length']:.2f} m (mean {row['mean_length']:.2f})"
             )
         for k, v in r["planning"]["ratios"].items():
-            lines.append(f"  ratio {k}: time {v['time_ratio']:.2f}x, length {v['length_ratio']:.3f}x")
+            lines.append(
+                f"  ratio {k}: time {v['time_ratio']:.2f}x, length {v['length_ratio']:.6f}x "
+                f"(mean {v['mean_length_ratio']:.4f}x)"
+            )
     if "distributed_tick" in r:
         lines.append("distributed_tick (pinswarm up vs bare zenoh barrier, same run)")
         for row in r["distributed_tick"]["rows"]:

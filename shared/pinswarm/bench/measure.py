@@ -87,7 +87,12 @@ def pin_selection(sizes=(10, 100, 1000), *, repeats: int = 5) -> dict:
 
 
 def planning(*, seeds=range(10)) -> dict:
-    """Our planners against OMPL's RRTConnect and RRT* on the same maps and seeds."""
+    """Our planners against OMPL's RRTConnect and RRT* on the same maps and seeds, in both settings.
+
+    "plain": Algorithm 1's first solution and the vertex shortcut (what operators use by default);
+    "refined": :func:`pinswarm.planning.planner.refined` (our RRT's informed refinement; the same
+    tightening post-processing for both backends).
+    """
     from pinswarm.planning.benchmark import run_benchmark
 
     rows = run_benchmark(seeds=seeds)
@@ -95,24 +100,28 @@ def planning(*, seeds=range(10)) -> dict:
         {
             "backend": r.backend,
             "planner": r.planner,
+            "setting": r.setting,
             "runs": r.runs,
             "solved": r.solved,
             "median_ms": r.median_ms,
             "median_length": r.median_length,
+            "mean_length": r.mean_length,
         }
         for r in rows
     ]
-    by = {(r["backend"], r["planner"]): r for r in out}
+    by = {(r["backend"], r["planner"], r["setting"]): r for r in out}
     ratios = {}
     for ours, theirs in (
-        (("numpy", "rrtconnect"), ("ompl", "rrtconnect")),
-        (("numpy", "rrt"), ("ompl", "rrtconnect")),
-        (("numpy", "rrtstar"), ("ompl", "rrtstar")),
+        (("numpy", "rrt", "refined"), ("ompl", "rrtconnect", "refined")),
+        (("numpy", "rrt", "plain"), ("ompl", "rrtconnect", "plain")),
+        (("numpy", "rrtconnect", "plain"), ("ompl", "rrtconnect", "plain")),
+        (("numpy", "rrtstar", "plain"), ("ompl", "rrtstar", "plain")),
     ):
         a, b = by.get(ours), by.get(theirs)
         if a and b:
-            ratios[f"{ours[0]}-{ours[1]}/{theirs[0]}-{theirs[1]}"] = {
+            ratios[f"{'-'.join(ours)}/{'-'.join(theirs)}"] = {
                 "time_ratio": a["median_ms"] / b["median_ms"],
                 "length_ratio": a["median_length"] / b["median_length"],
+                "mean_length_ratio": a["mean_length"] / b["mean_length"],
             }
     return {"rows": out, "ratios": ratios}

@@ -23,7 +23,7 @@ import numpy as np
 
 from pinswarm.components.messages import Assignment, Event, GroupInfo, Reference, WorldState
 from pinswarm.geometry import Bounds, ObstacleSet
-from pinswarm.planning import PlanRequest, WaypointFollower, plan
+from pinswarm.planning import PlanRequest, WaypointFollower, plan, refined
 from pinswarm.seeding import child_seed
 
 
@@ -39,6 +39,7 @@ class OperatorConfig:
     seed: int = 0
     explicit_waypoints: tuple[tuple[float, float], ...] | None = None
     retry_ticks: int = 50
+    refine: bool = False  # plan with pinswarm.planning.refined (taut, shortest routes)
 
 
 class Operator:
@@ -84,19 +85,18 @@ class Operator:
                 },
             )
         seed = child_seed(cfg.seed, "operator", self.op_id, self.plan_count)
-        result = plan(
-            PlanRequest(
-                start=(float(start[0]), float(start[1])),
-                goal=(float(goal[0]), float(goal[1])),
-                obstacles=cfg.obstacles,
-                bounds=cfg.bounds,
-                inflate=cfg.inflate,
-                planner=cfg.planner,
-                seed=seed,
-                max_iterations=cfg.max_iterations,
-                spacing=cfg.spacing,
-            )
+        request = PlanRequest(
+            start=(float(start[0]), float(start[1])),
+            goal=(float(goal[0]), float(goal[1])),
+            obstacles=cfg.obstacles,
+            bounds=cfg.bounds,
+            inflate=cfg.inflate,
+            planner=cfg.planner,
+            seed=seed,
+            max_iterations=cfg.max_iterations,
+            spacing=cfg.spacing,
         )
+        result = plan(refined(request) if cfg.refine else request)
         self.plan_count += 1
         self.last_plan_tick = tick
         self.status = "ok" if result.status == "ok" else "no_path"

@@ -88,6 +88,7 @@ def operator_config(scenario: Scenario) -> OperatorConfig:
         inflate=scenario.params.r_prime,
         planner=scenario.planner,
         max_iterations=scenario.planner_max_iterations,
+        refine=scenario.planner_refine,
         spacing=scenario.waypoint_spacing,
         acceptance_radius=scenario.acceptance_radius,
         seed=scenario.seed,

@@ -2,7 +2,9 @@
 
 Maps: 20 x 20 m, ``n_circles`` circles (radius 0.8-1.8 m) placed uniformly at random, rejecting
 circles that make the start (1, 1) or goal (19, 19) invalid and maps whose straight start-goal segment
-is free (so every run really searches). Usage::
+is free (so every run really searches). Every run is a whole :func:`.planner.plan` call with the
+request's defaults, so each backend's path goes through the same post-processing (tightening,
+resampling) and the time includes it. Usage::
 
     from pinswarm.planning.benchmark import run_benchmark, format_table
     print(format_table(run_benchmark()))
@@ -17,7 +19,7 @@ from dataclasses import dataclass
 from pinswarm.geometry import Bounds, Circle, ObstacleSet
 
 from .collision import CollisionChecker
-from .planner import PlanRequest, plan
+from .planner import PlanRequest, plan, refined
 from .sampling import UniformStream, make_generator
 
 __all__ = [
@@ -39,12 +41,14 @@ BENCH_GOAL = (19.0, 19.0)
 class BenchRow:
     backend: str
     planner: str
+    setting: str  # "plain" (Algorithm 1 + vertex shortcut) or "refined" (see planner.refined)
     runs: int
     solved: int
     median_ms: float
     median_raw_length: float
     median_length: float
     median_iterations: float
+    mean_length: float
 
 
 def benchmark_maps(n_maps: int = 5, n_circles: int = 8, seed: int = 2024, inflate: float = 0.78):
@@ -69,19 +73,22 @@ def run_benchmark(
     maps=None,
     seeds=range(10),
     combos=(
-        ("numpy", "rrt"),
-        ("numpy", "rrtconnect"),
-        ("numpy", "rrtstar"),
-        ("ompl", "rrt"),
-        ("ompl", "rrtconnect"),
-        ("ompl", "rrtstar"),
+        ("numpy", "rrt", "plain"),
+        ("numpy", "rrt", "refined"),
+        ("numpy", "rrtconnect", "plain"),
+        ("numpy", "rrtstar", "plain"),
+        ("ompl", "rrt", "plain"),
+        ("ompl", "rrtconnect", "plain"),
+        ("ompl", "rrtconnect", "refined"),
+        ("ompl", "rrtstar", "plain"),
     ),
     inflate: float = 0.78,
 ) -> list[BenchRow]:
-    """Time :func:`plan` for every combo on every (map, seed); medians over the solved runs."""
+    """Time :func:`plan` for every combo on every (map, seed); medians (and the mean final length)
+    over the solved runs."""
     maps = benchmark_maps(inflate=inflate) if maps is None else maps
     rows = []
-    for backend, planner in combos:
+    for backend, planner, setting in combos:
         times, raw_lengths, lengths, iters = [], [], [], []
         runs = 0
         for obs in maps:
@@ -89,6 +96,8 @@ def run_benchmark(
                 req = PlanRequest(
                     BENCH_START, BENCH_GOAL, obs, BENCH_BOUNDS, inflate, planner, seed, backend=backend
                 )
+                if setting == "refined":
+                    req = refined(req)
                 t0 = time.perf_counter()
                 res = plan(req)
                 dt = time.perf_counter() - t0
@@ -100,9 +109,19 @@ def run_benchmark(
                     raw_lengths.append(float(((seg**2).sum(axis=1) ** 0.5).sum()))
                     iters.append(res.iterations)
         med = statistics.median if times else (lambda _v: float("nan"))
+        mean = statistics.fmean if times else (lambda _v: float("nan"))
         rows.append(
             BenchRow(
-                backend, planner, runs, len(times), med(times), med(raw_lengths), med(lengths), med(iters)
+                backend,
+                planner,
+                setting,
+                runs,
+                len(times),
+                med(times),
+                med(raw_lengths),
+                med(lengths),
+                med(iters),
+                mean(lengths),
             )
         )
     return rows
@@ -111,13 +130,14 @@ def run_benchmark(
 def format_table(rows) -> str:
     """Fixed-width text table of :class:`BenchRow`s."""
     head = (
-        f"{'backend':8} {'planner':11} {'solved':>7} {'median ms':>10} "
-        f"{'raw len m':>10} {'final len m':>12} {'iters':>7}"
+        f"{'backend':8} {'planner':11} {'setting':8} {'solved':>7} {'median ms':>10} "
+        f"{'raw len m':>10} {'final len m':>12} {'mean len m':>11} {'iters':>7}"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
-            f"{r.backend:8} {r.planner:11} {r.solved:>3}/{r.runs:<3} {r.median_ms:>10.2f} "
-            f"{r.median_raw_length:>10.2f} {r.median_length:>12.2f} {r.median_iterations:>7.0f}"
+            f"{r.backend:8} {r.planner:11} {r.setting:8} {r.solved:>3}/{r.runs:<3} {r.median_ms:>10.2f} "
+            f"{r.median_raw_length:>10.2f} {r.median_length:>12.2f} {r.mean_length:>11.2f} "
+            f"{r.median_iterations:>7.0f}"
         )
     return "\n".join(lines)

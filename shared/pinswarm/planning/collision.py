@@ -16,6 +16,15 @@ Determinism: only ``+ - * /``, ``min``/``max``/``clip`` and comparisons of squar
 ``sqrt``, no transcendental functions, no ``einsum``/BLAS reductions whose summation order or use of FMA
 could vary between CPUs), each as a separate elementwise numpy operation, so results are bit-identical
 on every IEEE-754 machine.
+
+Single point / single segment fast paths (what the tree searches call once per iteration). With at most
+``SCALAR_MAX_CIRCLES`` circles they loop over the circles in plain Python floats, performing the same
+IEEE operations in the same order as the vectorised formulas (so the same bits), and stop at the first
+circle that invalidates the motion. A circle whose box, padded by ``1e-9`` times the problem's coordinate
+scale, does not overlap the segment's box is skipped: every point of the segment is then farther than
+the padded radius from the centre along x or y, so the exact formula would pass it too (its rounding
+error is ~1e-16 of that scale). The answers equal :meth:`CollisionChecker.segments_valid` /
+:meth:`CollisionChecker.points_valid` exactly (tested), only 5-7x faster for the benchmark's 8 circles.
 """
 
 from __future__ import annotations
@@ -25,12 +34,22 @@ import numpy as np
 from pinswarm.geometry import Bounds, ObstacleSet
 
 __all__ = [
+    "SCALAR_MAX_CIRCLES",
+    "SPARSE_MIN_SEGMENTS",
     "CollisionChecker",
     "point_segment_distance2",
     "points_valid",
     "segment_segment_distance2",
     "segments_valid",
 ]
+
+
+SCALAR_MAX_CIRCLES = 64
+"""Up to this many circles the single point / segment tests loop in Python (see the module docstring)."""
+
+SPARSE_MIN_SEGMENTS = 256
+"""From this many segments (and up to ``SCALAR_MAX_CIRCLES`` circles) :meth:`CollisionChecker.segments_valid`
+tests one circle at a time, only on the segments whose box meets the circle's padded box."""
 
 
 def point_segment_distance2(px, py, ax, ay, bx, by) -> np.ndarray:
@@ -109,6 +128,23 @@ class CollisionChecker:
         # 1-D copies for the single-point / single-segment fast paths (same formulas, same bits).
         self._cx1, self._cy1, self._r21 = self._cx[0], self._cy[0], self._r2[0]
         self._wall1 = (self._wsx[0], self._wsy[0], self._wex[0], self._wey[0])
+        # Plain-float circle records (cx, cy, r2, padded box) for the scalar loops, or None.
+        self._circles_py = None
+        if 0 < cc.shape[0] <= SCALAR_MAX_CIRCLES:
+            b = bounds
+            scale = 1.0 + max(abs(b.xmin), abs(b.xmax), abs(b.ymin), abs(b.ymax))
+            scale += float(np.abs(cc).max()) + float(np.abs(rr).max())
+            pad = 1e-9 * scale
+            self._circles_py = tuple(
+                (cx, cy, r2, cx - rp, cx + rp, cy - rp, cy + rp)
+                for cx, cy, r2, rp in zip(
+                    self._cx1.tolist(),
+                    self._cy1.tolist(),
+                    self._r21.tolist(),
+                    (np.abs(rr) + pad).tolist(),
+                    strict=True,
+                )
+            )
 
     def _scalar_in_bounds(self, x: float, y: float) -> bool:
         b = self.bounds
@@ -139,7 +175,13 @@ class CollisionChecker:
         x, y = float(point[0]), float(point[1])
         if not self._scalar_in_bounds(x, y):
             return False
-        if self._has_circles:
+        if self._circles_py is not None:
+            for cx, cy, r2, *_box in self._circles_py:
+                ex = x - cx
+                ey = y - cy
+                if not ex * ex + ey * ey >= r2:
+                    return False
+        elif self._has_circles:
             ex = x - self._cx1
             ey = y - self._cy1
             if not (ex * ex + ey * ey >= self._r21).all():
@@ -177,6 +219,14 @@ class CollisionChecker:
         a = np.asarray(a, dtype=float).reshape(-1, 2)
         b = np.asarray(b, dtype=float).reshape(-1, 2)
         ok = self._in_bounds(a[:, 0], a[:, 1]) & self._in_bounds(b[:, 0], b[:, 1])
+        if self._circles_py is not None and a.shape[0] >= SPARSE_MIN_SEGMENTS:
+            self._clear_of_circles_sparse(a, b, ok)
+            if self._has_walls:
+                wd2 = segment_segment_distance2(
+                    a[:, 0:1], a[:, 1:2], b[:, 0:1], b[:, 1:2], self._wsx, self._wsy, self._wex, self._wey
+                )
+                ok &= np.all(wd2 >= self._w2, axis=1)
+            return ok
         cd2, wd2 = self.segment_distance2(a, b)
         if self._has_circles:
             ok &= np.all(cd2 >= self._r2, axis=1)
@@ -184,13 +234,29 @@ class CollisionChecker:
             ok &= np.all(wd2 >= self._w2, axis=1)
         return ok
 
+    def _clear_of_circles_sparse(self, a: np.ndarray, b: np.ndarray, ok: np.ndarray) -> None:
+        """Clear ``ok`` for segments hitting a circle, one circle at a time over the segments still
+        valid whose box meets the circle's padded box (same formula, same bits; module docstring)."""
+        ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
+        lox, hix = np.minimum(ax, bx), np.maximum(ax, bx)
+        loy, hiy = np.minimum(ay, by), np.maximum(ay, by)
+        for cx, cy, r2, x0, x1, y0, y1 in self._circles_py:
+            idx = np.flatnonzero(ok & (x1 >= lox) & (x0 <= hix) & (y1 >= loy) & (y0 <= hiy))
+            if idx.size == 0:
+                continue
+            d2 = point_segment_distance2(cx, cy, ax[idx], ay[idx], bx[idx], by[idx])
+            ok[idx[~(d2 >= r2)]] = False
+
     def segment_valid(self, a, b) -> bool:
         """Exact validity of one straight motion a -> b (fast path of :meth:`segments_valid`)."""
         ax, ay = float(a[0]), float(a[1])
         bx, by = float(b[0]), float(b[1])
         if not (self._scalar_in_bounds(ax, ay) and self._scalar_in_bounds(bx, by)):
             return False
-        if self._has_circles:
+        if self._circles_py is not None:
+            if not self._segment_clear_of_circles(ax, ay, bx, by):
+                return False
+        elif self._has_circles:
             # point_segment_distance2 specialised to one segment (identical operations).
             dx = bx - ax
             dy = by - ay
@@ -208,6 +274,29 @@ class CollisionChecker:
         if self._has_walls:
             d2 = segment_segment_distance2(ax, ay, bx, by, *self._wall1)
             if not (d2 >= self._w2).all():
+                return False
+        return True
+
+    def _segment_clear_of_circles(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """The circle part of :meth:`segment_valid` as a Python loop (same operations, same bits)."""
+        dx = bx - ax
+        dy = by - ay
+        length2 = dx * dx + dy * dy
+        lox, hix = (ax, bx) if ax <= bx else (bx, ax)
+        loy, hiy = (ay, by) if ay <= by else (by, ay)
+        for cx, cy, r2, x0, x1, y0, y1 in self._circles_py:
+            if x1 < lox or x0 > hix or y1 < loy or y0 > hiy:
+                continue  # padded boxes disjoint: certainly clear (module docstring)
+            rx = cx - ax
+            ry = cy - ay
+            if length2 > 0.0:
+                t = (rx * dx + ry * dy) / length2
+                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                ex = rx - t * dx
+                ey = ry - t * dy
+            else:
+                ex, ey = rx, ry
+            if not ex * ex + ey * ey >= r2:
                 return False
         return True
 

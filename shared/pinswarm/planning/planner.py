@@ -1,9 +1,17 @@
 """Public entry point of the planning module: :class:`PlanRequest` -> :func:`plan` -> :class:`PlanResult`.
 
 Pipeline: validate the goal (``goal_invalid`` if it lies in an inflated obstacle or out of bounds) ->
-recover an invalid start (below) -> tree search (``planner`` on ``backend``) -> deterministic shortcut
-(:func:`.path.shortcut`) -> resampling into waypoints at most ``spacing`` apart, the last being exactly
-the goal (:func:`.path.resample`).
+recover an invalid start (below) -> tree search (``planner`` on ``backend``) -> deterministic
+post-processing -> resampling into waypoints at most ``spacing`` apart, the last being exactly the goal
+(:func:`.path.resample`).
+
+Two settings (``PlanRequest.refine`` / ``tighten``):
+
+* plain (the default, what the operators use unless a scenario sets ``control.planner_refine``):
+  Algorithm 1's first solution and the greedy vertex shortcut (:func:`.path.shortcut`);
+* refined (:func:`refined`, ``refine = REFINE``, ``tighten = True``): the numpy ``"rrt"`` adds the
+  informed refinement of :mod:`.refine`, and the post-processing is :func:`.path.tighten` (shortcuts
+  between points on the segments, the same for every backend).
 
 Start recovery. A pin inside the r' band of an obstacle is normal during avoidance, so an invalid start
 does not fail the plan: :func:`.recovery.recover_start` finds the nearest valid point within
@@ -16,25 +24,36 @@ Determinism. Everything is bounded by ``max_iterations`` (no wall clock); the nu
 ``PCG64(seed)`` and use elementwise IEEE arithmetic, so the same request gives the same result bit for
 bit in any process on any machine. That is why the DEFAULT backend is ``"numpy"``.
 
-Backend choice (determinism first, then speed). Measured with :mod:`.benchmark` (20 x 20 m, 8 circles
-of radius 0.8-1.8 m, r' = 0.78, start (1, 1), goal (19, 19), straight line blocked; 5 maps x 10 seeds
-= 50 runs each; median time of the whole :func:`plan` call, median length of the raw search path and
-of the final simplified path; this machine, 2 cores)::
+Backend choice (determinism first, then speed). Measured with :mod:`.benchmark` (``pinswarm bench
+--only planning``: 20 x 20 m, 8 circles of radius 0.8-1.8 m, r' = 0.78, start (1, 1), goal (19, 19),
+straight line blocked; 5 maps x 10 seeds = 50 runs each; median time of the whole :func:`plan` call,
+median and mean length of the final path; OMPL's raw path goes through the same post-processing as
+ours in each setting; this machine, 2 cores, quiet)::
 
-    backend  planner      solved  median ms  raw len m  final len m   iters
-    -----------------------------------------------------------------------
-    numpy    rrt          50/50        1.91      28.88        27.01      83
-    numpy    rrtconnect   50/50        4.47      30.84        26.95     101
-    numpy    rrtstar      50/50       63.03      26.52        26.34    1083
-    ompl     rrt          50/50        1.36      28.93        27.26      82
-    ompl     rrtconnect   50/50        1.96      30.84        27.00      85
-    ompl     rrtstar      50/50       45.55      31.53        26.75    1344
+    backend  planner     setting   median ms  median len m  mean len m
+    numpy    rrt         plain          0.94         27.01       27.18
+    numpy    rrt         refined        3.85         26.07       26.26
+    numpy    rrtconnect  plain          3.80         26.95       27.28
+    numpy    rrtstar     plain         57.04         26.34       26.46
+    ompl     rrt         plain          0.60         27.26       27.34
+    ompl     rrtconnect  plain          0.95         27.00       26.98
+    ompl     rrtconnect  refined        3.24         26.07       26.30
+    ompl     rrtstar     plain         35.65         26.75       27.04
 
-(RRT* runs ``refine_iterations = 1000`` iterations past its first solution on both backends.) OMPL
-is ~1.4x faster for RRT and ~2.3x for RRT-Connect here (its C++ loop still calls our Python
-validity/motion checkers), and final lengths after the shared shortcut step are within 1 %. The numpy
-RRT costs about 2 ms per plan, negligible next to the simulation; the whole no-path case (walled-off
-goal, 20000 iterations) takes about 2 s.
+(RRT* runs ``refine_iterations = 1000`` iterations past its first solution on both backends; OMPL's
+C++ loop calls our Python validity and motion checkers.) Refined numpy RRT against OMPL's RRT-Connect
+with the same tightening: 1.19x the median time at the same median length (ratio 1.000006: both end
+on the shortest route of the median map, 0.16 mm apart) and a 0.13 % shorter mean (the refinement
+finds the shortest route around circle clusters far more often: over seeds 10-59, 5 of 250 runs more
+than 0.5 % above the best route found, against 80 for OMPL's RRT-Connect). Plain against plain: the
+same time at 1.0005x the median length. The tightening costs ~2 ms of each refined plan. The whole
+no-path case (walled-off goal, 20000 iterations) takes about 2 s.
+
+Why plain is the operators' default. Tightened paths are locally shortest, so where they wrap an
+obstacle they run at exactly r' from it for a while, where a greedy vertex shortcut touches r' at
+isolated points. A pin on such a path leads a 10-agent group along the obstacle: in
+``paper-navigation`` (default seed) agents beside the pin then dip up to ~7 cm into the big circle and
+the split comes later (between 48 and 60 s). Scenarios opt in with ``control.planner_refine = true``.
 
 OMPL is deterministic only through process-global seeding and a lock, with weaker cross-machine
 guarantees (see :mod:`.ompl_backend`), so determinism decides for ``"numpy"`` before speed is
@@ -43,6 +62,7 @@ considered; ``backend="ompl"`` remains available.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -51,16 +71,28 @@ import numpy as np
 from pinswarm.geometry import Bounds, ObstacleSet
 
 from .collision import CollisionChecker
-from .path import path_length, resample, shortcut
+from .path import path_length, resample, shortcut, tighten
 from .recovery import RECOVERY_RADIUS, RECOVERY_RESOLUTION, recover_start
 from .rrt import SearchResult, rrt, rrt_connect, rrt_star
 
-__all__ = ["BACKENDS", "DEFAULT_BACKEND", "PLANNERS", "STATUSES", "PlanRequest", "PlanResult", "plan"]
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_BACKEND",
+    "PLANNERS",
+    "REFINE",
+    "STATUSES",
+    "PlanRequest",
+    "PlanResult",
+    "plan",
+    "refined",
+]
 
 PLANNERS = ("rrt", "rrtconnect", "rrtstar")
 BACKENDS = ("numpy", "ompl")
 DEFAULT_BACKEND = "numpy"
 STATUSES = ("ok", "no_path", "start_invalid", "goal_invalid")
+REFINE = 4.0
+"""Default ``PlanRequest.refine``: boundary-sample pairs per Algorithm 1 sample (see :mod:`.refine`)."""
 
 
 def _point(name: str, value) -> tuple[float, float]:
@@ -79,7 +111,11 @@ class PlanRequest:
 
     ``inflate`` is r' (the safe distance to obstacles, Table 1); ``step`` is Δq; ``max_iterations``
     bounds the samples drawn; ``spacing`` is the waypoint spacing; ``backend`` is ``"numpy"`` (own
-    planners, default) or ``"ompl"``. ``start``/``goal`` are normalised to ``(float, float)``.
+    planners, default) or ``"ompl"``; ``refine`` (>= 0) is the numpy RRT's informed refinement effort
+    (:func:`.rrt.rrt`; ``0``, the default = Algorithm 1's first solution; ignored by the other planners
+    and by OMPL); ``tighten`` selects :func:`.path.tighten` or (default) only the greedy vertex
+    shortcut (:func:`.path.shortcut`) as post-processing. :func:`refined` gives the refined setting.
+    ``start``/``goal`` are normalised to ``(float, float)``.
     """
 
     start: tuple[float, float]
@@ -94,6 +130,8 @@ class PlanRequest:
     goal_bias: float = 0.05
     spacing: float = 1.0
     backend: str = DEFAULT_BACKEND
+    refine: float = 0.0
+    tighten: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _point("start", self.start))
@@ -122,6 +160,11 @@ class PlanRequest:
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
         if not 0.0 <= self.goal_bias <= 1.0:
             raise ValueError(f"goal_bias must lie in [0, 1], got {self.goal_bias!r}")
+        if not (math.isfinite(self.refine) and self.refine >= 0.0):
+            raise ValueError(f"refine must be finite and >= 0, got {self.refine!r}")
+        if not isinstance(self.tighten, bool | np.bool_):
+            raise ValueError(f"tighten must be a bool, got {self.tighten!r}")
+        object.__setattr__(self, "tighten", bool(self.tighten))
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,8 +173,9 @@ class PlanResult:
 
     ``status`` in ``STATUSES``. When ``"ok"``: ``waypoints`` (K, 2) start at the request's start and
     end exactly at its goal, consecutive ones at most ``spacing`` apart; ``raw_path`` (L, 2) is the
-    unsimplified search path (with the real start prepended after a start recovery); ``length`` is the
-    length of the waypoint polyline. Otherwise both arrays are empty (0, 2) and ``length`` is 0.
+    search path before post-processing (for the refined numpy RRT: the refinement's path; with the
+    real start prepended after a start recovery); ``length`` is the length of the waypoint polyline.
+    Otherwise both arrays are empty (0, 2) and ``length`` is 0.
     ``iterations`` is the number of samples drawn; ``message`` explains the outcome. Arrays are
     read-only.
     """
@@ -169,8 +213,15 @@ def _search(request: PlanRequest, start, checker: CollisionChecker) -> SearchRes
         from .ompl_backend import solve_ompl
 
         return solve_ompl(request.planner, start, request.goal, checker, **kwargs)
-    fn = {"rrt": rrt, "rrtconnect": rrt_connect, "rrtstar": rrt_star}[request.planner]
+    if request.planner == "rrt":
+        return rrt(start, request.goal, checker, refine=request.refine, **kwargs)
+    fn = {"rrtconnect": rrt_connect, "rrtstar": rrt_star}[request.planner]
     return fn(start, request.goal, checker, **kwargs)
+
+
+def refined(request: PlanRequest) -> PlanRequest:
+    """The same request with the refined setting: ``refine = REFINE`` and ``tighten = True``."""
+    return dataclasses.replace(request, refine=REFINE, tighten=True)
 
 
 def plan(request: PlanRequest) -> PlanResult:
@@ -205,7 +256,7 @@ def plan(request: PlanRequest) -> PlanResult:
             "rejected": "the backend's path failed the exact collision re-check",
         }.get(result.status, result.status)
         return _failure("no_path", result.iterations, f"{label}: {why}")
-    simplified = shortcut(result.path, checker)
+    simplified = tighten(result.path, checker) if request.tighten else shortcut(result.path, checker)
     raw = result.path
     if recovered:
         head = np.array([request.start])

@@ -21,6 +21,11 @@ so the same inputs and seed give the same path bit for bit on any machine.
 
 Iterations are counted as samples drawn. Each function first tries the straight segment start -> goal
 (0 iterations when it is free).
+
+:func:`rrt` optionally continues after step 6 (``refine > 0``, what :func:`.planner.plan` uses by
+default): the informed refinement of :mod:`.refine` replaces the first branch by the shortest route
+through a visibility graph over the tree and extra obstacle-boundary samples, drawn from the same
+stream. It is bounded, vectorised work after the loop, so the search itself is still Algorithm 1.
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .collision import CollisionChecker
+from .path import path_length, shortcut_indices
+from .refine import boundary_samples, graph_nodes, shortest_visible_path
 from .sampling import UniformStream, make_generator
 from .tree import Tree
 
@@ -115,10 +122,19 @@ def rrt(
     goal_bias: float = 0.05,
     max_iterations: int = 20000,
     connect_radius: float = math.inf,
+    refine: float = 0.0,
     time_limit: float | None = None,
 ) -> SearchResult:
-    """Algorithm 1 (see the module docstring). ``start`` and ``goal`` must be valid points."""
+    """Algorithm 1 (see the module docstring). ``start`` and ``goal`` must be valid points.
+
+    ``refine`` (>= 0): after the first solution, found after ``k`` samples, run the informed
+    refinement of :mod:`.refine` with ``ceil(refine * k)`` pairs of extra draws (within
+    ``max_iterations`` samples in all) and return its path, never longer than the shortcut first
+    solution. ``0`` (the default here) returns the first solution, exactly as Algorithm 1 does.
+    """
     _validate(step, goal_bias, max_iterations)
+    if not (refine >= 0.0 and math.isfinite(refine)):
+        raise ValueError(f"refine must be a finite number >= 0, got {refine!r}")
     start = (float(start[0]), float(start[1]))
     goal = (float(goal[0]), float(goal[1]))
     gx, gy = goal
@@ -145,8 +161,36 @@ def rrt(
             continue
         i_new = tree.add(qx, qy, i_near)
         if near_goal(qx, qy) and _seg_ok(checker, qx, qy, gx, gy):
+            if refine > 0.0:
+                extra = math.ceil(refine * it)
+                return _refine(tree, i_new, it, extra, max_iterations, goal, checker, stream)
             return SearchResult(_finish(tree.branch(i_new), goal), it, tree.size, "found")
     return SearchResult(None, max_iterations, tree.size, "exhausted")
+
+
+def _refine(
+    tree: Tree,
+    leaf: int,
+    it: int,
+    extra: int,
+    max_iterations: int,
+    goal: tuple[float, float],
+    checker: CollisionChecker,
+    stream: UniformStream,
+) -> SearchResult:
+    """The informed refinement of :mod:`.refine` after Algorithm 1's first solution at ``leaf``."""
+    first = _finish(tree.branch(leaf), goal)
+    keep = shortcut_indices(first, checker)
+    if len(keep) <= 2:
+        return SearchResult(first[keep], it, tree.size, "found")  # already the straight segment
+    branch = tree.branch_indices(leaf)
+    route = [branch[k] for k in keep[:-1]]  # tree vertices of the shortcut solution (goal excluded)
+    bound = path_length(first[keep])
+    pairs = min(extra, (max_iterations - it) // 2)
+    samples = boundary_samples(stream.next_rows(2 * pairs), checker)
+    nodes, path_route = graph_nodes(tree.points(), samples, route, tree.point(0), goal, bound)
+    path = shortest_visible_path(nodes, checker, bound, path_route)
+    return SearchResult(path, it + 2 * pairs, tree.size, "found")
 
 
 def _extend_toward(tree: Tree, j: int, tx: float, ty: float, step: float, checker: CollisionChecker) -> bool:

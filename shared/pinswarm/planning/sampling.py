@@ -42,3 +42,20 @@ class UniformStream:
         row = self._rows[self._pos]
         self._pos += 1
         return row
+
+    def next_rows(self, n: int) -> np.ndarray:
+        """The next ``n`` rows (n, width), exactly the rows ``n`` calls of :meth:`next_row` would give."""
+        n = int(n)
+        if n <= 0:
+            return np.empty((0, self._width))
+        parts = []
+        have = self._rows.shape[0] - self._pos
+        if have > 0:
+            take = min(have, n)
+            parts.append(self._rows[self._pos : self._pos + take])
+            self._pos += take
+            n -= take
+        if n > 0:
+            raw = self._bitgen.random_raw(n * self._width)
+            parts.append((raw >> np.uint64(11)).astype(np.float64).reshape(n, self._width) * _SCALE)
+        return np.vstack(parts) if len(parts) > 1 else parts[0].copy()

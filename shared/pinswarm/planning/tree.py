@@ -56,11 +56,20 @@ class Tree:
     def point(self, i: int) -> tuple[float, float]:
         return float(self.x[i]), float(self.y[i])
 
-    def branch(self, i: int) -> np.ndarray:
-        """Vertices (L, 2) from the root to vertex ``i``."""
+    def branch_indices(self, i: int) -> list[int]:
+        """Vertex indices from the root to vertex ``i``."""
         idx = []
         while i >= 0:
             idx.append(i)
             i = int(self.parent[i])
         idx.reverse()
+        return idx
+
+    def branch(self, i: int) -> np.ndarray:
+        """Vertices (L, 2) from the root to vertex ``i``."""
+        idx = self.branch_indices(i)
         return np.column_stack([self.x[idx], self.y[idx]])
+
+    def points(self) -> np.ndarray:
+        """All vertices (size, 2), in index order (a copy)."""
+        return np.column_stack([self.x[: self.size], self.y[: self.size]])

@@ -72,6 +72,10 @@ Top level
     ``waypoint_spacing``       number > 0 (m), default 1.0 -- planned paths are resampled at it.
     ``planner``                ``"rrt"`` (default, the paper's), ``"rrtconnect"`` or ``"rrtstar"``.
     ``planner_max_iterations`` int >= 1, default 20000.
+    ``planner_refine``         bool, default false -- plan with the refined setting
+                               (:func:`pinswarm.planning.refined`: shortest, taut routes). Off by
+                               default: taut routes run along the r' band of an obstacle, and the
+                               flank agents of a wide group dip into it (docs/choices.md).
     ``informed``               bool, default false -- true gives every agent the navigation term
                                (plain-flocking baseline).
 
@@ -139,7 +143,7 @@ _AGENT_KEYS = ("count", "positions", "region", "start", "jitter", "max_attempts"
 _WORLD_KEYS = ("bounds", "dt", "duration", "comm_delay", "record_every")
 _CONTROL_KEYS = (
     "operators pin_selection gramian_horizon split split_debounce acceptance_radius waypoint_spacing "
-    "planner planner_max_iterations informed"
+    "planner planner_max_iterations planner_refine informed"
 ).split()
 _RESOLVED_KEYS = ("n_agents", "n_ticks", "delay_ticks", "split_debounce_ticks", "n_min", "faults")
 _RESOLVED_INFO = ("start", "source")
@@ -369,6 +373,7 @@ class Scenario:
     waypoint_spacing: float
     planner: str
     planner_max_iterations: int
+    planner_refine: bool
     informed: bool
     params: Params
     faults: tuple[tuple[int, int], ...]  # (agent_id, tick), sorted by (tick, id)
@@ -434,6 +439,7 @@ class Scenario:
                 "waypoint_spacing": float(self.waypoint_spacing),
                 "planner": self.planner,
                 "planner_max_iterations": int(self.planner_max_iterations),
+                "planner_refine": bool(self.planner_refine),
                 "informed": bool(self.informed),
             },
             "params": self.params.to_dict(),
@@ -762,6 +768,7 @@ def parse_scenario(
         planner_max_iterations=_int(
             control.get("planner_max_iterations", 20000), "control.planner_max_iterations", ge=1
         ),
+        planner_refine=_bool(control.get("planner_refine", False), "control.planner_refine"),
         informed=_bool(control.get("informed", False), "control.informed"),
         params=params,
         faults=tuple(sorted(((a, t) for a, t in faults.items()), key=lambda at: (at[1], at[0]))),
