@@ -45,7 +45,7 @@ def _experiment_wall(quick: bool) -> dict:
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    return {"command": " ".join(cmd[2:]), "runs": runs, "seconds": wall, "exit": proc.returncode}
+    return {"command": " ".join(cmd[3:]), "runs": runs, "seconds": wall, "exit": proc.returncode}
 
 
 def run(args) -> int:

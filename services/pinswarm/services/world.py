@@ -233,7 +233,8 @@ class WorldService:
             t0 = time.perf_counter()
             state = self.world.state()
             self.trace.mark(k, "publish")
-            self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
+            if k == 0:  # the monitor and the operators derive the inputs of tick 0 from state(0)
+                self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
             try:
                 self._pump_until(
                     lambda k=k: self._tick_inputs_in(k), self.args.tick_timeout, f"inputs of {k}"
@@ -245,6 +246,8 @@ class WorldService:
                 break
             self._publish_tick(k, state)
             self.trace.mark(k, "tick")
+            if k > 0:  # after tick(k): the shards' inputs go first, the monitor's and operators' next
+                self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
             try:
                 ok = self._wait_commands(k)
             except TimeoutError:
