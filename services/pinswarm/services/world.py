@@ -1,10 +1,10 @@
 """World service: the lockstep clock, the physics (World component) and the run record.
 
-Per tick k it publishes ``state`` (tick k) for the monitor and the operators; once the assignment and
-every operator's reference in force at k are in (they were computed from tick k - 1 while the shards
-computed k - 1), it publishes ``tick`` (k) for the agent shards: the state, that assignment and those
-references, and the tables the shards sent with their commands of k - 1 (the world relays them like a
-radio channel). It then waits for every live shard's ``cmd`` for k, integrates, and records row k once
+Per tick k, once the assignment and every operator's reference in force at k are in (they were
+computed from tick k - 1 while the shards computed k - 1), it publishes ``tick`` (k) for the agent
+shards: the state, that assignment and those references, and the tables the shards sent with their
+commands of k - 1 (the world relays them like a radio channel); then ``state`` (k) for the monitor and
+the operators (at tick 0 ``state`` goes first: the inputs of tick 0 are derived from it). It then waits for every live shard's ``cmd`` for k, integrates, and records row k once
 the monitor's observation of k and the operators' references for k+1 are in. Events are appended in the
 in-process order (monitor, operators by id, injected faults), so the record equals ``pinswarm
 simulate``'s.
