@@ -20,8 +20,6 @@ stride. Same seeds, same numbers, whatever the batch they run in.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from pinswarm.components import (
@@ -60,13 +58,11 @@ def check_batchable(scenarios: list[Scenario]) -> None:
                 raise ValueError(f"scenario {b} differs from scenario 0 in {name}: a batch shares it")
 
 
-@dataclass
 class _Rows:
-    """Recorded rows of the whole batch; split into runs at the end."""
+    """Recorded rows of the whole batch (every ``every`` ticks); split into runs at the end."""
 
-    every: int
-
-    def __post_init__(self) -> None:
+    def __init__(self, every: int):
+        self.every = every
         self.rows: dict[str, list] = {}
 
     def add(self, name: str, value) -> None:
