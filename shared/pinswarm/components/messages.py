@@ -134,13 +134,6 @@ class TableBatch:
     def __len__(self) -> int:
         return len(self.senders)
 
-    def recipients_of(self, m: int) -> np.ndarray:
-        return self.recipients[self.recipient_start[m] : self.recipient_start[m + 1]]
-
-    def entries_of(self, m: int) -> np.ndarray:
-        """Entry indices of sender ``m`` (into ``ids``, ``stamps``, ``q``, ``p``)."""
-        return np.arange(self.entry_start[m], self.entry_start[m + 1])
-
 
 @dataclass(frozen=True)
 class Command:

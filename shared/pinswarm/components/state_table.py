@@ -43,28 +43,6 @@ def concat_batches(batches: list[TableBatch]) -> TableBatch:
     )
 
 
-def select_senders(batch: TableBatch, keep: np.ndarray) -> TableBatch:
-    """The batch without the tables of the senders where ``keep`` (bool, N) is False."""
-    mine = keep[batch.senders]
-    if mine.all():
-        return batch
-    rec_counts = np.diff(batch.recipient_start)[mine]
-    ent_counts = np.diff(batch.entry_start)[mine]
-    rec = _expand(batch.recipient_start[:-1][mine], rec_counts)
-    ent = _expand(batch.entry_start[:-1][mine], ent_counts)
-    return TableBatch(
-        sent_tick=batch.sent_tick,
-        senders=batch.senders[mine],
-        recipient_start=np.concatenate([[0], np.cumsum(rec_counts)]).astype(np.int64),
-        recipients=batch.recipients[rec],
-        entry_start=np.concatenate([[0], np.cumsum(ent_counts)]).astype(np.int64),
-        ids=batch.ids[ent],
-        stamps=batch.stamps[ent],
-        q=batch.q[ent],
-        p=batch.p[ent],
-    )
-
-
 def _expand(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """Concatenated ranges ``[starts[i], starts[i] + counts[i])`` without a Python loop."""
     total = int(counts.sum())
@@ -118,9 +96,6 @@ class StateTables:
         for agent in gone.tolist():
             self._free.append(int(self._row_of[agent]))
             self._row_of[agent] = -1
-
-    def active_agents(self) -> list[int]:
-        return np.flatnonzero(self._row_of >= 0).tolist()
 
     def merge_all(
         self, batches: list[TableBatch], accept: np.ndarray, sender_ok: np.ndarray | None = None
