@@ -122,3 +122,19 @@ def test_block_edges_are_each_swarms_own_edges(block, swarms, seed, fail):
     ]
     want = np.concatenate(parts)
     np.testing.assert_array_equal(got, want.reshape(-1, 2))
+
+
+def test_runs_with_their_own_obstacle_fields_equal_alone_runs():
+    from pinswarm.experiments import fragmentation
+
+    tasks = fragmentation.build_tasks(fragmentation.Config(runs=3, duration=8.0))
+    scenarios = [fragmentation.scenario_for(t) for t in tasks if t.method == "proposed"]
+    assert len({sc.obstacles for sc in scenarios}) == 3  # three different fields in one batch
+    _assert_identical(scenarios)
+    rows = run_batches(
+        fragmentation.simulate_batch, tasks, key=fragmentation.batch_key, jobs=1, progress=False
+    )
+    alone = [fragmentation.simulate(t) for t in tasks]
+    assert json.dumps(rows, sort_keys=True, default=lambda a: a.tolist()) == json.dumps(
+        alone, sort_keys=True, default=lambda a: a.tolist()
+    )

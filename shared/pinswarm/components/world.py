@@ -87,10 +87,18 @@ class World:
         return self._state
 
 
-def sense(state: WorldState, ids: np.ndarray, obstacles: ObstacleSet, params: Params) -> SenseFrame:
+def sense(
+    state: WorldState,
+    ids: np.ndarray,
+    obstacles: ObstacleSet | tuple[ObstacleSet, ...],
+    params: Params,
+) -> SenseFrame:
     """The sense frame of the shard ``ids`` (sorted global ids) at ``state.tick``.
 
     Neighbours are the active agents within r (strict); β-agents are the obstacle projections within r'.
+    ``obstacles`` may also be one obstacle set per swarm of the batched engine (``ids`` is then every
+    agent, in swarms of ``len(ids) // len(obstacles)``); each swarm's β-agents are then exactly the
+    ones it would sense alone.
     """
     ids = np.asarray(ids, dtype=np.int64)
     n_total = len(state.q)
@@ -112,9 +120,17 @@ def sense(state: WorldState, ids: np.ndarray, obstacles: ObstacleSet, params: Pa
     p_own = state.p[ids]
     owner = row_of[src]
     active_rows = ~state.failed[ids]
-    ba = beta_agents_for_params(q_own, p_own, obstacles, params)
-    keep_b = active_rows[ba.agent]
-    b_owner = ba.agent[keep_b]
+    if isinstance(obstacles, ObstacleSet):
+        b_owner, b_dq, b_dp, b_inside = _beta_part(q_own, p_own, active_rows, obstacles, params)
+    else:
+        block = len(ids) // len(obstacles)
+        starts = range(0, len(ids), block)
+        parts = [
+            _beta_part(q_own[s : s + block], p_own[s : s + block], active_rows[s : s + block], obs, params)
+            for s, obs in zip(starts, obstacles, strict=True)
+        ]
+        b_owner = np.concatenate([part[0] + s for part, s in zip(parts, starts, strict=True)])
+        b_dq, b_dp, b_inside = (np.concatenate([part[i] for part in parts]) for i in (1, 2, 3))
     return SenseFrame(
         tick=state.tick,
         ids=ids,
@@ -126,7 +142,15 @@ def sense(state: WorldState, ids: np.ndarray, obstacles: ObstacleSet, params: Pa
         nbr_dq=state.q[dst] - state.q[src],
         nbr_dp=state.p[dst] - state.p[src],
         beta_owner=b_owner,
-        beta_dq=ba.q_hat[keep_b] - q_own[b_owner],
-        beta_dp=ba.p_hat[keep_b] - p_own[b_owner],
-        beta_inside=ba.inside[keep_b],
+        beta_dq=b_dq,
+        beta_dp=b_dp,
+        beta_inside=b_inside,
     )
+
+
+def _beta_part(q_own, p_own, active_rows, obstacles: ObstacleSet, params: Params):
+    """(owner row, q̂ - q, p̂ - p, inside) of the β-agents the active agents sense within r'."""
+    ba = beta_agents_for_params(q_own, p_own, obstacles, params)
+    keep = active_rows[ba.agent]
+    owner = ba.agent[keep]
+    return owner, ba.q_hat[keep] - q_own[owner], ba.p_hat[keep] - p_own[owner], ba.inside[keep]

@@ -14,8 +14,9 @@ and keeps one :class:`~pinswarm.components.NetworkMonitor` and one operator set 
 Every run is bit-identical to ``Engine(scenario).run()`` (tests/engine/test_batched.py): each value is
 computed by the same elementwise operations, per-agent sums run over the same pairs in the same order,
 and every reduction spans the same contiguous values. The runs must share what the stacked
-components share: agent count, ticks, dt, parameters, obstacles, delay, informed flag and recording
-stride. Same seeds, same numbers, whatever the batch they run in.
+components share: agent count, ticks, dt, parameters, delay, informed flag and recording
+stride; each run may have its own obstacles (sensed per run). Same seeds, same numbers, whatever the
+batch they run in.
 """
 
 from __future__ import annotations
@@ -35,16 +36,7 @@ from pinswarm.engine.inprocess import DelayLine, RunResult, build_components, ma
 from pinswarm.scenario import Scenario
 
 GID_STRIDE = 1 << 20  # group ids of run b become b * GID_STRIDE + gid inside the controller
-SHARED_FIELDS = (
-    "n_agents",
-    "n_ticks",
-    "dt",
-    "params",
-    "obstacles",
-    "delay_ticks",
-    "informed",
-    "record_every",
-)
+SHARED_FIELDS = ("n_agents", "n_ticks", "dt", "params", "delay_ticks", "informed", "record_every")
 
 
 def check_batchable(scenarios: list[Scenario]) -> None:
@@ -103,6 +95,9 @@ class BatchedEngine:
             range(self.b * n), self.b * n, first.params, first.delay_ticks, informed=first.informed, block=n
         )
         self.bus = DelayLine(first.delay_ticks)
+        # One obstacle set for the batch when the runs share it, else one per run (sense() splits).
+        sets = tuple(sc.obstacles for sc in self.scenarios)
+        self.obstacles = sets[0] if all(o == sets[0] for o in sets) else sets
         self.monitors = []
         self.operators = []
         for sc in self.scenarios:
@@ -170,7 +165,7 @@ class BatchedEngine:
         state = self.world.state()
         k = state.tick
         assignment, refs = self._merged_assignment()
-        frame = sense(state, self.controller.ids, first.obstacles, first.params)
+        frame = sense(state, self.controller.ids, self.obstacles, first.params)
         cmd, outbox = self.controller.step(frame, assignment, refs, self.bus.deliver(k), exact_state=state)
         self.bus.send(outbox)
         states = self._run_states(state)

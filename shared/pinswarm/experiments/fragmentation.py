@@ -35,7 +35,7 @@ from pinswarm.experiments.common import (
     fmt_p,
     iteration_seed,
     render_command,
-    run_tasks,
+    run_batches,
     section,
 )
 
@@ -168,10 +168,29 @@ def scenario_for(task: Task):
 
 
 def simulate(task: Task) -> dict:
+    """Run one task alone and measure it."""
     from pinswarm.engine import Engine
 
     scenario = scenario_for(task)
-    res = Engine(scenario).run()
+    return measure(task, scenario, Engine(scenario).run())
+
+
+def simulate_batch(tasks: list[Task]) -> list[dict]:
+    """Run tasks of one method together in a batched engine, each in its own obstacle field."""
+    from pinswarm.engine.batched import BatchedEngine
+
+    scenarios = [scenario_for(t) for t in tasks]
+    results = BatchedEngine(scenarios).run()
+    return [measure(t, sc, r) for t, sc, r in zip(tasks, scenarios, results, strict=True)]
+
+
+def batch_key(task: Task) -> tuple:
+    """Tasks that may share a batch: one method (split and informed flags) and one duration."""
+    return (task.method, task.duration)
+
+
+def measure(task: Task, scenario, res) -> dict:
+    """The study's measures of one finished run."""
     a, ev, s = res.arrays, res.events, res.summary
     dt_row = scenario.dt * scenario.record_every
     stranded = a["stranded"]
@@ -241,7 +260,8 @@ def build_tasks(config: Config) -> list[Task]:
 
 
 def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
-    rows = run_tasks(simulate, build_tasks(config), jobs=jobs, desc=STUDY, progress=progress)
+    tasks = build_tasks(config)
+    rows = run_batches(simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress)
     return analyse(config, rows, out)
 
 
