@@ -41,6 +41,8 @@ __all__ = [
     "render_command",
     "run_batches",
     "run_tasks",
+    "simulate_alone",
+    "simulate_in_batch",
     "source_fingerprint",
     "write_output",
 ]
@@ -188,6 +190,23 @@ def run_batches(
     finally:
         bar.close()
     return results
+
+
+def simulate_alone(task: Any, scenario_for: Callable, measure: Callable) -> Any:
+    """``measure(task, scenario, result)`` of the task's scenario run alone in the in-process engine."""
+    from pinswarm.engine import Engine
+
+    scenario = scenario_for(task)
+    return measure(task, scenario, Engine(scenario).run())
+
+
+def simulate_in_batch(tasks: list[Any], scenario_for: Callable, measure: Callable) -> list[Any]:
+    """:func:`simulate_alone` of every task, the runs stacked in one batched engine (same results)."""
+    from pinswarm.engine.batched import BatchedEngine
+
+    scenarios = [scenario_for(t) for t in tasks]
+    results = BatchedEngine(scenarios).run()
+    return [measure(t, sc, r) for t, sc, r in zip(tasks, scenarios, results, strict=True)]
 
 
 def render_command(study: str, options: Sequence[tuple[str, Any]]) -> str:

@@ -37,6 +37,8 @@ from pinswarm.experiments.common import (
     render_command,
     run_batches,
     section,
+    simulate_alone,
+    simulate_in_batch,
 )
 
 STUDY = "fragmentation"
@@ -169,19 +171,12 @@ def scenario_for(task: Task):
 
 def simulate(task: Task) -> dict:
     """Run one task alone and measure it."""
-    from pinswarm.engine import Engine
-
-    scenario = scenario_for(task)
-    return measure(task, scenario, Engine(scenario).run())
+    return simulate_alone(task, scenario_for, measure)
 
 
 def simulate_batch(tasks: list[Task]) -> list[dict]:
     """Run tasks of one method together in a batched engine, each in its own obstacle field."""
-    from pinswarm.engine.batched import BatchedEngine
-
-    scenarios = [scenario_for(t) for t in tasks]
-    results = BatchedEngine(scenarios).run()
-    return [measure(t, sc, r) for t, sc, r in zip(tasks, scenarios, results, strict=True)]
+    return simulate_in_batch(tasks, scenario_for, measure)
 
 
 def batch_key(task: Task) -> tuple:
