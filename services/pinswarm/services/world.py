@@ -4,10 +4,10 @@ Per tick k, once the assignment and every operator's reference in force at k are
 computed from tick k - 1 while the shards computed k - 1), it publishes ``tick`` (k) for the agent
 shards: the state, that assignment and those references, and the tables the shards sent with their
 commands of k - 1 (the world relays them like a radio channel); then ``state`` (k) for the monitor and
-the operators (at tick 0 ``state`` goes first: the inputs of tick 0 are derived from it). It then waits for every live shard's ``cmd`` for k, integrates, and records row k once
-the monitor's observation of k and the operators' references for k+1 are in. Events are appended in the
-in-process order (monitor, operators by id, injected faults), so the record equals ``pinswarm
-simulate``'s.
+the operators (at tick 0 ``state`` goes first: the inputs of tick 0 are derived from it). It then
+waits for every live shard's ``cmd`` for k, integrates, and records row k once the monitor's observation
+of k and the operators' references for k+1 are in. Events are appended in the in-process order
+(monitor, operators by id, injected faults), so the record equals ``pinswarm simulate``'s.
 
 Faults: a shard whose liveliness token disappears, or that misses ``--tick-timeout``, is a failed shard:
 its agents get u = 0 for the tick it missed and are failed from the next tick on.
@@ -61,6 +61,8 @@ class WorldService:
         self.alive: set[str] = set()
         self.dead_shards: set[int] = set()
         self.newly_dead: set[int] = set()
+        self._live: list[int] = []
+        self._live_key: tuple | None = None
         self.runtime_events: list[dict] = []
         self.paused = False
         self.step_budget = 0
@@ -138,11 +140,16 @@ class WorldService:
 
     # ------------------------------------------------------------------ helpers
     def _live_shards(self) -> list[int]:
-        return [
-            s
-            for s in self.shards
-            if s not in self.dead_shards and not self.world.failed[self.shards[s]].all()
-        ]
+        """Shards that are alive and have a live agent (cached: asked on every message of a tick)."""
+        key = (self.world.tick, len(self.dead_shards), int(self.world.failed.sum()))
+        if self._live_key != key:
+            self._live = [
+                s
+                for s in self.shards
+                if s not in self.dead_shards and not self.world.failed[self.shards[s]].all()
+            ]
+            self._live_key = key
+        return self._live
 
     def _merged_command(self, k: int) -> Command:
         got = self.cmds.pop(k, {})

@@ -13,6 +13,7 @@ a message; the extension type is decoded only where an array is, about 3x faster
 
 from __future__ import annotations
 
+import math
 import struct
 from typing import Any
 
@@ -66,7 +67,7 @@ def _ext_hook(code: int, data: bytes) -> Any:
         raise ProtocolError("array: bad shape")
     shape = struct.unpack_from(f"<{ndim}I", data, 2)
     offset = 2 + 4 * ndim
-    if int(np.prod(shape, dtype=np.int64)) * dtype.itemsize != len(data) - offset:
+    if math.prod(shape) * dtype.itemsize != len(data) - offset:
         raise ProtocolError("array: byte count does not match dtype and shape")
     return np.frombuffer(data, dtype=dtype, offset=offset).reshape(shape).copy()
 
