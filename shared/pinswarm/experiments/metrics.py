@@ -10,9 +10,9 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial.distance import pdist
+
+from pinswarm.network import components
 
 __all__ = [
     "broken_edges_by_row",
@@ -183,14 +183,7 @@ def graph_components(
     agents that are not live."""
     live = np.asarray(live, dtype=bool)
     n = len(live)
-    labels = np.full(n, -1, dtype=np.int64)
-    ids = np.flatnonzero(live)
-    if ids.size == 0:
-        return 0, labels
-    e = network_edges(q, live, r, broken)
-    pos = np.full(n, -1, dtype=np.int64)
-    pos[ids] = np.arange(ids.size)
-    m = csr_matrix((np.ones(len(e)), (pos[e[:, 0]], pos[e[:, 1]])), shape=(ids.size, ids.size))
-    count, lab = connected_components(m, directed=False)
-    labels[ids] = lab
-    return int(count), labels
+    if not live.any():
+        return 0, np.full(n, -1, dtype=np.int64)
+    labels = components(n, network_edges(q, live, r, broken), live)
+    return int(labels.max()) + 1, labels
