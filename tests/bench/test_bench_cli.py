@@ -4,8 +4,8 @@ import json
 import subprocess
 import sys
 
+from pinswarm.bench.measure import stats
 from pinswarm.cli.bench_cmd import format_report
-from pinswarm.services.distributed_bench import _spread
 
 
 def test_pin_selection_entry_writes_json_with_spread_per_size(tmp_path):
@@ -51,13 +51,13 @@ def test_distributed_rows_print_both_barrier_ratios():
         "n": 10,
         "agents_per_process": 1,
         "processes": 15,
-        "up_ticks_per_s": _spread([100.0, 120.0]),
-        "barrier_same_processes_ticks_per_s": _spread([400.0, 500.0]),
-        "barrier_one_replier_per_shard_ticks_per_s": _spread([800.0]),
-        "ratio": _spread([0.25, 0.24]),
-        "ratio_vs_one_replier_per_shard": _spread([0.14]),
+        "up_ticks_per_s": stats([100.0, 120.0]),
+        "barrier_same_processes_ticks_per_s": stats([400.0, 500.0]),
+        "barrier_one_replier_per_shard_ticks_per_s": stats([800.0]),
+        "ratio": stats([0.25, 0.24]),
+        "ratio_vs_one_replier_per_shard": stats([0.14]),
     }
-    assert _spread([3.0, 1.0, 2.0]) == {"median": 2.0, "min": 1.0, "max": 3.0, "repeats": 3}
+    assert stats([3.0, 1.0, 2.0]) == {"median": 2.0, "min": 1.0, "max": 3.0, "repeats": 3}
     text = format_report({"distributed_tick": {"rows": [row]}})
     assert "N= 10 K=1 (15 procs)" in text
     assert "ratio 0.245 [0.240, 0.250]" in text

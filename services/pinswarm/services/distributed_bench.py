@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from pinswarm.bench.measure import stats
 from pinswarm.bench.synthetic import open_field
 from pinswarm.services.launcher import Launcher, free_port, wait_port
 
@@ -105,15 +105,6 @@ def barrier_rate(repliers: int, ticks: int) -> dict:
     return result
 
 
-def _spread(values: list[float]) -> dict:
-    return {
-        "median": statistics.median(values),
-        "min": min(values),
-        "max": max(values),
-        "repeats": len(values),
-    }
-
-
 def distributed_tick(sizes=(10, 20, 40), per_process=(1, 5), *, ticks: int = 300, repeats: int = 3) -> dict:
     """``pinswarm up`` ticks/s beside the bare barrier with the same process count, back to back.
 
@@ -141,11 +132,11 @@ def distributed_tick(sizes=(10, 20, 40), per_process=(1, 5), *, ticks: int = 300
                     "n": n,
                     "agents_per_process": k,
                     "processes": up["processes"],
-                    "up_ticks_per_s": _spread(ups),
-                    "barrier_same_processes_ticks_per_s": _spread(same),
-                    "barrier_one_replier_per_shard_ticks_per_s": _spread(shards),
-                    "ratio": _spread(ratios),
-                    "ratio_vs_one_replier_per_shard": _spread(ratios_shards),
+                    "up_ticks_per_s": stats(ups),
+                    "barrier_same_processes_ticks_per_s": stats(same),
+                    "barrier_one_replier_per_shard_ticks_per_s": stats(shards),
+                    "ratio": stats(ratios),
+                    "ratio_vs_one_replier_per_shard": stats(ratios_shards),
                 }
             )
     return {
