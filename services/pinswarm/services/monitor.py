@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import sys
 
-from pinswarm.components import NetworkMonitor
+from pinswarm.engine import build_monitor
 from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
@@ -20,20 +20,6 @@ from pinswarm.services.common import Stop, base_parser, run_service
 from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.monitor")
-
-
-def build_monitor(sc) -> NetworkMonitor:
-    return NetworkMonitor(
-        n_agents=sc.n_agents,
-        operators=sc.operators,
-        params=sc.params,
-        seed=sc.seed,
-        goal=sc.goal,
-        pin_selection=sc.pin_selection,
-        gramian_horizon=sc.gramian_horizon,
-        split=sc.split,
-        debounce_ticks=sc.split_debounce_ticks,
-    )
 
 
 class MonitorService:

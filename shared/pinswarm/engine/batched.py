@@ -32,7 +32,14 @@ from pinswarm.components import (
     WorldState,
     sense,
 )
-from pinswarm.engine.inprocess import DelayLine, RunResult, build_components, make_result, serve_references
+from pinswarm.engine.inprocess import (
+    DelayLine,
+    RunResult,
+    build_monitor,
+    build_operators,
+    make_result,
+    serve_references,
+)
 from pinswarm.scenario import Scenario
 
 GID_STRIDE = 1 << 20  # group ids of run b become b * GID_STRIDE + gid inside the controller
@@ -98,12 +105,8 @@ class BatchedEngine:
         # One obstacle set for the batch when the runs share it, else one per run (sense() splits).
         sets = tuple(sc.obstacles for sc in self.scenarios)
         self.obstacles = sets[0] if all(o == sets[0] for o in sets) else sets
-        self.monitors = []
-        self.operators = []
-        for sc in self.scenarios:
-            _, monitor, operators = build_components(sc)
-            self.monitors.append(monitor)
-            self.operators.append(operators)
+        self.monitors = [build_monitor(sc) for sc in self.scenarios]
+        self.operators = [build_operators(sc) for sc in self.scenarios]
         self.events: list[list[Event]] = [[] for _ in self.scenarios]
         self._rows = _Rows(first.record_every)
         states = self._run_states(self.world.state())

@@ -56,17 +56,9 @@ class DelayLine:
         return self._queue.pop(tick, [])
 
 
-def build_components(scenario: Scenario):
-    """World, monitor and operators for ``scenario`` (shared by both wirings)."""
-    world = World(
-        scenario.initial_q,
-        scenario.initial_p,
-        scenario.obstacles,
-        scenario.params,
-        scenario.dt,
-        faults=scenario.faults,
-    )
-    monitor = NetworkMonitor(
+def build_monitor(scenario: Scenario) -> NetworkMonitor:
+    """The scenario's NetworkMonitor (every wiring builds it here)."""
+    return NetworkMonitor(
         n_agents=scenario.n_agents,
         operators=scenario.operators,
         params=scenario.params,
@@ -77,8 +69,23 @@ def build_components(scenario: Scenario):
         split=scenario.split,
         debounce_ticks=scenario.split_debounce_ticks,
     )
-    operators = [Operator(i, operator_config(scenario)) for i in range(scenario.operators)]
-    return world, monitor, operators
+
+
+def build_operators(scenario: Scenario) -> list[Operator]:
+    return [Operator(i, operator_config(scenario)) for i in range(scenario.operators)]
+
+
+def build_components(scenario: Scenario):
+    """World, monitor and operators for ``scenario`` (shared by both wirings)."""
+    world = World(
+        scenario.initial_q,
+        scenario.initial_p,
+        scenario.obstacles,
+        scenario.params,
+        scenario.dt,
+        faults=scenario.faults,
+    )
+    return world, build_monitor(scenario), build_operators(scenario)
 
 
 def operator_config(scenario: Scenario) -> OperatorConfig:
