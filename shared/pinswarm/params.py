@@ -6,6 +6,12 @@ Names follow the paper, with the errata of DESIGN §5:
 * ``h`` is Table 1's μ = 0.5, the bump function's plateau (eq 9). The paper reuses μ for the circle
   obstacle projection ratio; the code keeps the two apart.
 * ``gamma_form`` picks eq 16 (linear navigation term, the method's) or eq 3 (σ₁ form, Olfati-Saber's).
+
+Beyond the paper (docs/choices.md, "Safety layer"): ``model = "safe"`` (default) filters every agent's
+eq 17 input through a discrete-time braking barrier (:mod:`pinswarm.model.safety`) that keeps agents at
+least ``d_safe`` apart and ``clearance`` off every obstacle surface under ``|u| <= u_max``, and lets pairs
+whose edge a split broke keep their α repulsion. ``model = "paper"`` is the literal paper model (no
+filter, a broken edge loses its whole α term) that the paper studies run.
 """
 
 from __future__ import annotations
@@ -22,6 +28,13 @@ class ParameterError(ValueError):
     def __init__(self, field: str, message: str):
         super().__init__(f"{field}: {message}")
         self.field = field
+
+
+MODELS = ("safe", "paper")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)
@@ -46,6 +59,11 @@ class Params:
     a: float = 5.0
     b: float = 5.0
     gamma_form: str = "eq16"
+    model: str = "safe"
+    d_safe: float = 0.3
+    clearance: float = 0.1
+    u_max: float = 3.0
+    brake_share: float = 0.5
 
     def __post_init__(self) -> None:
         positive = (
@@ -71,6 +89,28 @@ class Params:
             raise ParameterError("r_prime", f"obstacle range must exceed d_prime={self.d_prime}")
         if self.gamma_form not in ("eq16", "eq3"):
             raise ParameterError("gamma_form", f"must be 'eq16' or 'eq3', got {self.gamma_form!r}")
+        if self.model not in MODELS:
+            raise ParameterError(
+                "model", f"must be one of {', '.join(map(repr, MODELS))}, got {self.model!r}"
+            )
+        for name, upper, what in (("d_safe", self.d, "d"), ("clearance", self.d_prime, "d_prime")):
+            value = getattr(self, name)
+            if not _is_number(value) or not 0.0 <= value < upper:
+                raise ParameterError(name, f"must lie in [0, {what}={upper}), got {value!r}")
+        if not _is_number(self.u_max) or not self.u_max > 0:
+            raise ParameterError("u_max", f"must be a finite number > 0, got {self.u_max!r}")
+        if not _is_number(self.brake_share) or not 0.0 < self.brake_share <= 1.0:
+            raise ParameterError("brake_share", f"must lie in (0, 1], got {self.brake_share!r}")
+
+    @property
+    def safe(self) -> bool:
+        """True when the safety layer is on (``model == "safe"``)."""
+        return self.model == "safe"
+
+    @property
+    def a_brake(self) -> float:
+        """The deceleration each agent budgets for the braking barrier: ``brake_share * u_max``."""
+        return self.brake_share * self.u_max
 
     # Derived quantities (eqs 5, 7, 8). Kept as properties so the object stays the single source.
     def sigma(self, z: float) -> float:

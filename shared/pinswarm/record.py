@@ -8,7 +8,10 @@ Arrays (row k: the state at tick k, the input applied from k to k+1, and the gro
 ===========  =========  ==========================================================================
 ``t``        (T,)       time of tick k, seconds
 ``tick``     (T,)       tick index k
-``q, p, u``  (T, N, 2)  position, velocity, input (eq 17)
+``q, p, u``  (T, N, 2)  position, velocity, the input integrated (after the safety filter)
+``u_nominal`` (T, N, 2) the nominal input of eq 17 (equal to ``u`` under the paper model)
+``safety``   (T, N)     safety filter mode: 0 untouched, 1 saturated at u_max, 2 a barrier row binds,
+                        3 infeasible (least-violation fallback); see ``pinswarm.model.safety``
 ``group``    (T, N)     group id, -1 for a failed agent
 ``pin``      (T, N)     pin flag (g_i of eq 16)
 ``minimal``  (T, N)     member of a minimal group
@@ -36,6 +39,8 @@ ARRAY_ORDER = (
     "q",
     "p",
     "u",
+    "u_nominal",
+    "safety",
     "group",
     "pin",
     "minimal",
@@ -46,6 +51,15 @@ ARRAY_ORDER = (
     "stranded",
 )
 RECORD_VERSION = 1
+# dtype of each recorded array; every other array is float64.
+ARRAY_DTYPES = {
+    "tick": np.int64,
+    "group": np.int64,
+    "pin": bool,
+    "minimal": bool,
+    "stranded": bool,
+    "safety": np.int8,
+}
 
 
 def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:

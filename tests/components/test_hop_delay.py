@@ -35,7 +35,7 @@ def test_path_graph_delays_are_hops_times_c(c, shard_size):
     # Path 0-1-2-3-4 with unit spacing: neighbours only at distance 1 (< r = 1.3), hop count = |i - j|.
     n = 5
     shards = [list(range(s, min(s + shard_size, n))) for s in range(0, n, shard_size)]
-    ctrls = [AgentController(ids, n, PARAMS, delay_ticks=c) for ids in shards]
+    ctrls = [AgentController(ids, n, PARAMS, delay_ticks=c, dt=0.02) for ids in shards]
     bus = DelayLine(c)
     ticks = 4 * c + 6
     for k in range(ticks):
@@ -57,7 +57,7 @@ def test_path_graph_delays_are_hops_times_c(c, shard_size):
 def test_virtual_node_is_mean_of_delayed_states():
     # Two agents 1 m apart, c = 2: agent 0 knows agent 1's state from 2 ticks ago (eq 14).
     n, c = 2, 2
-    ctrl = AgentController([0, 1], n, PARAMS, delay_ticks=c)
+    ctrl = AgentController([0, 1], n, PARAMS, delay_ticks=c, dt=0.02)
     bus = DelayLine(c)
     cmds = []
     for k in range(6):

@@ -7,7 +7,14 @@ import sys
 import numpy as np
 import pytest
 
-from pinswarm.model import alpha_pairs, beta_agents_for_params, beta_pairs, gamma_term, sum_by_owner
+from pinswarm.model import (
+    alpha_pairs,
+    alpha_repulsion_pairs,
+    beta_agents_for_params,
+    beta_pairs,
+    gamma_term,
+    sum_by_owner,
+)
 from pinswarm.record import load_run
 from pinswarm.scenario import parse_scenario
 
@@ -78,12 +85,16 @@ def _broken_edges_in_force(events, tick):
     return broken
 
 
-def test_recorded_u_is_exactly_eq_17_for_agents_without_delayed_terms(nav_run):
-    """Recompute eq 17 independently (brute-force neighbours, β-agents, γ) for non-minimal agents."""
+def test_recorded_u_nominal_is_exactly_eq_17_for_agents_without_delayed_terms(nav_run):
+    """Recompute eq 17 independently (brute-force neighbours, β-agents, γ) for non-minimal agents.
+
+    Under the safe default a broken edge keeps the repulsive part of its α term (docs/choices.md).
+    """
     _, arrays, doc = nav_run
     sc = parse_scenario(doc["scenario"])
     params = sc.params
-    q, p, u = arrays["q"], arrays["p"], arrays["u"]
+    assert params.model == "safe"
+    q, p, u = arrays["q"], arrays["p"], arrays["u_nominal"]
     n = q.shape[1]
     checked = 0
     for k in range(0, len(arrays["t"]), 7):
@@ -97,6 +108,13 @@ def test_recorded_u_is_exactly_eq_17_for_agents_without_delayed_terms(nav_run):
                 if j != i and np.linalg.norm(qk[j] - qk[i]) < params.r and tuple(sorted((i, j))) not in broken
             ]
             ua = alpha_pairs(qk[nbrs] - qk[i], pk[nbrs] - pk[i], params).sum(axis=0) if nbrs else np.zeros(2)
+            cut = [
+                j
+                for j in range(n)
+                if j != i and np.linalg.norm(qk[j] - qk[i]) < params.r and tuple(sorted((i, j))) in broken
+            ]
+            if cut:
+                ua = ua + alpha_repulsion_pairs(qk[cut] - qk[i], params).sum(axis=0)
             ba = beta_agents_for_params(qk[i : i + 1], pk[i : i + 1], sc.obstacles, params)
             ub = sum_by_owner(beta_pairs(ba.q_hat - qk[i], ba.p_hat - pk[i], params), ba.agent, 1)[0]
             ug = np.zeros(2)
@@ -107,6 +125,17 @@ def test_recorded_u_is_exactly_eq_17_for_agents_without_delayed_terms(nav_run):
             np.testing.assert_allclose(u[k, i], ua + ub + ug, rtol=0, atol=1e-9)
             checked += 1
     assert checked > 1000
+
+
+def test_applied_u_is_the_filtered_nominal_input(nav_run):
+    # Where the filter left an agent alone, u is u_nominal bit for bit; everywhere |u| <= u_max.
+    _, arrays, doc = nav_run
+    params = parse_scenario(doc["scenario"]).params
+    u, nominal, mode = arrays["u"], arrays["u_nominal"], arrays["safety"]
+    assert np.array_equal(u[mode == 0], nominal[mode == 0])
+    assert (mode == 2).any()  # the barrier did bind somewhere in this run
+    assert np.linalg.norm(u, axis=2).max() <= params.u_max * (1 + 1e-12)
+    assert not np.array_equal(u[mode == 2], nominal[mode == 2])
 
 
 def test_references_are_waypoints_of_the_logged_plans(nav_run):

@@ -14,7 +14,8 @@ from __future__ import annotations
 import logging
 import sys
 
-from pinswarm.components import AgentController, TableBatch, sense
+from pinswarm.components import TableBatch, sense
+from pinswarm.engine import build_controller
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
@@ -32,7 +33,7 @@ class AgentService:
         self.shard = args.shard
         self.ids = self.shards[self.shard]
         self.c = sc.delay_ticks
-        self.controller = AgentController(self.ids, self.n, sc.params, self.c, informed=sc.informed)
+        self.controller = build_controller(sc, self.ids)
         self.inputs: dict[int, tuple] = {}
         self.tables: dict[int, list[TableBatch]] = {}  # by send tick
         self.tick = 0

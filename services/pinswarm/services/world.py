@@ -26,7 +26,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from pinswarm.components import Command, Event, World
+from pinswarm.components import Command, Event, World, merge_commands
 from pinswarm.engine import Recorder, make_result
 from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
@@ -155,16 +155,7 @@ class WorldService:
         got = self.cmds.pop(k, {})
         # The tables of exactly the commands integrated travel on in tick(k + 1).
         self.relay[k + 1] = [raw for _, (_, raw) in sorted(got.items()) if raw is not None]
-        u = np.zeros((self.n, 2))
-        q_ref = np.full((self.n, 2), np.nan)
-        q_vn = np.full((self.n, 2), np.nan)
-        p_vn = np.full((self.n, 2), np.nan)
-        for cmd, _ in got.values():
-            u[cmd.ids] = cmd.u
-            q_ref[cmd.ids] = cmd.q_ref
-            q_vn[cmd.ids] = cmd.q_vn
-            p_vn[cmd.ids] = cmd.p_vn
-        return Command(tick=k, ids=np.arange(self.n), u=u, q_ref=q_ref, q_vn=q_vn, p_vn=p_vn)
+        return merge_commands([cmd for cmd, _ in got.values()], self.n, k)
 
     def _try_record(self) -> None:
         """Record every pending row whose monitor and operator messages are in, in tick order."""

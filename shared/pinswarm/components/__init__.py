@@ -10,6 +10,7 @@ from pinswarm.components.messages import (
     SenseFrame,
     TableBatch,
     WorldState,
+    merge_commands,
 )
 from pinswarm.components.monitor import MonitorOutput, NetworkMonitor
 from pinswarm.components.operator import Operator, OperatorConfig
@@ -32,5 +33,6 @@ __all__ = [
     "World",
     "WorldState",
     "compute_terms",
+    "merge_commands",
     "sense",
 ]

@@ -8,6 +8,12 @@ u_i = u_i^α + u_i^β + u_i^γ + u_i^c  (eq 17), with
   in a minimal group it steers the pin's own virtual-node estimate (eq 16, first case);
 * u^c for every member of a minimal group, towards its own virtual-node estimate (eq 15).
 
+Under ``Params.model == "safe"`` (the default; docs/choices.md) two departures from the paper: a pair
+whose edge a split broke keeps the repulsive part of its α gradient term
+(:func:`pinswarm.model.alpha_repulsion_pairs`), and the eq 17 sum is only the *nominal* input, which
+:mod:`pinswarm.model.safety` filters into the input applied (recorded as ``u``, the nominal as
+``u_nominal``). ``"paper"`` is the literal model: u is eq 17.
+
 The controller is a deterministic ``step`` over tick-stamped inputs and does no I/O.
 """
 
@@ -21,11 +27,21 @@ from pinswarm.components.messages import Assignment, Command, Reference, SenseFr
 from pinswarm.components.state_table import StateTables
 from pinswarm.model import (
     alpha_pairs,
+    alpha_repulsion_pairs,
     beta_pairs,
     cohesion_term,
     gamma_term,
     gamma_term_minimal,
     sum_by_owner,
+)
+from pinswarm.model.safety import (
+    FilterResult,
+    SafetyRows,
+    concat_rows,
+    filter_inputs,
+    pair_rows,
+    speed_limit,
+    speed_rows,
 )
 from pinswarm.params import Params
 
@@ -70,6 +86,11 @@ def compute_terms(
     mask = alpha_neighbour_mask(sense, assignment, n_total)
     a_pairs = alpha_pairs(sense.nbr_dq[mask], sense.nbr_dp[mask], params)
     u_alpha = sum_by_owner(a_pairs, sense.nbr_owner[mask], n)
+    if params.safe and not mask.all():
+        broken = ~mask
+        u_alpha += sum_by_owner(
+            alpha_repulsion_pairs(sense.nbr_dq[broken], params), sense.nbr_owner[broken], n
+        )
     b_pairs = beta_pairs(sense.beta_dq, sense.beta_dp, params)
     u_beta = sum_by_owner(b_pairs, sense.beta_owner, n)
     minimal = assignment.minimal[sense.ids]
@@ -95,6 +116,45 @@ def compute_terms(
     return ControlTerms(alpha=u_alpha, beta=u_beta, gamma=u_gamma, cohesion=u_coh)
 
 
+def safety_rows(sense: SenseFrame, params: Params, dt: float) -> SafetyRows:
+    """The safety filter's rows for the shard (:mod:`pinswarm.model.safety`): every sensed neighbour,
+    whatever its group (half the pair's barrier each), the static hazards (the whole barrier), then the
+    speed bound under which the barrier holds from first sensing."""
+    owner_ids = sense.ids[sense.nbr_owner]
+    towards = np.where(sense.nbr_id > owner_ids, 1.0, -1.0)  # coincident pair: opposite unit vectors
+    coincident_dir = np.stack([towards, np.zeros_like(towards)], axis=1)
+    live = ~sense.failed
+    keep = live[sense.nbr_owner]
+    pairs = pair_rows(
+        sense.nbr_owner[keep],
+        sense.nbr_dq[keep],
+        sense.nbr_dp[keep],
+        coincident_dir[keep],
+        reach=params.d_safe,
+        a_brake=params.a_brake,
+        dt=dt,
+        share=0.5,
+    )
+    statics = pair_rows(
+        sense.static_owner,
+        sense.static_dq,
+        -sense.p[sense.static_owner],
+        sense.static_dir,
+        reach=sense.static_reach,
+        a_brake=params.a_brake,
+        dt=dt,
+        share=1.0,
+    )
+    v_max = speed_limit(params.a_brake, params.r, params.d_safe, params.clearance, dt)
+    speed = speed_rows(sense.p, v_max, params.u_max, dt)
+    return concat_rows([pairs, statics, speed])
+
+
+def safety_filter(sense: SenseFrame, u_nominal: np.ndarray, params: Params, dt: float) -> FilterResult:
+    """The input applied under the safe model: u_nominal (eq 17) through the per-agent QP."""
+    return filter_inputs(u_nominal, safety_rows(sense, params, dt), params.u_max, active=~sense.failed)
+
+
 class AgentController:
     """Controllers of the agents ``ids``; ``step`` computes u[k] and the table messages sent at k."""
 
@@ -106,8 +166,13 @@ class AgentController:
         delay_ticks: int,
         informed: bool = False,
         block: int | None = None,
+        dt: float | None = None,
     ):
-        """``block``: agents come in independent swarms of ``block`` (the batched engine; default one)."""
+        """``block``: agents come in independent swarms of ``block`` (the batched engine; default one).
+        ``dt``: the world's step, which the safety filter needs (required under the safe model)."""
+        if params.safe and dt is None:
+            raise ValueError("the safe model's filter needs the world's dt")
+        self.dt = None if dt is None else float(dt)
         self.ids = np.asarray(sorted(int(i) for i in ids), dtype=np.int64)
         self.n_total = int(n_total)
         self.params = params
@@ -198,15 +263,23 @@ class AgentController:
         gains, refs_q, refs_p = self._references(sense, assignment, references)
         terms = compute_terms(sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total)
         self.last_terms = terms
+        u_nominal = terms.total
+        if self.params.safe:
+            filtered = safety_filter(sense, u_nominal, self.params, self.dt)
+            u, safety = filtered.u, filtered.mode
+        else:
+            u, safety = u_nominal, np.zeros(n, dtype=np.int8)
         outbox: list[TableBatch] = []
         if self.delay_ticks > 0 and len(relay_rows):
             outbox = [self.tables.batch(k, *self.relay_links(sense, assignment))]
         cmd = Command(
             tick=k,
             ids=self.ids,
-            u=terms.total,
+            u=u,
             q_ref=np.where(gains[:, None] > 0, refs_q, np.nan),
             q_vn=q_vn,
             p_vn=p_vn,
+            u_nominal=u_nominal,
+            safety=safety,
         )
         return cmd, outbox

@@ -18,6 +18,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def _no_rows(*shape: int, dtype=float):
+    return lambda: np.zeros((0, *shape), dtype=dtype)
+
+
 @dataclass(frozen=True)
 class WorldState:
     """Physical state at ``tick`` and what the sensors see (proximity within r, active agents only)."""
@@ -49,6 +53,12 @@ class SenseFrame:
     beta_dq: np.ndarray  # (K, 2) q_hat - q_i
     beta_dp: np.ndarray  # (K, 2) p_hat - p_i
     beta_inside: np.ndarray  # (K,) bool
+    # Static hazards for the safety filter (pinswarm.model.safety), sensed within r: obstacles (a circle
+    # by its centre, a wall by its closest point) and failed agents. Empty under the paper model.
+    static_owner: np.ndarray = field(default_factory=_no_rows(dtype=np.int64))  # (S,) int
+    static_dq: np.ndarray = field(default_factory=_no_rows(2))  # (S, 2) hazard point - q_i
+    static_reach: np.ndarray = field(default_factory=_no_rows())  # (S,) distance to keep from the point
+    static_dir: np.ndarray = field(default_factory=_no_rows(2))  # (S, 2) unit n to use where dq = 0
 
 
 @dataclass(frozen=True)
@@ -145,6 +155,30 @@ class Command:
     q_ref: np.ndarray  # (n, 2), NaN where g_i = 0
     q_vn: np.ndarray  # (n, 2), NaN outside minimal groups
     p_vn: np.ndarray  # (n, 2)
+    u_nominal: np.ndarray | None = None  # (n, 2) eq 17 before the safety filter; None: equal to u
+    safety: np.ndarray | None = None  # (n,) int8 filter mode (pinswarm.model.safety); None: all 0
+
+    def nominal(self) -> np.ndarray:
+        return self.u if self.u_nominal is None else self.u_nominal
+
+    def safety_modes(self) -> np.ndarray:
+        return np.zeros(len(self.ids), dtype=np.int8) if self.safety is None else self.safety
+
+
+def merge_commands(commands, n: int, tick: int) -> Command:
+    """One command over all ``n`` agents from shard commands (agents no command covers get u = 0)."""
+    u = np.zeros((n, 2))
+    u_nominal = np.zeros((n, 2))
+    safety = np.zeros(n, dtype=np.int8)
+    q_ref, q_vn, p_vn = (np.full((n, 2), np.nan) for _ in range(3))
+    for cmd in commands:
+        u[cmd.ids] = cmd.u
+        u_nominal[cmd.ids] = cmd.nominal()
+        safety[cmd.ids] = cmd.safety_modes()
+        q_ref[cmd.ids] = cmd.q_ref
+        q_vn[cmd.ids] = cmd.q_vn
+        p_vn[cmd.ids] = cmd.p_vn
+    return Command(tick, np.arange(n), u, q_ref, q_vn, p_vn, u_nominal, safety)
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from pinswarm.components.messages import SenseFrame, WorldState
-from pinswarm.geometry import ObstacleSet
+from pinswarm.geometry import ObstacleSet, closest_point_on_segments
 from pinswarm.model import beta_agents_for_params
 from pinswarm.network import block_proximity_edges, proximity_edges
 from pinswarm.params import Params
@@ -92,13 +92,16 @@ def sense(
     ids: np.ndarray,
     obstacles: ObstacleSet | tuple[ObstacleSet, ...],
     params: Params,
+    swarm: int | None = None,
 ) -> SenseFrame:
     """The sense frame of the shard ``ids`` (sorted global ids) at ``state.tick``.
 
     Neighbours are the active agents within r (strict); β-agents are the obstacle projections within r'.
-    ``obstacles`` may also be one obstacle set per swarm of the batched engine (``ids`` is then every
-    agent, in swarms of ``len(ids) // len(obstacles)``); each swarm's β-agents are then exactly the
-    ones it would sense alone.
+    Under the safe model the frame also holds the static hazards within r (obstacles and failed agents,
+    for :mod:`pinswarm.model.safety`). ``obstacles`` may also be one obstacle set per swarm of the
+    batched engine (``ids`` is then every agent, in swarms of ``len(ids) // len(obstacles)``); each
+    swarm's β-agents are then exactly the ones it would sense alone. ``swarm``: the agents form
+    independent swarms of this size (the batched engine; default: one swarm, or one per obstacle set).
     """
     ids = np.asarray(ids, dtype=np.int64)
     n_total = len(state.q)
@@ -121,16 +124,22 @@ def sense(
     owner = row_of[src]
     active_rows = ~state.failed[ids]
     if isinstance(obstacles, ObstacleSet):
-        b_owner, b_dq, b_dp, b_inside = _beta_part(q_own, p_own, active_rows, obstacles, params)
-    else:
-        block = len(ids) // len(obstacles)
-        starts = range(0, len(ids), block)
+        obstacles = (obstacles,)
+    block = max(1, len(ids) // len(obstacles))
+    starts = range(0, len(ids), block)
+    spans = [(s, s + block, obs) for s, obs in zip(starts, obstacles, strict=True)]
+    parts = [_beta_part(q_own[a:b], p_own[a:b], active_rows[a:b], obs, params) for a, b, obs in spans]
+    b_owner, b_dq, b_dp, b_inside = _stack_parts(parts, starts)
+    statics = {}
+    if params.safe:
+        failed_ids = np.flatnonzero(state.failed)
+        swarm = swarm or n_total // len(obstacles)  # agents of one swarm (the batched engine's block)
         parts = [
-            _beta_part(q_own[s : s + block], p_own[s : s + block], active_rows[s : s + block], obs, params)
-            for s, obs in zip(starts, obstacles, strict=True)
+            _static_part(q_own[a:b], ids[a:b], active_rows[a:b], obs, state.q, failed_ids, swarm, params)
+            for a, b, obs in spans
         ]
-        b_owner = np.concatenate([part[0] + s for part, s in zip(parts, starts, strict=True)])
-        b_dq, b_dp, b_inside = (np.concatenate([part[i] for part in parts]) for i in (1, 2, 3))
+        owner_s, dq_s, reach_s, dir_s = _stack_parts(parts, starts)
+        statics = {"static_owner": owner_s, "static_dq": dq_s, "static_reach": reach_s, "static_dir": dir_s}
     return SenseFrame(
         tick=state.tick,
         ids=ids,
@@ -145,6 +154,66 @@ def sense(
         beta_dq=b_dq,
         beta_dp=b_dp,
         beta_inside=b_inside,
+        **statics,
+    )
+
+
+def _stack_parts(parts, starts):
+    """Concatenate per-swarm (owner row, ...) parts, shifting each owner by its swarm's first row."""
+    if len(parts) == 1:
+        return parts[0]
+    owner = np.concatenate([part[0] + s for part, s in zip(parts, starts, strict=True)])
+    return (owner, *(np.concatenate([part[i] for part in parts]) for i in range(1, len(parts[0]))))
+
+
+def _static_part(q_own, ids, active_rows, obstacles: ObstacleSet, q_all, failed_ids, swarm: int, params):
+    """The static hazards (owner row, point - q, reach, fallback n) the active agents sense within r.
+
+    Circles by their centre (reach R + clearance), walls by their closest point (reach clearance),
+    failed agents of the same swarm (reach d_safe); rows ordered by owner, then circles, walls, failed.
+    The fallback n (used where the agent sits exactly on the point) points into the obstacle, opposite
+    to the β-agents' outward default, and along -x for a failed agent.
+    """
+    rng = params.r
+    owners, dqs, reaches, dirs = [], [], [], []
+    if obstacles.n_circles:
+        dq = obstacles.circle_centers[None, :, :] - q_own[:, None, :]
+        dist = np.sqrt(dq[..., 0] * dq[..., 0] + dq[..., 1] * dq[..., 1])
+        rows, cols = np.nonzero((dist - obstacles.circle_radii[None, :] < rng) & active_rows[:, None])
+        owners.append(rows)
+        dqs.append(dq[rows, cols])
+        reaches.append(obstacles.circle_radii[cols] + params.clearance)
+        dirs.append(np.tile([-1.0, 0.0], (len(rows), 1)))
+    if obstacles.n_walls:
+        closest, _ = closest_point_on_segments(q_own, obstacles.wall_starts, obstacles.wall_ends)
+        dq = closest - q_own[:, None, :]
+        dist = np.sqrt(dq[..., 0] * dq[..., 0] + dq[..., 1] * dq[..., 1])
+        rows, cols = np.nonzero((dist < rng) & active_rows[:, None])
+        seg = obstacles.wall_ends - obstacles.wall_starts
+        length = np.sqrt(seg[:, 0] * seg[:, 0] + seg[:, 1] * seg[:, 1])
+        unit = seg / np.where(length > 0.0, length, 1.0)[:, None]
+        owners.append(rows)
+        dqs.append(dq[rows, cols])
+        reaches.append(np.full(len(rows), params.clearance))
+        dirs.append(np.stack([unit[cols, 1], -unit[cols, 0]], axis=1))  # minus the left normal
+    if len(failed_ids):
+        same = failed_ids[None, :] // swarm == ids[:, None] // swarm
+        dq = q_all[failed_ids][None, :, :] - q_own[:, None, :]
+        dist = np.sqrt(dq[..., 0] * dq[..., 0] + dq[..., 1] * dq[..., 1])
+        rows, cols = np.nonzero(same & (dist < rng) & active_rows[:, None])
+        owners.append(rows)
+        dqs.append(dq[rows, cols])
+        reaches.append(np.full(len(rows), params.d_safe))
+        dirs.append(np.tile([-1.0, 0.0], (len(rows), 1)))
+    if not owners:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2))
+    owner = np.concatenate(owners)
+    order = np.argsort(owner, kind="stable")
+    return (
+        owner[order].astype(np.int64),
+        np.concatenate(dqs)[order],
+        np.concatenate(reaches)[order],
+        np.concatenate(dirs)[order],
     )
 
 

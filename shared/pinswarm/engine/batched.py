@@ -24,7 +24,6 @@ from __future__ import annotations
 import numpy as np
 
 from pinswarm.components import (
-    AgentController,
     Assignment,
     Event,
     Reference,
@@ -35,11 +34,13 @@ from pinswarm.components import (
 from pinswarm.engine.inprocess import (
     DelayLine,
     RunResult,
+    build_controller,
     build_monitor,
     build_operators,
     make_result,
     serve_references,
 )
+from pinswarm.record import ARRAY_DTYPES
 from pinswarm.scenario import Scenario
 
 GID_STRIDE = 1 << 20  # group ids of run b become b * GID_STRIDE + gid inside the controller
@@ -98,9 +99,7 @@ class BatchedEngine:
             faults=faults,
             block=n,
         )
-        self.controller = AgentController(
-            range(self.b * n), self.b * n, first.params, first.delay_ticks, informed=first.informed, block=n
-        )
+        self.controller = build_controller(first, range(self.b * n), batch=self.b)
         self.bus = DelayLine(first.delay_ticks)
         # One obstacle set for the batch when the runs share it, else one per run (sense() splits).
         sets = tuple(sc.obstacles for sc in self.scenarios)
@@ -168,7 +167,7 @@ class BatchedEngine:
         state = self.world.state()
         k = state.tick
         assignment, refs = self._merged_assignment()
-        frame = sense(state, self.controller.ids, self.obstacles, first.params)
+        frame = sense(state, self.controller.ids, self.obstacles, first.params, swarm=self.n)
         cmd, outbox = self.controller.step(frame, assignment, refs, self.bus.deliver(k), exact_state=state)
         self.bus.send(outbox)
         states = self._run_states(state)
@@ -198,9 +197,13 @@ class BatchedEngine:
         r.add("tick", k)
         r.add("q", state.q)
         r.add("p", state.p)
-        u = np.zeros((self.b * self.n, 2))
-        u[cmd.ids] = cmd.u
-        r.add("u", u)
+        for name, val in (("u", cmd.u), ("u_nominal", cmd.nominal())):
+            full = np.zeros((self.b * self.n, 2))
+            full[cmd.ids] = val
+            r.add(name, full)
+        safety = np.zeros(self.b * self.n, dtype=np.int8)
+        safety[cmd.ids] = cmd.safety_modes()
+        r.add("safety", safety)
         local_group = np.concatenate([a.group for a in self.assignments])
         r.add("group", np.where(state.failed, -1, local_group))
         r.add("pin", np.concatenate([a.pin for a in self.assignments]) & ~state.failed)
@@ -219,10 +222,9 @@ class BatchedEngine:
         return self.results()
 
     def _run_arrays(self) -> list[dict[str, np.ndarray]]:
-        dtypes = {"tick": np.int64, "group": np.int64, "pin": bool, "minimal": bool, "stranded": bool}
         out: list[dict[str, np.ndarray]] = [{} for _ in range(self.b)]
         for name, values in self._rows.rows.items():
-            arr = np.asarray(values, dtype=dtypes.get(name, np.float64))
+            arr = np.asarray(values, dtype=ARRAY_DTYPES.get(name, np.float64))
             if name in ("t", "tick"):
                 for d in out:
                     d[name] = arr.copy()

@@ -36,9 +36,10 @@ from pinswarm.components import (
     sense,
 )
 from pinswarm.engine.summary import summarize
+from pinswarm.record import ARRAY_DTYPES
 from pinswarm.scenario import Scenario
 
-EXTRA_TERMS: tuple[str, ...] = ()  # terms beyond eq 17 (none: the recorded u is exactly eq 17)
+EXTRA_TERMS: tuple[str, ...] = ()  # terms beyond eq 17 (none: u_nominal is exactly eq 17)
 
 
 class DelayLine:
@@ -68,6 +69,21 @@ def build_monitor(scenario: Scenario) -> NetworkMonitor:
         gramian_horizon=scenario.gramian_horizon,
         split=scenario.split,
         debounce_ticks=scenario.split_debounce_ticks,
+    )
+
+
+def build_controller(scenario: Scenario, ids, *, batch: int = 1) -> AgentController:
+    """The AgentController of the agents ``ids`` (every wiring builds it here); ``batch`` runs of the
+    scenario stacked in one controller (the batched engine) give ``batch · N`` agents in blocks of N."""
+    n = scenario.n_agents
+    return AgentController(
+        ids,
+        batch * n,
+        scenario.params,
+        scenario.delay_ticks,
+        informed=scenario.informed,
+        block=n if batch > 1 else None,
+        dt=scenario.dt,
     )
 
 
@@ -135,9 +151,13 @@ class Recorder:
         r["tick"].append(k)
         r["q"].append(state.q)
         r["p"].append(state.p)
-        u = np.zeros((self.n, 2))
-        u[cmd.ids] = cmd.u
-        r["u"].append(u)
+        for name, val in (("u", cmd.u), ("u_nominal", cmd.nominal())):
+            full = np.zeros((self.n, 2))
+            full[cmd.ids] = val
+            r[name].append(full)
+        safety = np.zeros(self.n, dtype=np.int8)
+        safety[cmd.ids] = cmd.safety_modes()
+        r["safety"].append(safety)
         r["group"].append(np.where(state.failed, -1, assignment.group))
         r["pin"].append(assignment.pin & ~state.failed)
         r["minimal"].append(assignment.minimal & ~state.failed)
@@ -149,8 +169,7 @@ class Recorder:
         r["stranded"].append(mon.stranded)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        dtypes = {"tick": np.int64, "group": np.int64, "pin": bool, "minimal": bool, "stranded": bool}
-        return {k: np.asarray(v, dtype=dtypes.get(k, np.float64)) for k, v in self.rows.items()}
+        return {k: np.asarray(v, dtype=ARRAY_DTYPES.get(k, np.float64)) for k, v in self.rows.items()}
 
 
 @dataclass
@@ -184,13 +203,7 @@ class Engine:
         self.record = record
         self.on_tick = on_tick
         self.world, self.monitor, self.operators = build_components(scenario)
-        self.controller = AgentController(
-            range(scenario.n_agents),
-            scenario.n_agents,
-            scenario.params,
-            scenario.delay_ticks,
-            informed=scenario.informed,
-        )
+        self.controller = build_controller(scenario, range(scenario.n_agents))
         self.bus = DelayLine(scenario.delay_ticks)
         self.recorder = Recorder(scenario.n_agents, scenario.record_every)
         self.events: list[Event] = []

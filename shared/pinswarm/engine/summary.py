@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pinswarm.components import WorldState
+from pinswarm.engine.safety_figures import safety_figures
 from pinswarm.scenario import Scenario
 
 ARRIVAL_RADIUS = 2.0  # m: an agent has arrived when it is this close to the goal
@@ -47,8 +48,10 @@ def summarize(
     min_size = int(min_sizes[min_sizes > 0].min()) if (min_sizes > 0).any() else 0
     q = arrays["q"]
     live = group >= 0
-    clearance = scenario.obstacles.clearance(q.reshape(-1, 2)).reshape(q.shape[:2])
-    clearance_live = np.where(live, clearance, np.inf)
+    params = scenario.params
+    safety = safety_figures(
+        q, group, arrays["tick"], scenario.obstacles, params.d_safe, params.clearance, arrays.get("safety")
+    )
     final_dist = np.linalg.norm(final.q - goal, axis=1)
     dist = np.linalg.norm(q - goal, axis=2)
     arrived_rows = np.flatnonzero(np.all((dist <= ARRIVAL_RADIUS) | ~live, axis=1))
@@ -62,8 +65,8 @@ def summarize(
         "max_groups": int(n_groups.max()) if len(n_groups) else 0,
         "min_group_size": min_size,
         "n_min": int(scenario.n_agents // scenario.operators),
-        "min_obstacle_clearance": float(clearance_live.min()) if np.isfinite(clearance_live).any() else None,
-        "obstacle_penetrations": int((clearance_live < 0).sum()),
+        "model": params.model,
+        **safety,
         "final_distance_to_goal": final_dist.tolist(),
         "max_final_distance_to_goal": float(final_dist[~final.failed].max())
         if (~final.failed).any()

@@ -31,6 +31,8 @@ from pinswarm.seeding import child_seed
 
 __all__ = [
     "BLAS_ENV",
+    "PAPER_MODEL",
+    "PAPER_MODEL_NOTE",
     "StudyOutput",
     "TaskError",
     "default_jobs",
@@ -46,6 +48,13 @@ __all__ = [
     "source_fingerprint",
     "write_output",
 ]
+
+# The paper studies run the literal paper model (no safety layer; docs/choices.md), as scenario overrides.
+PAPER_MODEL = {"params.model": "paper"}
+PAPER_MODEL_NOTE = (
+    'Runs use the literal paper model (`params.model = "paper"`: eq 17 as written, no safety layer), '
+    "so that the figures stay comparable with the paper's."
+)
 
 BLAS_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 

@@ -2,7 +2,8 @@
 
 * :mod:`.functions` — σ-norm, σ₁, bump, φ, φ_α, φ_β, adjacencies (eqs 4-10);
 * :mod:`.beta_agents` — obstacle β-agents (Olfati-Saber 2006 §VII) with an explicit inside-obstacle rule;
-* :mod:`.terms` — per-pair α/β contributions, per-agent γ and cohesion terms (eqs 3, 15, 16).
+* :mod:`.terms` — per-pair α/β contributions, per-agent γ and cohesion terms (eqs 3, 15, 16);
+* :mod:`.safety` — the safety filter (beyond the paper): braking barrier rows and the per-agent QP.
 """
 
 from pinswarm.model.beta_agents import (
@@ -29,6 +30,7 @@ from pinswarm.model.functions import (
 )
 from pinswarm.model.terms import (
     alpha_pairs,
+    alpha_repulsion_pairs,
     beta_pairs,
     cohesion_term,
     gamma_term,
@@ -44,6 +46,7 @@ __all__ = [
     "adjacency_alpha",
     "adjacency_beta",
     "alpha_pairs",
+    "alpha_repulsion_pairs",
     "beta_agents",
     "beta_agents_for_params",
     "beta_pairs",

@@ -15,6 +15,7 @@ from pinswarm.params import Params
 
 __all__ = [
     "alpha_pairs",
+    "alpha_repulsion_pairs",
     "beta_pairs",
     "cohesion_term",
     "gamma_term",
@@ -61,6 +62,22 @@ def alpha_pairs(dq, dp, params: Params) -> np.ndarray:
     gradient = params.c1_alpha * phi_a[:, None] * n_ij
     consensus = params.c2_alpha * a_ij[:, None] * dp
     return gradient + consensus
+
+
+def alpha_repulsion_pairs(dq, params: Params) -> np.ndarray:
+    """The repulsive part of the α gradient term for pairs whose edge a split broke (safe model only).
+
+    c₁^α min(φ_α(‖dq‖_σ), 0) n_ij: the part of eq 3's first sum that pushes two agents apart below the
+    lattice distance d (φ_α < 0 there), without attraction and without velocity consensus. A split
+    removes the edge from the group graph; under ``Params.model == "safe"`` it never removes collision
+    avoidance (docs/choices.md). Zero at and beyond d, antisymmetric like :func:`alpha_pairs`.
+    """
+    dq = _pairs(dq, "dq")
+    if len(dq) == 0:
+        return np.zeros((0, 2))
+    s, n_ij = _sigma_parts(dq, params.epsilon)
+    phi_a = bump(s / params.r_alpha, params.h) * phi(s - params.d_alpha, params.a, params.b)
+    return params.c1_alpha * np.minimum(phi_a, 0.0)[:, None] * n_ij
 
 
 def beta_pairs(dq_hat, dp_hat, params: Params) -> np.ndarray:

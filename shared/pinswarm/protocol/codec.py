@@ -2,7 +2,7 @@
 
 Envelope (schema version ``PROTOCOL_VERSION``)::
 
-    {"v": 2, "kind": <str>, "run": <run id>, "tick": <int>, "body": {...}}
+    {"v": 3, "kind": <str>, "run": <run id>, "tick": <int>, "body": {...}}
 
 Arrays travel as the msgpack extension type ``ARRAY_EXT`` (1) whose data is ``<dtype code: u8>
 <ndim: u8> <shape: ndim x u32 little-endian> <raw little-endian bytes>``; only the dtypes of
@@ -20,9 +20,9 @@ from typing import Any
 import msgpack
 import numpy as np
 
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 ARRAY_EXT = 1
-ALLOWED_DTYPES = {"<f8": 0, "<i8": 1, "|b1": 2, "<i4": 3}  # dtype -> code on the wire
+ALLOWED_DTYPES = {"<f8": 0, "<i8": 1, "|b1": 2, "<i4": 3, "|i1": 4}  # dtype -> code on the wire
 _DTYPE_OF_CODE = {code: np.dtype(name) for name, code in ALLOWED_DTYPES.items()}
 MAX_PAYLOAD_BYTES = 64 * 1024 * 1024
 MAX_NDIM = 8

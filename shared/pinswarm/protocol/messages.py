@@ -6,7 +6,8 @@ kind       key (see ``keys``)              body
 state      ``world/state``                 q (N,2) f8, p (N,2) f8, failed (N,) bool, edges (E,2) i8
 tick       ``world/tick``                  state (a state body), assignment (the map of an assign),
                                            refs [ref bodies, operator order], tables [tables bodies]
-cmd        ``agents/<shard>/cmd``          shard, ids (n,), u, q_ref, q_vn, p_vn (n,2) f8, tables or nil
+cmd        ``agents/<shard>/cmd``          shard, ids (n,), u, u_nominal, q_ref, q_vn, p_vn (n,2) f8,
+                                           safety (n,) i1, tables or nil
 (tables)   inside cmd and tick             shard, senders (M,), recipient_start (M+1,), recipients,
                                            entry_start (M+1,), ids, stamps (E,) i8, q, p (E,2) f8
 assign     ``monitor/assign``              assignment {group, pin, minimal, broken, groups[]},
@@ -65,7 +66,7 @@ def _arr(body: dict, name: str, where: str, dtype: str, shape: tuple) -> np.ndar
         raise ProtocolError(f"{where}.{name}: expected dtype {dtype}, got {v.dtype}")
     if v.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, v.shape, strict=True)):
         raise ProtocolError(f"{where}.{name}: expected shape {shape}, got {v.shape}")
-    if v.dtype.kind == "f" and name in ("q", "p", "u") and not np.isfinite(v).all():
+    if v.dtype.kind == "f" and name in ("q", "p", "u", "u_nominal") and not np.isfinite(v).all():
         raise ProtocolError(f"{where}.{name}: non-finite values")
     return v
 
@@ -113,6 +114,8 @@ def cmd_body(shard: int, c: Command, tables: TableBatch | None = None) -> dict:
         "shard": shard,
         "ids": c.ids,
         "u": c.u,
+        "u_nominal": c.nominal(),
+        "safety": c.safety_modes(),
         "q_ref": c.q_ref,
         "q_vn": c.q_vn,
         "p_vn": c.p_vn,
@@ -129,7 +132,8 @@ def cmd_from(msg: dict, n: int, shard_ids: dict[int, np.ndarray]) -> tuple[int, 
     if not np.array_equal(ids, shard_ids[shard]):
         raise ProtocolError("cmd.ids: not the shard's agents")
     m = len(ids)
-    arrays = {k: _arr(b, k, "cmd", "<f8", (m, 2)) for k in ("u", "q_ref", "q_vn", "p_vn")}
+    arrays = {k: _arr(b, k, "cmd", "<f8", (m, 2)) for k in ("u", "u_nominal", "q_ref", "q_vn", "p_vn")}
+    arrays["safety"] = _arr(b, "safety", "cmd", "|i1", (m,))
     raw = _get(b, "tables", "cmd")
     tables = None
     if raw is not None:
@@ -360,6 +364,8 @@ ROW_SHAPES = {
     "q": ("<f8", (2,)),
     "p": ("<f8", (2,)),
     "u": ("<f8", (2,)),
+    "u_nominal": ("<f8", (2,)),
+    "safety": ("|i1", ()),
     "group": ("<i8", ()),
     "pin": ("|b1", ()),
     "minimal": ("|b1", ()),

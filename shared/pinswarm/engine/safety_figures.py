@@ -1,0 +1,190 @@
+"""Run-wide safety figures from a recorded run: closest approach, obstacle clearance, penetrations.
+
+Every figure spans the whole recorded run, not its last tick:
+
+* separation: the distance between two agents (failed agents included: a failed robot is still a body);
+  the minimum with its tick and pair, and the agent-ticks whose nearest other agent is closer than
+  ``d_safe``;
+* clearance: the signed distance of a live agent to the nearest obstacle surface (negative inside a
+  circle); the minimum with its tick, agent and obstacle, the agent-ticks inside an obstacle and the
+  deepest penetration;
+* wall crossings: a wall is a zero-thickness segment, so an agent that passes through it between two
+  recorded ticks is found from the motion segment, not from the clearance.
+
+A run is ``unsafe`` when an agent enters an obstacle or crosses a wall, or when two agents come closer
+than ``d_safe`` (1e-6 m tolerance), except that a run that *starts* closer than ``d_safe`` is judged on
+whether it ever got closer than its start.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pinswarm.geometry import ObstacleSet, segment_distance
+
+__all__ = ["TOLERANCE", "clearance_by_obstacle", "nearest_neighbour", "safety_figures", "wall_crossings"]
+
+TOLERANCE = 1e-6  # m: a separation within this of d_safe counts as kept
+_DENSE_MAX_AGENTS = 128
+_CHUNK_ELEMENTS = 1 << 22
+
+
+def nearest_neighbour(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per tick and agent of ``q`` (T, N, 2): the distance to the nearest other agent and its index."""
+    t, n, _ = q.shape
+    if n < 2:
+        return np.full((t, n), np.inf), np.full((t, n), -1, dtype=np.int64)
+    if n <= _DENSE_MAX_AGENTS:
+        dist = np.empty((t, n))
+        idx = np.empty((t, n), dtype=np.int64)
+        step = max(1, _CHUNK_ELEMENTS // (n * n))
+        eye = np.eye(n, dtype=bool)
+        for a in range(0, t, step):
+            diff = q[a : a + step, :, None, :] - q[a : a + step, None, :, :]
+            d = np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2)
+            d[:, eye] = np.inf
+            idx[a : a + step] = d.argmin(axis=2)
+            dist[a : a + step] = np.take_along_axis(d, idx[a : a + step, :, None], axis=2)[..., 0]
+        return dist, idx
+    from scipy.spatial import cKDTree
+
+    dist = np.empty((t, n))
+    idx = np.empty((t, n), dtype=np.int64)
+    for k in range(t):
+        d, j = cKDTree(q[k]).query(q[k], k=2)
+        dist[k], idx[k] = d[:, 1], j[:, 1]
+    return dist, idx
+
+
+def clearance_by_obstacle(points: np.ndarray, obstacles: ObstacleSet) -> tuple[np.ndarray, np.ndarray]:
+    """For points (P, 2): the signed clearance to the nearest obstacle and that obstacle's column
+    (circles first, then walls); ``inf`` and -1 without obstacles."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    best = np.full(len(pts), np.inf)
+    which = np.full(len(pts), -1, dtype=np.int64)
+    m = obstacles.n_circles + obstacles.n_walls
+    if m == 0 or len(pts) == 0:
+        return best, which
+    step = max(1, _CHUNK_ELEMENTS // m)
+    for a in range(0, len(pts), step):
+        chunk = pts[a : a + step]
+        cols = []
+        if obstacles.n_circles:
+            diff = chunk[:, None, :] - obstacles.circle_centers[None, :, :]
+            cols.append(np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2) - obstacles.circle_radii[None, :])
+        if obstacles.n_walls:
+            cols.append(segment_distance(chunk, obstacles.wall_starts, obstacles.wall_ends))
+        c = np.concatenate(cols, axis=1)
+        which[a : a + step] = c.argmin(axis=1)
+        best[a : a + step] = c[np.arange(len(chunk)), which[a : a + step]]
+    return best, which
+
+
+def obstacle_name(obstacles: ObstacleSet, column: int) -> str | None:
+    if column < 0:
+        return None
+    if column < obstacles.n_circles:
+        return f"circle[{column}]"
+    return f"wall[{column - obstacles.n_circles}]"
+
+
+def wall_crossings(q: np.ndarray, live: np.ndarray, obstacles: ObstacleSet) -> np.ndarray:
+    """(T-1, N) bool: the motion of a live agent from tick k to k+1 crosses a wall segment."""
+    t, n, _ = q.shape
+    out = np.zeros((max(t - 1, 0), n), dtype=bool)
+    if obstacles.n_walls == 0 or t < 2:
+        return out
+    a = q[:-1].reshape(-1, 2)
+    b = q[1:].reshape(-1, 2)
+    moving = live[1:].reshape(-1) & live[:-1].reshape(-1)
+    c, d = obstacles.wall_starts, obstacles.wall_ends
+
+    def orient(p, r, s):  # sign of the turn p -> r -> s, (P, W)
+        return np.sign(
+            (r[..., 0] - p[..., 0]) * (s[..., 1] - p[..., 1])
+            - (r[..., 1] - p[..., 1]) * (s[..., 0] - p[..., 0])
+        )
+
+    step = max(1, _CHUNK_ELEMENTS // max(1, obstacles.n_walls))
+    flat = out.reshape(-1)
+    for s in range(0, len(a), step):
+        pa, pb = a[s : s + step, None, :], b[s : s + step, None, :]
+        cc, dd = c[None, :, :], d[None, :, :]
+        o1, o2 = orient(pa, pb, cc), orient(pa, pb, dd)
+        o3, o4 = orient(cc, dd, pa), orient(cc, dd, pb)
+        # A proper crossing: the wall's ends on opposite sides of the motion and the motion's ends on
+        # opposite sides of the wall (touching without crossing is caught by the clearance instead).
+        flat[s : s + step] = ((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=1)
+    flat &= moving
+    return out
+
+
+def safety_figures(
+    q: np.ndarray,
+    group: np.ndarray,
+    tick: np.ndarray,
+    obstacles: ObstacleSet,
+    d_safe: float,
+    clearance: float,
+    safety_modes: np.ndarray | None = None,
+) -> dict:
+    """The run-wide safety figures of recorded positions ``q`` (T, N, 2); ``group`` (T, N) is -1 for a
+    failed agent, ``tick`` (T,) the recorded tick of each row."""
+    t, n, _ = q.shape
+    live = group >= 0
+    out: dict = {"d_safe": float(d_safe), "clearance_margin": float(clearance)}
+    sep, partner = nearest_neighbour(q)
+    # A failed agent's nearest neighbour is counted from the live agent's side only.
+    sep_live = np.where(live, sep, np.inf)
+    if np.isfinite(sep_live).any():
+        k, i = np.unravel_index(int(np.argmin(sep_live)), sep_live.shape)
+        j = int(partner[k, i])
+        out.update(
+            min_separation=float(sep_live[k, i]),
+            min_separation_tick=int(tick[k]),
+            min_separation_pair=sorted([int(i), j]),
+        )
+        start_sep = float(sep_live[0].min())
+    else:
+        out.update(min_separation=None, min_separation_tick=None, min_separation_pair=None)
+        start_sep = np.inf
+    below = sep_live < d_safe - TOLERANCE
+    out["agent_ticks_below_d_safe"] = int(below.sum())
+    out["start_min_separation"] = float(start_sep) if np.isfinite(start_sep) else None
+
+    cl, col = clearance_by_obstacle(q.reshape(-1, 2), obstacles)
+    cl = np.where(live.reshape(-1), cl, np.inf)
+    if np.isfinite(cl).any():
+        flat = int(np.argmin(cl))
+        k, i = divmod(flat, n)
+        out.update(
+            min_obstacle_clearance=float(cl[flat]),
+            min_clearance_tick=int(tick[k]),
+            min_clearance_agent=int(i),
+            min_clearance_obstacle=obstacle_name(obstacles, int(col[flat])),
+        )
+    else:
+        out.update(
+            min_obstacle_clearance=None,
+            min_clearance_tick=None,
+            min_clearance_agent=None,
+            min_clearance_obstacle=None,
+        )
+    inside = cl < 0.0
+    out["obstacle_penetrations"] = int(inside.sum())
+    out["max_penetration_depth"] = float(max(0.0, -cl[inside].min())) if inside.any() else 0.0
+    out["agent_ticks_below_clearance"] = int((cl < clearance - TOLERANCE).sum())
+    out["wall_crossings"] = int(wall_crossings(q, live, obstacles).sum())
+    if safety_modes is not None and safety_modes.size:
+        live_modes = np.where(live, safety_modes, 0)
+        out["safety_filter_agent_ticks"] = int((live_modes >= 2).sum())
+        out["safety_infeasible_agent_ticks"] = int((live_modes == 3).sum())
+    else:
+        out["safety_filter_agent_ticks"] = 0
+        out["safety_infeasible_agent_ticks"] = 0
+    closer_than_start = (
+        out["min_separation"] is not None and out["min_separation"] < min(d_safe, start_sep) - TOLERANCE
+    )
+    out["collision"] = bool(closer_than_start)
+    out["unsafe"] = bool(closer_than_start or out["obstacle_penetrations"] or out["wall_crossings"])
+    return out
