@@ -40,6 +40,11 @@ def test_state_shape(mission, admin):
     m = admin.metrics("main")
     assert m.group_count == len(st.groups) and m.connectivity.threshold == 0.4
     assert m.tracking_error is not None and m.pin_effort is not None and m.dropped_messages == 0
+    # Run-wide safety figures over the ticks seen: the safe default keeps its margins.
+    sf = m.safety
+    assert sf.d_safe == 0.3 and sf.min_separation is not None and sf.min_separation >= 0.3 - 1e-6
+    assert sf.min_separation_tick <= m.tick and len(sf.min_separation_pair) == 2
+    assert sf.min_clearance is not None and sf.obstacle_penetrations == 0
 
 
 def test_sse_stream_advances(gateway, mission, admin):

@@ -85,13 +85,16 @@ def format_report(r: dict) -> str:
             "engine_scaling (in-process, full monitoring every tick, open field at constant density)"
         )
         lines.append(
-            f"  {'N':>8} {'ticks':>6} {'agent-steps/s median':>22} {'min':>12} {'max':>12} {'peak MB':>8}"
+            f"  {'N':>8} {'ticks':>6} {'agent-steps/s median':>22} {'min':>12} {'max':>12} {'peak MB':>8} "
+            f"{'paper model':>12} {'safe/paper time':>16}"
         )
         for row in e["rows"]:
             s = row["agent_steps_per_s"]
             lines.append(
                 f"  {row['n']:>8} {row['ticks']:>6} {s['median']:>22,.0f} {s['min']:>12,.0f} "
-                f"{s['max']:>12,.0f} {row['peak_traced_mb']:>8.1f}"
+                f"{s['max']:>12,.0f} {row['peak_traced_mb']:>8.1f} "
+                f"{row['paper_agent_steps_per_s']['median']:>12,.0f} "
+                f"{row['safe_cost_ratio']['median']:>15.2f}x"
             )
         lines.append(f"  fitted exponent of cost per tick vs N (N >= 100): {e['cost_exponent']:.3f}")
     if "pin_selection" in r:

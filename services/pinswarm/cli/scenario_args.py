@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.params import MODELS
 from pinswarm.scenario import Scenario, ScenarioError, load_scenario
 
 
@@ -22,6 +23,12 @@ def add_scenario_arguments(p) -> None:
         default=None,
         help="override the communication delay c = Δt/dt in ticks (0 = no delay)",
     )
+    p.add_argument(
+        "--model",
+        choices=MODELS,
+        default=None,
+        help="override params.model: 'safe' (default: the safety layer) or 'paper' (the literal model)",
+    )
 
 
 def scenario_from_args(args) -> Scenario:
@@ -34,6 +41,8 @@ def scenario_from_args(args) -> Scenario:
         changes["duration"] = args.duration
     if getattr(args, "delay_ticks", None) is not None:
         changes["delay_ticks"] = args.delay_ticks
+    if getattr(args, "model", None) is not None:
+        changes["params"] = {"model": args.model}
     try:
         scenario = load_scenario(args.scenario)
         return scenario.replace(**changes) if changes else scenario

@@ -6,6 +6,7 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.run_report import report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
 from pinswarm.engine import Engine
 from pinswarm.record import write_run
@@ -49,17 +50,7 @@ def run(args) -> int:
         f"{scenario.name}: {scenario.n_agents} agents, {scenario.n_ticks} ticks in {wall:.2f} s "
         f"({scenario.n_agents * scenario.n_ticks / wall:,.0f} agent-steps/s)"
     )
-    print(
-        f"  splits {s['splits']}, max groups {s['max_groups']} (operators {scenario.operators}), "
-        f"min group size {s['min_group_size']} (N_min {s['n_min']})"
-    )
-    print(
-        f"  min obstacle clearance {s['min_obstacle_clearance']}, penetrations {s['obstacle_penetrations']}"
-    )
-    print(
-        f"  max final distance to goal {s['max_final_distance_to_goal']:.3f} m, arrival time "
-        f"{s['arrival_time']}"
-    )
+    code = report_run(s, scenario.operators)
     print(f"  wrote {out}/run.npz and {out}/run.json")
     write_rerun_for_run(out, result.arrays, result.document(), args)
-    return 0
+    return code

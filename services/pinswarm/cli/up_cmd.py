@@ -7,7 +7,9 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.run_report import report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
+from pinswarm.record import load_run
 from pinswarm.services.pacing import parse_pace
 
 
@@ -115,4 +117,5 @@ def run(args) -> int:
         print(f"  processes that died during the run: {', '.join(died)}")
     if sum(drops.values()):
         print(f"  dropped messages: {drops}")
-    return 0
+    _, doc = load_run(out)
+    return report_run(doc["summary"], scenario.operators)

@@ -230,6 +230,22 @@ class GroupMetrics(BaseModel):
     pin_effort: float | None = Field(description="|u| of the pin (m/s^2)")
 
 
+class SafetyMetrics(BaseModel):
+    """Run-wide safety figures over every tick the gateway has seen (pinswarm.engine.safety_figures)."""
+
+    d_safe: float = Field(description="the minimum separation the safety layer keeps (m)")
+    min_separation: float | None = Field(description="closest approach of two agents so far (m)")
+    min_separation_tick: int | None
+    min_separation_pair: list[int] | None
+    min_clearance: float | None = Field(description="lowest signed obstacle clearance so far (m)")
+    min_clearance_tick: int | None
+    min_clearance_agent: int | None
+    min_clearance_obstacle: str | None
+    agent_ticks_below_d_safe: int
+    obstacle_penetrations: int = Field(description="agent-ticks inside an obstacle")
+    max_penetration_depth: float
+
+
 class Metrics(BaseModel):
     mission: str
     tick: int
@@ -241,6 +257,7 @@ class Metrics(BaseModel):
     groups: list[GroupMetrics]
     tick_rate: float = Field(description="ticks per second seen over the last two seconds")
     dropped_messages: int
+    safety: SafetyMetrics
 
 
 # ----------------------------------------------------------------------------- commands
@@ -320,6 +337,7 @@ __all__ = [
     "Health",
     "MapInfo",
     "Metrics",
+    "SafetyMetrics",
     "MissionCreate",
     "MissionHealth",
     "MissionInfo",

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from pinswarm.components.messages import Assignment, Reference, WorldState
+from pinswarm.engine.safety_figures import RunningSafety
 from pinswarm.network import remove_edges
 from pinswarm.protocol import ProtocolError, decode
 from pinswarm.protocol import messages as pm
@@ -43,6 +44,7 @@ from .models import (
     GroupState,
     Metrics,
     MissionState,
+    SafetyMetrics,
 )
 
 KEEP_TICKS = 64  # per message kind, the ticks kept for lookups "in force at T"
@@ -125,6 +127,7 @@ class MissionSnapshot:
         self.flushed = -1
         self._window: deque[tuple[float, int]] = deque()
         self._cache: tuple | None = None
+        self.safety = RunningSafety(scenario.obstacles, scenario.params.d_safe)
 
     # ------------------------------------------------------------------ ingest
     def ingest(self, key: str, payload: bytes, now: float = 0.0) -> None:
@@ -155,6 +158,8 @@ class MissionSnapshot:
     def _on_state(self, msg: dict, now: float) -> None:
         s = pm.state_from(msg, self.n)
         self.received["state"] += 1
+        if s.tick > self.last_state:  # each tick counts once towards the run-wide safety figures
+            self.safety.update(s.tick, s.q, s.failed)
         self.states[s.tick] = s
         self.last_state = max(self.last_state, s.tick)
         self._prune(self.states)
@@ -449,4 +454,21 @@ class MissionSnapshot:
             groups=per_group,
             tick_rate=round(self.rate_at(now), 3),
             dropped_messages=self.dropped,
+            safety=self.safety_metrics(),
+        )
+
+    def safety_metrics(self) -> SafetyMetrics:
+        r = self.safety
+        return SafetyMetrics(
+            d_safe=r.d_safe,
+            min_separation=r.min_separation,
+            min_separation_tick=r.min_separation_tick,
+            min_separation_pair=r.min_separation_pair,
+            min_clearance=r.min_clearance,
+            min_clearance_tick=r.min_clearance_tick,
+            min_clearance_agent=r.min_clearance_agent,
+            min_clearance_obstacle=r.min_clearance_obstacle,
+            agent_ticks_below_d_safe=r.agent_ticks_below_d_safe,
+            obstacle_penetrations=r.obstacle_penetrations,
+            max_penetration_depth=r.max_penetration_depth,
         )

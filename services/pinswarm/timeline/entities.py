@@ -42,6 +42,8 @@ PIN_EFFORT = "plots/pin_effort/group_{g}"
 GROUP_COUNT = "plots/group_count"
 MIN_CLEARANCE = "plots/min_obstacle_clearance"
 MIN_DISTANCE = "plots/min_inter_agent_distance"
+D_SAFE = "plots/d_safe"
+SAFETY_FILTERED = "plots/safety_filtered_agents"
 TICK_LATENCY = "plots/tick_latency"
 
 # Events (a TextLogView rooted at EVENTS).
@@ -141,6 +143,15 @@ ENTITIES: tuple[Entity, ...] = (
         "Scalars",
         "every recorded tick",
         "minimum distance between two live agents (m); NaN with fewer than two",
+    ),
+    Entity(
+        D_SAFE, "Scalars", "every recorded tick", "the minimum separation d_safe the safety layer keeps (m)"
+    ),
+    Entity(
+        SAFETY_FILTERED,
+        "Scalars",
+        "every recorded tick (records with a safety array)",
+        "number of agents whose input the safety filter changed beyond saturation (a barrier row bound)",
     ),
     Entity(
         TICK_LATENCY,

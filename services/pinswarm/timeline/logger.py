@@ -99,9 +99,10 @@ def default_blueprint(scenario: Scenario, *, tick_latency: bool = False) -> rrb.
         rrb.TimeSeriesView(origin="/plots/pin_effort", name="|u_pin|"),
         rrb.TimeSeriesView(
             origin="/plots",
-            contents=[f"/{p}" for p in (ent.GROUP_COUNT, ent.MIN_CLEARANCE, ent.MIN_DISTANCE)],
+            contents=[f"/{p}" for p in (ent.GROUP_COUNT, ent.MIN_CLEARANCE, ent.MIN_DISTANCE, ent.D_SAFE)],
             name="swarm",
         ),
+        rrb.TimeSeriesView(origin=f"/{ent.SAFETY_FILTERED}", name="safety filter"),
     ]
     if tick_latency:
         tabs.append(rrb.TimeSeriesView(origin=f"/{ent.TICK_LATENCY}", name="tick latency"))
@@ -195,6 +196,8 @@ def log_static(rec: rr.RecordingStream, scenario: Scenario) -> None:
     _series_style(rec, ent.GROUP_COUNT, "groups")
     _series_style(rec, ent.MIN_CLEARANCE, "min obstacle clearance [m]")
     _series_style(rec, ent.MIN_DISTANCE, "min inter-agent distance [m]")
+    _series_style(rec, ent.D_SAFE, f"d_safe {scenario.params.d_safe:g} m", cv.THRESHOLD_RGBA)
+    _series_style(rec, ent.SAFETY_FILTERED, "agents the safety filter bound")
 
 
 @dataclass
@@ -307,6 +310,10 @@ def _log_rows(
     if clearance is not None:
         _scalars(rec, ent.MIN_CLEARANCE, ticks, dt, clearance)
     _scalars(rec, ent.MIN_DISTANCE, ticks, dt, frames.min_distance)
+    _scalars(rec, ent.D_SAFE, ticks, dt, np.full(t_rows, float(sc.params.d_safe)))
+    if "safety" in rows:
+        bound = (np.asarray(rows["safety"]) >= 2) & (group >= 0)
+        _scalars(rec, ent.SAFETY_FILTERED, ticks, dt, bound.sum(axis=1).astype(np.float64))
     if tick_latency is not None:
         lat = np.asarray(tick_latency, dtype=np.float64).reshape(-1)
         if len(lat) != t_rows:

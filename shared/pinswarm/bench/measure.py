@@ -28,20 +28,28 @@ def stats(values: list[float]) -> dict:
 def engine_scaling(
     sizes=(10, 100, 1000, 10_000, 100_000), *, repeats: int = 3, ticks: int | None = None
 ) -> dict:
-    """Agent-steps/s of the in-process engine with full monitoring every tick, at constant density."""
+    """Agent-steps/s of the in-process engine with full monitoring every tick, at constant density.
+
+    Each repeat times the safe default and the literal paper model back to back on the same start, so
+    ``safe_cost_ratio`` (time per tick, safe / paper, one ratio per repeat) is measured side by side.
+    """
     from pinswarm.engine import Engine
+
+    def rate(n: int, t: int, seed: int, model: str) -> float:
+        engine = Engine(open_field(n, ticks=t + 1, seed=seed, model=model), record=False)
+        engine.step()  # warm-up tick (first-touch allocations)
+        t0 = time.perf_counter()
+        for _ in range(t):
+            engine.step()
+        return n * t / (time.perf_counter() - t0)
 
     rows = []
     for n in sizes:
         t = ticks or max(10, min(400, 200_000 // n))
-        rates = []
+        rates, paper_rates = [], []
         for r in range(repeats):
-            engine = Engine(open_field(n, ticks=t + 1, seed=r), record=False)
-            engine.step()  # warm-up tick (first-touch allocations)
-            t0 = time.perf_counter()
-            for _ in range(t):
-                engine.step()
-            rates.append(n * t / (time.perf_counter() - t0))
+            rates.append(rate(n, t, r, "safe"))
+            paper_rates.append(rate(n, t, r, "paper"))
         # Peak memory in a separate, untimed run: tracemalloc slows allocation down several-fold.
         tracemalloc.start()
         engine = Engine(open_field(n, ticks=11, seed=0), record=False)
@@ -50,7 +58,16 @@ def engine_scaling(
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         del engine
-        rows.append({"n": n, "ticks": t, "agent_steps_per_s": stats(rates), "peak_traced_mb": peak / 2**20})
+        rows.append(
+            {
+                "n": n,
+                "ticks": t,
+                "agent_steps_per_s": stats(rates),
+                "paper_agent_steps_per_s": stats(paper_rates),
+                "safe_cost_ratio": stats([p / s for p, s in zip(paper_rates, rates, strict=True)]),
+                "peak_traced_mb": peak / 2**20,
+            }
+        )
     # Fitted exponent of cost per tick against N (log-log least squares, N >= 100).
     big = [r for r in rows if r["n"] >= 100]
     exponent = None

@@ -7,8 +7,11 @@ import math
 from pinswarm.scenario import Scenario, parse_scenario
 
 
-def open_field(n: int, *, ticks: int = 20, seed: int = 0, operators: int = 2, dt: float = 0.02) -> Scenario:
-    """N agents at lattice spacing d = 1 (about 1.15 agents/m²) heading for a goal 20 m to the right.
+def open_field(
+    n: int, *, ticks: int = 20, seed: int = 0, operators: int = 2, dt: float = 0.02, model: str = "safe"
+) -> Scenario:
+    """N agents at lattice spacing d = 1 (about 1.15 agents/m²) heading for a goal 20 m to the right,
+    under ``model`` (``params.model``: the safe default or the literal paper model).
 
     Two operators keep the single group non-minimal (|S| = N >= 2 floor(N/2)), so the monitor runs its
     full split checks every tick, and no virtual-node tables are needed.
@@ -30,5 +33,6 @@ def open_field(n: int, *, ticks: int = 20, seed: int = 0, operators: int = 2, dt
         },
         "goal": {"position": [side + 20.0, side / 2]},
         "control": {"operators": operators, "pin_selection": "degree"},
+        "params": {"model": model},
     }
     return parse_scenario(mapping, source="<bench>")

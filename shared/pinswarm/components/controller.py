@@ -120,20 +120,18 @@ def safety_rows(sense: SenseFrame, params: Params, dt: float) -> SafetyRows:
     """The safety filter's rows for the shard (:mod:`pinswarm.model.safety`): every sensed neighbour,
     whatever its group (half the pair's barrier each), the static hazards (the whole barrier), then the
     speed bound under which the barrier holds from first sensing."""
-    owner_ids = sense.ids[sense.nbr_owner]
-    towards = np.where(sense.nbr_id > owner_ids, 1.0, -1.0)  # coincident pair: opposite unit vectors
-    coincident_dir = np.stack([towards, np.zeros_like(towards)], axis=1)
     live = ~sense.failed
-    keep = live[sense.nbr_owner]
+    keep = None if live.all() else np.flatnonzero(live[sense.nbr_owner])
+    owner, nbr_id, dq, dp = (
+        (a if keep is None else a[keep]) for a in (sense.nbr_owner, sense.nbr_id, sense.nbr_dq, sense.nbr_dp)
+    )
+
+    def coincident(rows):  # a coincident pair takes opposite unit vectors, by id order
+        towards = np.where(nbr_id[rows] > sense.ids[owner[rows]], 1.0, -1.0)
+        return np.stack([towards, np.zeros_like(towards)], axis=1)
+
     pairs = pair_rows(
-        sense.nbr_owner[keep],
-        sense.nbr_dq[keep],
-        sense.nbr_dp[keep],
-        coincident_dir[keep],
-        reach=params.d_safe,
-        a_brake=params.a_brake,
-        dt=dt,
-        share=0.5,
+        owner, dq, dp, coincident, reach=params.d_safe, a_brake=params.a_brake, dt=dt, share=0.5
     )
     statics = pair_rows(
         sense.static_owner,

@@ -22,7 +22,14 @@ import numpy as np
 
 from pinswarm.geometry import ObstacleSet, segment_distance
 
-__all__ = ["TOLERANCE", "clearance_by_obstacle", "nearest_neighbour", "safety_figures", "wall_crossings"]
+__all__ = [
+    "TOLERANCE",
+    "RunningSafety",
+    "clearance_by_obstacle",
+    "nearest_neighbour",
+    "safety_figures",
+    "wall_crossings",
+]
 
 TOLERANCE = 1e-6  # m: a separation within this of d_safe counts as kept
 _DENSE_MAX_AGENTS = 128
@@ -188,3 +195,52 @@ def safety_figures(
     out["collision"] = bool(closer_than_start)
     out["unsafe"] = bool(closer_than_start or out["obstacle_penetrations"] or out["wall_crossings"])
     return out
+
+
+class RunningSafety:
+    """The run-wide safety figures kept up to date one observed state at a time (live missions).
+
+    The same definitions as :func:`safety_figures` for the ticks seen so far: closest approach with its
+    tick and pair, lowest clearance with its tick, agent and obstacle, agent-ticks below d_safe and
+    inside obstacles.
+    """
+
+    def __init__(self, obstacles: ObstacleSet, d_safe: float):
+        self.obstacles = obstacles
+        self.d_safe = float(d_safe)
+        self.min_separation: float | None = None
+        self.min_separation_tick: int | None = None
+        self.min_separation_pair: list[int] | None = None
+        self.min_clearance: float | None = None
+        self.min_clearance_tick: int | None = None
+        self.min_clearance_agent: int | None = None
+        self.min_clearance_obstacle: str | None = None
+        self.agent_ticks_below_d_safe = 0
+        self.obstacle_penetrations = 0
+        self.max_penetration_depth = 0.0
+
+    def update(self, tick: int, q: np.ndarray, failed: np.ndarray) -> None:
+        q = np.asarray(q, dtype=float)
+        live = ~np.asarray(failed, dtype=bool)
+        sep, partner = nearest_neighbour(q[None])
+        sep = np.where(live, sep[0], np.inf)
+        if np.isfinite(sep).any():
+            i = int(np.argmin(sep))
+            if self.min_separation is None or sep[i] < self.min_separation:
+                self.min_separation = float(sep[i])
+                self.min_separation_tick = int(tick)
+                self.min_separation_pair = sorted([i, int(partner[0, i])])
+        self.agent_ticks_below_d_safe += int((sep < self.d_safe - TOLERANCE).sum())
+        cl, col = clearance_by_obstacle(q, self.obstacles)
+        cl = np.where(live, cl, np.inf)
+        if np.isfinite(cl).any():
+            i = int(np.argmin(cl))
+            if self.min_clearance is None or cl[i] < self.min_clearance:
+                self.min_clearance = float(cl[i])
+                self.min_clearance_tick = int(tick)
+                self.min_clearance_agent = i
+                self.min_clearance_obstacle = obstacle_name(self.obstacles, int(col[i]))
+        inside = cl < 0.0
+        self.obstacle_penetrations += int(inside.sum())
+        if inside.any():
+            self.max_penetration_depth = max(self.max_penetration_depth, float(-cl[inside].min()))

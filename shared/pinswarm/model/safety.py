@@ -109,7 +109,7 @@ def barrier_min_accel(s, v, reach, brake, dt: float):
 
 @dataclass(frozen=True, eq=False)
 class SafetyRows:
-    """Linear rows gᵀ u_owner <= h of a shard, grouped by ``owner`` (ascending, stable)."""
+    """Linear rows gᵀ u_owner <= h of a shard; an owner's rows may be spread, their order is kept."""
 
     owner: np.ndarray  # (K,) int row index into the shard
     g: np.ndarray  # (K, 2) unit vectors
@@ -125,11 +125,14 @@ class FilterResult:
     mode: np.ndarray  # (n,) int8: UNTOUCHED, SATURATED, CONSTRAINED or INFEASIBLE
 
 
-def _unit(dq: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(‖dq‖, dq / ‖dq‖) with ``fallback`` rows where dq = 0."""
+def _unit(dq: np.ndarray, fallback) -> tuple[np.ndarray, np.ndarray]:
+    """(‖dq‖, dq / ‖dq‖); rows where dq = 0 take ``fallback(rows)`` (an (m, 2) array of unit vectors)."""
     s = np.sqrt(dq[:, 0] * dq[:, 0] + dq[:, 1] * dq[:, 1])
-    zero = s <= 0.0
-    n = np.where(zero[:, None], fallback, dq / np.where(zero, 1.0, s)[:, None])
+    zero = np.flatnonzero(s <= 0.0)
+    if len(zero) == 0:
+        return s, dq / s[:, None]
+    n = dq / np.where(s > 0.0, s, 1.0)[:, None]
+    n[zero] = fallback(zero)
     return s, n
 
 
@@ -156,14 +159,15 @@ def speed_rows(p, v_max: float, u_max: float, dt: float) -> SafetyRows:
     return SafetyRows(owner=moving.astype(np.int64), g=g, h=(v_row - speed[moving]) / dt)
 
 
-def pair_rows(owner, dq, dp, coincident_dir, *, reach: float, a_brake: float, dt: float, share: float):
+def pair_rows(owner, dq, dp, coincident_dir, *, reach, a_brake: float, dt: float, share: float):
     """Rows for hazards at ``dq`` (hazard minus agent) moving at ``dp`` relative to the agent.
 
     ``share`` is the agent's part of the relative acceleration (1/2 between two filtered agents, 1 for a
-    hazard that does not brake); the barrier's A is ``a_brake / share``. ``coincident_dir`` (K, 2) is n
-    where dq = 0.
+    hazard that does not brake); the barrier's A is ``a_brake / share``. ``coincident_dir`` gives n where
+    dq = 0: a (K, 2) array, or a function of the row indices returning their (m, 2) unit vectors.
     """
-    s, n = _unit(np.asarray(dq, dtype=float).reshape(-1, 2), coincident_dir)
+    fallback = coincident_dir if callable(coincident_dir) else (lambda rows: np.asarray(coincident_dir)[rows])
+    s, n = _unit(np.asarray(dq, dtype=float).reshape(-1, 2), fallback)
     dp = np.asarray(dp, dtype=float).reshape(-1, 2)
     v = n[:, 0] * dp[:, 0] + n[:, 1] * dp[:, 1]
     a_min = barrier_min_accel(s, v, reach, a_brake / share, dt)
@@ -171,14 +175,15 @@ def pair_rows(owner, dq, dp, coincident_dir, *, reach: float, a_brake: float, dt
 
 
 def concat_rows(parts: list[SafetyRows]) -> SafetyRows:
-    """Rows of several kinds, regrouped by owner with a stable sort (kinds keep the order given)."""
-    owner = np.concatenate([p.owner for p in parts]) if parts else np.zeros(0, dtype=np.int64)
-    if not len(owner):
-        return SafetyRows(owner, np.zeros((0, 2)), np.zeros(0))
-    order = np.argsort(owner, kind="stable")
-    g = np.concatenate([p.g for p in parts])[order]
-    h = np.concatenate([p.h for p in parts])[order]
-    return SafetyRows(owner[order], g, h)
+    """Rows of several kinds in one table. Not regrouped: :func:`filter_inputs` groups the few rows it
+    needs by owner with a stable sort, so an owner's rows keep the order of ``parts``."""
+    if not parts:
+        return SafetyRows(np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros(0))
+    return SafetyRows(
+        np.concatenate([p.owner for p in parts]),
+        np.concatenate([p.g for p in parts]),
+        np.concatenate([p.h for p in parts]),
+    )
 
 
 def _dot(g, u):
@@ -282,7 +287,8 @@ def filter_inputs(u_nom, rows: SafetyRows, u_max: float, active=None) -> FilterR
     if active is not None:
         agents = agents[np.asarray(active, dtype=bool)[agents]]
     if len(agents):
-        pick = np.isin(owner, agents)
+        pick = np.flatnonzero(np.isin(owner, agents))
+        pick = pick[np.argsort(owner[pick], kind="stable")]  # grouped by owner, each in table order
         o, gg, hh = owner[pick], g[pick], h[pick]
         slot = np.searchsorted(agents, o)
         counts = np.bincount(slot, minlength=len(agents))

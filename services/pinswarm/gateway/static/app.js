@@ -171,6 +171,13 @@
     $('k-track').textContent = k ? fmt(k.tracking_error, 'm') : '—';
     $('k-effort').textContent = k ? fmt(k.pin_effort, 'm/s²') : '—';
     $('k-rate').textContent = k ? `${k.tick_rate.toFixed(0)} ticks/s` : '—';
+    const sf = k ? k.safety : null;
+    const sep = $('k-sep');
+    sep.textContent = sf ? `${fmt(sf.min_separation, 'm')} (d_safe ${sf.d_safe})` : '—';
+    sep.style.color = sf && sf.agent_ticks_below_d_safe > 0 ? 'var(--danger)' : '';
+    const clear = $('k-clear');
+    clear.textContent = sf ? `${fmt(sf.min_clearance, 'm')}${sf.obstacle_penetrations ? ` · ${sf.obstacle_penetrations} inside` : ''}` : '—';
+    clear.style.color = sf && sf.obstacle_penetrations > 0 ? 'var(--danger)' : '';
     const thr = k ? k.connectivity.threshold : 0.4;
     const full = Math.max(thr * 1.5, 0.6);
     const v = k && k.connectivity.max !== null ? k.connectivity.max : 0;
