@@ -61,9 +61,12 @@ def test_no_agent_enters_an_obstacle(nav_run):
     assert clearance.min() > 0.0
 
 
-def test_every_agent_ends_within_2_m_of_the_goal(nav_run):
+def test_every_agent_ends_within_the_arrival_radius_of_the_goal(nav_run):
     _, _, doc = nav_run
-    assert max(doc["summary"]["final_distance_to_goal"]) <= 2.0
+    s = doc["summary"]
+    assert s["arrival_radius"] == pytest.approx(max(2.0, 0.6 * 10**0.5 + 0.5))
+    assert max(s["final_distance_to_goal"]) <= s["arrival_radius"]
+    assert s["final_groups"] == 1 and s["merges"] == 1  # the two groups met at the goal and merged
 
 
 def test_one_pin_per_group_and_minimal_flag_consistent(nav_run):
@@ -78,10 +81,16 @@ def test_one_pin_per_group_and_minimal_flag_consistent(nav_run):
 
 
 def _broken_edges_in_force(events, tick):
+    """Edges broken by the splits up to ``tick``, less those a merge up to ``tick`` restored."""
     broken = set()
     for e in events:
-        if e["kind"] == "split" and e["tick"] <= tick:
+        if e["tick"] > tick:
+            continue
+        if e["kind"] == "split":
             broken |= {tuple(sorted(pair)) for pair in e["broken_edges"]}
+        elif e["kind"] == "merge":
+            inside = set(e["members"])
+            broken = {pair for pair in broken if not (pair[0] in inside and pair[1] in inside)}
     return broken
 
 
@@ -139,11 +148,23 @@ def test_applied_u_is_the_filtered_nominal_input(nav_run):
 
 
 def test_references_are_waypoints_of_the_logged_plans(nav_run):
+    # A reference is a waypoint of a logged plan, except at the goal, where the group-aware operator
+    # leads the pin to goal + (pin - group centre) as observed on the tick before.
     _, arrays, doc = nav_run
     waypoints = {tuple(np.round(w, 12)) for e in doc["events"] if e["kind"] == "plan" for w in e["waypoints"]}
-    refs = arrays["q_ref"][np.isfinite(arrays["q_ref"][..., 0])]
-    assert len(refs) > 0
-    assert all(tuple(np.round(r, 12)) in waypoints for r in refs[::50])
+    goal = np.asarray(doc["scenario"]["goal"]["position"])
+    rows, agents = np.nonzero(np.isfinite(arrays["q_ref"][..., 0]))
+    assert len(rows) > 0
+    at_goal = 0
+    for k, i in zip(rows[::50], agents[::50], strict=True):
+        ref = arrays["q_ref"][k, i]
+        if tuple(np.round(ref, 12)) in waypoints:
+            continue
+        members = arrays["group"][k - 1] == arrays["group"][k - 1, i]
+        expected = goal + arrays["q"][k - 1, i] - arrays["q"][k - 1][members].mean(axis=0)
+        np.testing.assert_allclose(ref, expected, rtol=0, atol=1e-9)
+        at_goal += 1
+    assert at_goal > 0
 
 
 def test_same_seed_same_files_byte_for_byte(nav_run, tmp_path):

@@ -28,6 +28,7 @@ def _split_events(n):
     return [
         {"tick": 105, "kind": "split", "broken_edges": [[0, 1], [2, 5], [7, 4]]},
         {"tick": 120, "kind": "split", "broken_edges": [[1, 0], [9, 10]]},
+        {"tick": 124, "kind": "merge", "members": [2, 3, 5, 6]},  # restores 2-5, not 4-7
     ]
 
 
@@ -37,14 +38,19 @@ def test_edges_equal_proximity_minus_broken(dense, monkeypatch):
         monkeypatch.setattr(cv, "DENSE_PAIR_LIMIT", 0)
     q, group, ticks = _random_rows()
     n = q.shape[1]
-    keys, since = cv.broken_schedule(_split_events(n), n)
+    keys, since, until = cv.broken_schedule(_split_events(n), n)
     assert keys.tolist() == [0 * n + 1, 2 * n + 5, 4 * n + 7, 9 * n + 10]
     assert since.tolist() == [105, 105, 105, 120]  # the first split that broke an edge counts
-    frames = cv.edge_frames(q, group, ticks, 1.3, (keys, since))
+    assert until.tolist() == [cv.NO_TICK, 124, cv.NO_TICK, cv.NO_TICK]  # the merge restored 2-5
+    frames = cv.edge_frames(q, group, ticks, 1.3, (keys, since, until))
     for k, tick in enumerate(ticks.tolist()):
         live = group[k] >= 0
         prox = {tuple(e) for e in proximity_edges(q[k], 1.3, live).tolist()}
-        gone = {(int(key) // n, int(key) % n) for key, s in zip(keys, since, strict=True) if tick >= s}
+        gone = {
+            (int(key) // n, int(key) % n)
+            for key, s, u in zip(keys, since, until, strict=True)
+            if s <= tick < u
+        }
         active = frames.active.row(k)
         pairs_a = {tuple(p) for p in cv.Ragged(frames.active_pairs, frames.active.lengths).row(k).tolist()}
         pairs_b = {tuple(p) for p in cv.Ragged(frames.broken_pairs, frames.broken.lengths).row(k).tolist()}

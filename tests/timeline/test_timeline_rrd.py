@@ -17,6 +17,11 @@ POS = "Points2D:positions"
 STRIPS = "LineStrips2D:strips"
 
 
+def _merge_tick(doc) -> int:
+    """The tick the safe default's merge joined the two groups again (10**9 if none)."""
+    return min((e["tick"] for e in doc["events"] if e["kind"] == "merge"), default=10**9)
+
+
 def _split(doc):
     return next(e for e in doc["events"] if e["kind"] == "split")
 
@@ -60,6 +65,8 @@ def test_entity_paths_are_the_documented_ones(nav_run, nav_rrd):
         ent.GROUP_COUNT,
         ent.MIN_CLEARANCE,
         ent.MIN_DISTANCE,
+        ent.D_SAFE,
+        ent.SAFETY_FILTERED,
         *(ent.metric_path(i) for i in range(arrays["q"].shape[1])),
         *(ent.tracking_error_path(g) for g in groups),
         *(ent.pin_effort_path(g) for g in groups),
@@ -134,7 +141,7 @@ def test_edges_are_proximity_minus_broken_and_broken_kept_apart(nav_run, nav_rrd
         tick = int(arrays["tick"][k])
         live = arrays["group"][k] >= 0
         prox = {tuple(e) for e in proximity_edges(arrays["q"][k], sc.params.r, live).tolist()}
-        gone = broken if tick >= split["tick"] else set()
+        gone = broken if split["tick"] <= tick < _merge_tick(doc) else set()
         q32 = arrays["q"][k].astype(np.float32)
         active = _pairs_of(rec.entities[ent.EDGES].at(STRIPS, tick), q32)
         shown_broken = _pairs_of(rec.entities[ent.BROKEN_EDGES].at(STRIPS, tick), q32)
@@ -166,7 +173,9 @@ def test_swarm_series_equal_numpy(nav_run, nav_rrd):
     counts = np.array([len(set(r.tolist()) - {-1}) for r in arrays["group"]])
     assert np.array_equal(ticks, arrays["tick"]) and np.array_equal([v[0] for v in values], counts)
     ticks, _, _ = rec.entities[ent.tracking_error_path(1)].series(SCALAR)
-    assert ticks[0] == split["tick"] and len(ticks) == len(arrays["tick"]) - split["tick"]
+    assert (
+        ticks[0] == split["tick"] and len(ticks) == min(_merge_tick(doc), len(arrays["tick"])) - split["tick"]
+    )
     for k in _sample_rows(arrays, doc):
         tick = int(arrays["tick"][k])
         for g in (0, 1):

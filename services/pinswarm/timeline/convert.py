@@ -152,23 +152,31 @@ def pair_index(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     return i * n - i * (i + 1) // 2 + (j - i - 1)
 
 
-def broken_schedule(events: Iterable[Mapping[str, Any]], n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Edges broken by splits: sorted pair keys ``i * n + j`` (i < j) and the tick each broke at.
+def broken_schedule(events: Iterable[Mapping[str, Any]], n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Edges broken by splits: sorted pair keys ``i * n + j`` (i < j), the tick each broke at and the
+    tick a merge restored it (``NO_TICK``: never).
 
-    A split event at tick k carries ``broken_edges``; they are out of the graph from tick k on, for good.
+    A split event at tick k carries ``broken_edges``: out of the graph from tick k on. A merge event at
+    tick k restores the broken edges among its ``members`` from tick k on. One interval per pair: the
+    first break and the first restoration after it.
     """
     first: dict[int, int] = {}
-    for e in events:
-        if e.get("kind") != "split":
-            continue
+    restored: dict[int, int] = {}
+    for e in sorted(events, key=lambda e: int(e["tick"])):
         k = int(e["tick"])
-        for a, b in e.get("broken_edges", ()):
-            i, j = (int(a), int(b)) if a < b else (int(b), int(a))
-            key = i * n + j
-            first[key] = min(first.get(key, k), k)
+        if e.get("kind") == "split":
+            for a, b in e.get("broken_edges", ()):
+                i, j = (int(a), int(b)) if a < b else (int(b), int(a))
+                first.setdefault(i * n + j, k)
+        elif e.get("kind") == "merge":
+            inside = set(int(m) for m in e.get("members", ()))
+            for key in first:
+                if key not in restored and key // n in inside and key % n in inside:
+                    restored[key] = k
     keys = np.array(sorted(first), dtype=np.int64)
     since = np.array([first[key] for key in keys.tolist()], dtype=np.int64)
-    return keys, since
+    until = np.array([restored.get(key, NO_TICK) for key in keys.tolist()], dtype=np.int64)
+    return keys, since, until
 
 
 @dataclass(frozen=True)
@@ -185,7 +193,7 @@ def edge_frames(
     group: np.ndarray,
     ticks: np.ndarray,
     r: float,
-    broken: tuple[np.ndarray, np.ndarray],
+    broken: tuple[np.ndarray, np.ndarray, np.ndarray],
 ) -> EdgeFrames:
     """Proximity edges per row (|q_i - q_j| < r among live agents, as ``pinswarm.network.proximity_edges``)
     split into active and broken ones, plus the minimum inter-agent distance."""
@@ -193,12 +201,12 @@ def edge_frames(
     t_rows, n = q.shape[:2]
     live = live_mask(group)
     ticks = np.asarray(ticks, dtype=np.int64)
-    keys, since = broken
+    keys, since, until = broken
     n_pairs = n * (n - 1) // 2
     if n_pairs <= DENSE_PAIR_LIMIT:
-        rows, pairs, is_broken, min_d = _edges_dense(q, live, ticks, float(r), keys, since)
+        rows, pairs, is_broken, min_d = _edges_dense(q, live, ticks, float(r), keys, since, until)
     else:
-        rows, pairs, is_broken, min_d = _edges_sparse(q, live, ticks, float(r), keys, since)
+        rows, pairs, is_broken, min_d = _edges_sparse(q, live, ticks, float(r), keys, since, until)
     seg = np.stack([q[rows, pairs[:, 0]], q[rows, pairs[:, 1]]], axis=1) if len(rows) else np.zeros((0, 2, 2))
     act = ~is_broken
     return EdgeFrames(
@@ -210,15 +218,17 @@ def edge_frames(
     )
 
 
-def _edges_dense(q, live, ticks, r, keys, since):
+def _edges_dense(q, live, ticks, r, keys, since, until):
     t_rows, n = q.shape[:2]
     iu, ju = np.triu_indices(n, 1)
     iu = iu.astype(np.int64)
     ju = ju.astype(np.int64)
     since_pair = np.full(len(iu), NO_TICK, dtype=np.int64)
+    until_pair = np.full(len(iu), NO_TICK, dtype=np.int64)
     if len(keys):
         bi, bj = keys // n, keys % n
         since_pair[pair_index(n, bi, bj)] = since
+        until_pair[pair_index(n, bi, bj)] = until
     min_d = np.full(t_rows, np.nan)
     rows_out, pidx_out, brk_out = [], [], []
     step = max(1, _CHUNK_ELEMENTS // max(1, len(iu)))
@@ -234,7 +244,8 @@ def _edges_dense(q, live, ticks, r, keys, since):
         rr_, pp = np.nonzero(close)
         rows_out.append(rr_ + lo)
         pidx_out.append(pp)
-        brk_out.append(ticks[lo:hi][rr_] >= since_pair[pp])
+        t = ticks[lo:hi][rr_]
+        brk_out.append((t >= since_pair[pp]) & (t < until_pair[pp]))
     rows = np.concatenate(rows_out) if rows_out else np.zeros(0, dtype=np.int64)
     pidx = np.concatenate(pidx_out) if pidx_out else np.zeros(0, dtype=np.int64)
     brk = np.concatenate(brk_out) if brk_out else np.zeros(0, dtype=bool)
@@ -242,7 +253,7 @@ def _edges_dense(q, live, ticks, r, keys, since):
     return rows.astype(np.int64), pairs, brk, min_d
 
 
-def _edges_sparse(q, live, ticks, r, keys, since):
+def _edges_sparse(q, live, ticks, r, keys, since, until):
     from scipy.spatial import cKDTree
 
     from pinswarm.network import proximity_edges
@@ -264,7 +275,7 @@ def _edges_sparse(q, live, ticks, r, keys, since):
         if len(keys):
             pos = np.minimum(np.searchsorted(keys, ek), len(keys) - 1)
             hit = keys[pos] == ek
-            brk[hit] = ticks[k] >= since[pos[hit]]
+            brk[hit] = (ticks[k] >= since[pos[hit]]) & (ticks[k] < until[pos[hit]])
         rows_out.append(np.full(len(e), k, dtype=np.int64))
         pairs_out.append(e)
         brk_out.append(brk)

@@ -209,6 +209,7 @@ class _State:
     default_goal: tuple[float, float]
     broken_keys: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     broken_since: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    broken_until: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     split_events: list = field(default_factory=list)
     last_label_state: np.ndarray | None = None
     styled: set = field(default_factory=set)  # entity paths whose static style is logged
@@ -272,7 +273,9 @@ def _log_rows(
     points(ent.WAYPOINTS, q_ref, cv.waypoint_mask(group, q_ref), "wp g{g}")
 
     # Edges.
-    frames = cv.edge_frames(q, group, ticks, sc.params.r, (state.broken_keys, state.broken_since))
+    frames = cv.edge_frames(
+        q, group, ticks, sc.params.r, (state.broken_keys, state.broken_since, state.broken_until)
+    )
     for path, rag in ((ent.EDGES, frames.active), (ent.BROKEN_EDGES, frames.broken)):
         rec.send_columns(
             path, idx, rr.LineStrips2D.columns(strips=_strips(rag.values)).partition(rag.lengths)
@@ -350,10 +353,12 @@ def _log_events(
             cols = rr.LineStrips2D.columns(strips=np.zeros((0, 2, 2))).partition([0])
         rec.send_columns(ent.plan_path(frame.operator), _index(np.array([frame.tick]), dt), cols)
     _goal_frames(rec, sc, state.goals.frames(events))
-    splits = [e for e in events if e.get("kind") == "split"]
+    splits = [e for e in events if e.get("kind") in ("split", "merge")]
     if splits:
         state.split_events.extend(splits)
-        state.broken_keys, state.broken_since = cv.broken_schedule(state.split_events, state.n)
+        state.broken_keys, state.broken_since, state.broken_until = cv.broken_schedule(
+            state.split_events, state.n
+        )
 
 
 def _goal_frames(rec: rr.RecordingStream, sc: Scenario, frames) -> None:

@@ -14,6 +14,18 @@ Rules (documented choices where the paper is silent; DESIGN §5):
   inherits the goal.
 * A failed agent leaves its group; if it was the pin, the group gets a new pin by the same method.
 * Decisions taken at tick k apply from tick k+1.
+
+Under the safe default (``Params.model == "safe"``; docs/choices.md, "Navigation") two departures from
+the paper's literal rule (``"paper"`` keeps it):
+
+* splits serve avoidance: a member's metric counts towards a split only while an obstacle surface lies
+  within its sensing range r, and no split fires during the first ``SETTLE_SECONDS`` of a run (a random
+  start is stretched everywhere, with no obstacle in sight);
+* groups merge again: two groups with the same goal (within ``MERGE_GOAL_TOLERANCE``) whose members
+  sense each other for ``debounce`` consecutive ticks, with no obstacle within r of any of their
+  members and ``MERGE_COOLDOWN_SECONDS`` after either was last split, become one group (the lower id
+  keeps its id and operator; the edges broken between them are restored; the pin is chosen anew by the
+  scenario's method; the other operator returns to the pool).
 """
 
 from __future__ import annotations
@@ -23,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pinswarm.components.messages import Assignment, Event, GroupInfo, WorldState
+from pinswarm.geometry import ObstacleSet
 from pinswarm.network import (
     components,
     connectivity_metric,
@@ -35,6 +48,10 @@ from pinswarm.network import (
 from pinswarm.params import Params
 from pinswarm.seeding import child_rng
 
+SETTLE_SECONDS = 3.0  # safe model: no split before this much simulated time
+MERGE_GOAL_TOLERANCE = 1.0  # m: goals this close count as the same goal
+MERGE_COOLDOWN_SECONDS = 5.0  # a group split this recently does not merge
+
 
 @dataclass
 class _Group:
@@ -46,6 +63,7 @@ class _Group:
     fire_count: int = 0
     last_attempt: int = -(10**9)
     fragmented: bool = False
+    last_split: int = -(10**9)
 
 
 @dataclass(frozen=True)
@@ -68,7 +86,10 @@ class NetworkMonitor:
         gramian_horizon: int | None = None,
         split: bool = True,
         debounce_ticks: int = 10,
+        obstacles: ObstacleSet | None = None,
+        dt: float = 0.02,
     ):
+        """``obstacles`` and ``dt`` serve the safe model's split and merge rules (module docstring)."""
         self.n = int(n_agents)
         self.operators = int(operators)
         self.params = params
@@ -86,6 +107,12 @@ class NetworkMonitor:
         self._labels_cache: tuple | None = None
         self._assignment: Assignment | None = None
         self._pending_goals: list[tuple[int | None, tuple[float, float]]] = []
+        self.obstacles = obstacles if obstacles is not None else ObstacleSet()
+        self.safe_rules = params.safe
+        self.settle_ticks = int(round(SETTLE_SECONDS / dt))
+        self.merge_cooldown = int(round(MERGE_COOLDOWN_SECONDS / dt))
+        self._merge_count: dict[tuple[int, int], int] = {}
+        self._pending_merges: list[tuple[int, int]] = []
 
     # ------------------------------------------------------------------ helpers
     def _graph(self, state: WorldState) -> np.ndarray:
@@ -212,14 +239,106 @@ class NetworkMonitor:
                             )
                         )
         metric = connectivity_metric(state.q, graph, self.n)
+        near = self._near_obstacle(state) if self.safe_rules else None
         if self.split_enabled:
-            events.extend(self._consider_splits(k, state, graph, metric))
+            events.extend(self._consider_splits(k, state, graph, metric, near))
+        merges: list[Event] = []
+        for a, b in self._pending_merges:
+            merges.extend(self._merge(k, state, a, b, reason="requested"))
+        self._pending_merges = []
+        if self.safe_rules:
+            merges.extend(self._consider_merges(k, state, near))
+        if any(e.kind == "merge" for e in merges):
+            graph = self._graph(state)  # the edges broken between merged groups are restored
+        events.extend(merges)
         stranded = self._stranded_and_fragments(k, graph, events)
         self._assignment = self._assignment_for(k + 1)
         return MonitorOutput(assignment=self._assignment, metric=metric, stranded=stranded, events=events)
 
+    def _near_obstacle(self, state: WorldState) -> np.ndarray:
+        """(N,) bool: an obstacle surface lies within the sensing range r of the agent."""
+        if self.obstacles.n_circles + self.obstacles.n_walls == 0:
+            return np.zeros(self.n, dtype=bool)
+        return self.obstacles.clearance(state.q) < self.params.r
+
+    def _consider_merges(self, k: int, state: WorldState, near: np.ndarray) -> list[Event]:
+        """The safe model's merge rule (module docstring)."""
+        events: list[Event] = []
+        group = np.full(self.n, -1, dtype=np.int64)
+        for g in self.groups.values():
+            group[g.members] = g.gid
+        e = state.edges
+        touching = set()
+        if len(e):
+            a, b = group[e[:, 0]], group[e[:, 1]]
+            cross = (a >= 0) & (b >= 0) & (a != b)
+            touching = {(int(min(x, y)), int(max(x, y))) for x, y in zip(a[cross], b[cross], strict=True)}
+        counts: dict[tuple[int, int], int] = {}
+        for pair in sorted(touching):
+            ga, gb = self.groups[pair[0]], self.groups[pair[1]]
+            goal_gap = np.hypot(ga.goal[0] - gb.goal[0], ga.goal[1] - gb.goal[1])
+            clear = not near[ga.members].any() and not near[gb.members].any()
+            cooled = min(k - ga.last_split, k - gb.last_split) >= self.merge_cooldown
+            if goal_gap <= MERGE_GOAL_TOLERANCE and clear and cooled:
+                counts[pair] = self._merge_count.get(pair, 0) + 1
+        self._merge_count = counts
+        merged: set[int] = set()
+        for (a, b), c in sorted(counts.items()):
+            if c < self.debounce or a in merged or b in merged:
+                continue
+            events.extend(self._merge(k, state, a, b, reason="met"))
+            merged.update((a, b))
+        return events
+
+    def request_merge(self, a: int, b: int) -> None:
+        """Queue an operator's request to merge groups ``a`` and ``b``; decided with the next tick."""
+        self._pending_merges.append((int(a), int(b)))
+
+    def _merge(self, k: int, state: WorldState, a: int, b: int, reason: str) -> list[Event]:
+        """Merge groups ``a`` and ``b`` from tick k+1 (module docstring); a ``merge_refused`` event if
+        either is gone or they are the same group."""
+        if a == b or a not in self.groups or b not in self.groups:
+            return [Event(k + 1, "merge_refused", {"group": a, "merged_group": b, "reason": reason})]
+        keep, gone = (self.groups[a], self.groups[b]) if a < b else (self.groups[b], self.groups[a])
+        members = np.sort(np.concatenate([keep.members, gone.members]))
+        if len(self.broken):
+            inside = np.zeros(self.n, dtype=bool)
+            inside[members] = True
+            self.broken = self.broken[~(inside[self.broken[:, 0]] & inside[self.broken[:, 1]])]
+        old_pin = keep.pin
+        keep.members = members
+        keep.fire_count = 0
+        keep.pin = self._choose_pin(members, self._graph(state))
+        del self.groups[gone.gid]
+        self._merge_count = {p: c for p, c in self._merge_count.items() if gone.gid not in p}
+        return [
+            Event(
+                k + 1,
+                "merge",
+                {
+                    "group": keep.gid,
+                    "merged_group": gone.gid,
+                    "members": members.tolist(),
+                    "operator": keep.operator,
+                    "freed_operator": gone.operator,
+                    "reason": reason,
+                },
+            ),
+            Event(
+                k + 1,
+                "pin_change",
+                {
+                    "group": keep.gid,
+                    "old": int(old_pin),
+                    "new": int(keep.pin),
+                    "reason": "merge",
+                    "method": self.pin_selection,
+                },
+            ),
+        ]
+
     def _consider_splits(
-        self, k: int, state: WorldState, graph: np.ndarray, metric: np.ndarray
+        self, k: int, state: WorldState, graph: np.ndarray, metric: np.ndarray, near: np.ndarray | None
     ) -> list[Event]:
         events: list[Event] = []
         thr = self.params.connectivity_threshold
@@ -229,7 +348,10 @@ class NetworkMonitor:
                 g.fire_count = 0
                 continue
             m = metric[g.members]
-            fire = bool(np.any(m[~np.isnan(m)] >= thr))
+            stretched = ~np.isnan(m) & (m >= thr)
+            if near is not None:  # safe model: splits serve avoidance, and wait for the start to settle
+                stretched &= near[g.members] & (k >= self.settle_ticks)
+            fire = bool(np.any(stretched))
             g.fire_count = g.fire_count + 1 if fire else 0
             if g.fire_count < self.debounce or k - g.last_attempt < self.debounce:
                 continue
@@ -256,11 +378,13 @@ class NetworkMonitor:
             g.members = np.sort(keep)
             g.pin = self._choose_pin(g.members, graph)
             g.fire_count = 0
+            g.last_split = k
             new_gid = self.next_gid
             self.next_gid += 1
             new = _Group(gid=new_gid, members=np.sort(other), pin=-1, operator=op, goal=g.goal)
             new.pin = self._choose_pin(new.members, graph)
             new.last_attempt = k
+            new.last_split = k
             self.groups[new_gid] = new
             events.append(
                 Event(

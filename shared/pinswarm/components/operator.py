@@ -13,18 +13,44 @@
   and the operator retries every ``retry_ticks``.
 * An external operator may claim the group (``claim``); the RRT operator then yields and serves the
   claimant's references instead.
+
+Group-aware operators (``OperatorConfig.group_aware``, on under the safe model; docs/choices.md,
+"Navigation"), each a departure from the paper's literal operator:
+
+* the plan is for the group's footprint (``footprint``, scenario ``control.plan_clearance``): it
+  keeps ``r' + R`` off obstacles (R the group's radius about its centre, capped at
+  ``MAX_FOOTPRINT``), else ``r' + R/2``, else r' (a passage too narrow for the group, where the
+  split or a single file is expected); wider attempts get ``WIDE_BUDGET`` of the iteration budget;
+* the served waypoint follows the group's progress along the path (:mod:`pinswarm.planning.progress`):
+  the first waypoint ``lookahead`` (the spacing, or R/2 if larger) beyond the centre's progress;
+* a group whose progress grows by less than ``STUCK_PROGRESS`` in ``STUCK_SECONDS`` is stuck: event
+  ``stuck``, and the operator replans from the centre with the stretch just failed blocked (a circle
+  of ``BLOCK_RADIUS`` around the waypoint it was led to), falling back to an unblocked plan;
+* at the last waypoint (the goal) the pin of a non-minimal group is led to goal + (pin - centre), so
+  that the group's centre comes to rest on the goal (a minimal group steers its centre already);
+* a goal with no route is reported once (event ``no_route``); the operator then backs off, doubling
+  the wait between attempts up to ``MAX_RETRY_TICKS``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from pinswarm.components.messages import Assignment, Event, GroupInfo, Reference, WorldState
-from pinswarm.geometry import Bounds, ObstacleSet
+from pinswarm.geometry import Bounds, Circle, ObstacleSet
 from pinswarm.planning import PlanRequest, WaypointFollower, plan, refined
+from pinswarm.planning.progress import arc_lengths, lookahead_index, project_progress
 from pinswarm.seeding import child_seed
+
+MAX_FOOTPRINT = 3.0  # m: the largest group radius a plan keeps off obstacles beyond r'
+WIDE_BUDGET = 0.25  # part of the iteration budget for each wider-than-r' attempt
+STUCK_PROGRESS = 0.5  # m
+STUCK_SECONDS = 8.0
+BLOCK_RADIUS = 1.0  # m
+MAX_RETRY_TICKS = 3000
 
 
 @dataclass(frozen=True)
@@ -40,6 +66,9 @@ class OperatorConfig:
     explicit_waypoints: tuple[tuple[float, float], ...] | None = None
     retry_ticks: int = 50
     refine: bool = False  # plan with pinswarm.planning.refined (taut, shortest routes)
+    group_aware: bool = False  # the safe model's operator (module docstring)
+    footprint: bool = True  # group-aware plans keep the group's footprint off obstacles (else r')
+    dt: float = 0.02
 
 
 class Operator:
@@ -57,6 +86,12 @@ class Operator:
         self.external: tuple[float, float] | None = None
         self.claimed_by: str | None = None
         self._pending: list[tuple[str, dict]] = []  # claims, releases, references: logged with the next tick
+        self.arc = np.zeros(0)  # arc length of each waypoint (group-aware)
+        self.progress = 0.0
+        self.mark = (0, 0.0)  # (tick, progress) when progress last grew by STUCK_PROGRESS
+        self.failures = 0  # consecutive plans without a route
+        self.retry = config.retry_ticks
+        self.block: tuple[float, float] | None = None  # the stretch a stuck group failed on
 
     @staticmethod
     def tracked_point(info: GroupInfo, state: WorldState) -> np.ndarray:
@@ -65,7 +100,7 @@ class Operator:
             return state.q[members].mean(axis=0)
         return state.q[info.pin]
 
-    def _plan(self, tick: int, start: np.ndarray, goal: tuple[float, float]) -> Event:
+    def _plan(self, tick: int, start: np.ndarray, goal: tuple[float, float], radius: float = 0.0) -> Event:
         cfg = self.config
         if cfg.explicit_waypoints is not None and self.plan_count == 0:
             self.waypoints = np.asarray(cfg.explicit_waypoints, dtype=float).reshape(-1, 2)
@@ -96,6 +131,8 @@ class Operator:
             max_iterations=cfg.max_iterations,
             spacing=cfg.spacing,
         )
+        if cfg.group_aware:
+            return self._plan_for_group(tick, request, radius)
         result = plan(refined(request) if cfg.refine else request)
         self.plan_count += 1
         self.last_plan_tick = tick
@@ -116,6 +153,67 @@ class Operator:
                 "iterations": int(result.iterations),
                 "planner": cfg.planner,
                 "seed": int(seed),
+                "waypoints": self.waypoints.tolist(),
+            },
+        )
+
+    def _plan_for_group(self, tick: int, request: PlanRequest, radius: float) -> Event:
+        """The group-aware plan (module docstring): widest clearance first, the failed stretch blocked."""
+        cfg = self.config
+        footprint = min(max(radius, 0.0), MAX_FOOTPRINT) if cfg.footprint else 0.0
+        wide = int(max(1, WIDE_BUDGET * cfg.max_iterations))
+        blocked = None
+        if self.block is not None:
+            circles = (*cfg.obstacles.circles, Circle(self.block, BLOCK_RADIUS))
+            blocked = ObstacleSet(circles=circles, walls=cfg.obstacles.walls)
+        extras = sorted({footprint, footprint / 2, 0.0}, reverse=True)
+        attempts = [
+            (obstacles, extra, wide if extra > 0 else cfg.max_iterations)
+            for obstacles in ([blocked] if blocked is not None else []) + [cfg.obstacles]
+            for extra in extras
+        ]
+        result, used = None, None
+        iterations = 0
+        for obstacles, extra, budget in attempts:
+            req = dataclasses.replace(
+                request, obstacles=obstacles, inflate=cfg.inflate + extra, max_iterations=budget
+            )
+            result = plan(refined(req) if cfg.refine else req)
+            iterations += int(result.iterations)
+            if result.status == "ok":
+                used = (extra, obstacles is blocked)
+                break
+        self.block = None
+        self.plan_count += 1
+        self.last_plan_tick = tick
+        ok = result.status == "ok"
+        self.status = "ok" if ok else "no_path"
+        self.waypoints = np.asarray(result.waypoints, dtype=float).reshape(-1, 2)
+        self.index = 0
+        self.arc = arc_lengths(self.waypoints)
+        self.progress = 0.0
+        self.mark = (tick, 0.0)
+        self.failures = 0 if ok else self.failures + 1
+        self.retry = (
+            cfg.retry_ticks if ok else min(cfg.retry_ticks * 2 ** (self.failures - 1), MAX_RETRY_TICKS)
+        )
+        return Event(
+            tick,
+            "plan",
+            {
+                "operator": self.op_id,
+                "group": self.gid,
+                "status": result.status,
+                "message": result.message,
+                "start": list(request.start),
+                "goal": list(request.goal),
+                "length": float(result.length),
+                "iterations": iterations,
+                "planner": cfg.planner,
+                "seed": int(request.seed),
+                "clearance": float(cfg.inflate + used[0]) if used else None,
+                "route_blocked": bool(used[1]) if used else False,
+                "group_radius": float(radius),
                 "waypoints": self.waypoints.tolist(),
             },
         )
@@ -156,6 +254,8 @@ class Operator:
                 events.append(Event(tick, "operator_idle", {"operator": self.op_id, "group": self.gid}))
             self.gid, self.members, self.status = None, (), "idle"
             return None, events
+        if self.config.group_aware:
+            return self._step_group_aware(k, tick, state, info, events)
         tracked = self.tracked_point(info, state)
         replan = info.gid != self.gid or info.members != self.members or info.goal != self.goal
         if self.status == "no_path" and k - self.last_plan_tick >= self.config.retry_ticks:
@@ -175,6 +275,84 @@ class Operator:
         self.index = follower.advance(self.index, tracked)
         wp = self.waypoints[self.index]
         status = "arrived" if self.index == len(self.waypoints) - 1 else "ok"
+        return Reference(
+            tick, self.op_id, info.gid, (float(wp[0]), float(wp[1])), (0.0, 0.0), self.index, status
+        ), events
+
+    def _step_group_aware(
+        self, k: int, tick: int, state: WorldState, info: GroupInfo, events: list[Event]
+    ) -> tuple[Reference, list[Event]]:
+        """:meth:`step` for a group-aware operator (module docstring)."""
+        cfg = self.config
+        members = np.asarray(info.members, dtype=np.int64)
+        centre = state.q[members].mean(axis=0)
+        offsets = state.q[members] - centre
+        radius = float(np.sqrt((offsets[:, 0] ** 2 + offsets[:, 1] ** 2).max())) if len(members) else 0.0
+        new_goal = info.goal != self.goal
+        replan = info.gid != self.gid or info.members != self.members or new_goal
+        if new_goal:
+            self.failures, self.retry = 0, cfg.retry_ticks
+        if self.status == "no_path" and k - self.last_plan_tick >= self.retry:
+            replan = True
+        self.gid, self.members, self.goal = info.gid, info.members, info.goal
+        if self.claimed_by is not None:
+            if self.external is None:
+                return Reference(tick, self.op_id, info.gid, tuple(centre), (0.0, 0.0), -1, "idle"), events
+            return Reference(tick, self.op_id, info.gid, self.external, (0.0, 0.0), -1, "external"), events
+        lookahead = max(cfg.spacing, radius / 2)
+        if not replan and self.status == "ok" and len(self.waypoints):
+            self.progress = project_progress(self.waypoints, self.arc, centre, self.progress, lookahead)
+            if self.progress - self.mark[1] >= STUCK_PROGRESS:
+                self.mark = (k, self.progress)
+            final = self.index >= len(self.waypoints) - 1
+            if not final and (k - self.mark[0]) * cfg.dt >= STUCK_SECONDS:
+                wp = self.waypoints[self.index]
+                self.block = (float(wp[0]), float(wp[1]))
+                events.append(
+                    Event(
+                        tick,
+                        "stuck",
+                        {
+                            "operator": self.op_id,
+                            "group": info.gid,
+                            "progress": float(self.progress),
+                            "path_length": float(self.arc[-1]),
+                            "seconds": STUCK_SECONDS,
+                            "blocked": list(self.block),
+                            "reason": f"progress grew by less than {STUCK_PROGRESS} m in {STUCK_SECONDS} s",
+                        },
+                    )
+                )
+                replan = True
+        if replan:
+            event = self._plan(tick, centre, info.goal, radius)
+            events.append(event)
+            if self.status == "no_path" and self.failures == 1:
+                events.append(
+                    Event(
+                        tick,
+                        "no_route",
+                        {
+                            "operator": self.op_id,
+                            "group": info.gid,
+                            "goal": list(info.goal),
+                            "message": event.data.get("message"),
+                            "retry_backoff": "the wait between attempts doubles up to "
+                            f"{MAX_RETRY_TICKS} ticks",
+                        },
+                    )
+                )
+        if self.status != "ok" or len(self.waypoints) == 0:
+            return Reference(
+                tick, self.op_id, info.gid, tuple(map(float, centre)), (0.0, 0.0), -1, self.status
+            ), events
+        self.index = max(self.index, lookahead_index(self.arc, self.progress, lookahead))
+        wp = self.waypoints[self.index]
+        final = self.index == len(self.waypoints) - 1
+        if final and not info.minimal and info.pin >= 0:
+            # At the goal the group's centre, not its pin, should come to rest on it.
+            wp = wp + (state.q[info.pin] - centre)
+        status = "arrived" if final else "ok"
         return Reference(
             tick, self.op_id, info.gid, (float(wp[0]), float(wp[1])), (0.0, 0.0), self.index, status
         ), events

@@ -69,6 +69,8 @@ def build_monitor(scenario: Scenario) -> NetworkMonitor:
         gramian_horizon=scenario.gramian_horizon,
         split=scenario.split,
         debounce_ticks=scenario.split_debounce_ticks,
+        obstacles=scenario.obstacles,
+        dt=scenario.dt,
     )
 
 
@@ -116,6 +118,9 @@ def operator_config(scenario: Scenario) -> OperatorConfig:
         acceptance_radius=scenario.acceptance_radius,
         seed=scenario.seed,
         explicit_waypoints=scenario.explicit_waypoints,
+        group_aware=scenario.params.safe and scenario.explicit_waypoints is None,
+        footprint=scenario.plan_clearance == "footprint",
+        dt=scenario.dt,
     )
 
 

@@ -8,7 +8,14 @@ from pinswarm.components import WorldState
 from pinswarm.engine.safety_figures import safety_figures
 from pinswarm.scenario import Scenario
 
-ARRIVAL_RADIUS = 2.0  # m: an agent has arrived when it is this close to the goal
+ARRIVAL_RADIUS = 2.0  # m: the least arrival radius
+
+
+def arrival_radius(n_agents: int, d: float) -> float:
+    """The radius within which every live agent must be for the swarm to have arrived:
+    max(2 m, 0.6 d sqrt(N) + 0.5 m), about the radius of N agents packed at the lattice distance d plus
+    half a metre, so that a large swarm can arrive at all."""
+    return max(ARRIVAL_RADIUS, 0.6 * d * float(n_agents) ** 0.5 + 0.5)
 
 
 def group_sizes(group_row: np.ndarray) -> np.ndarray:
@@ -54,12 +61,15 @@ def summarize(
     )
     final_dist = np.linalg.norm(final.q - goal, axis=1)
     dist = np.linalg.norm(q - goal, axis=2)
-    arrived_rows = np.flatnonzero(np.all((dist <= ARRIVAL_RADIUS) | ~live, axis=1))
+    radius = arrival_radius(scenario.n_agents, params.d)
+    arrived_rows = np.flatnonzero(np.all((dist <= radius) | ~live, axis=1))
     arrival = float(arrays["t"][arrived_rows[0]]) if len(arrived_rows) else None
     min_pair = _min_pair_distance(q[-1][~final.failed]) if len(q) else None
     return {
         "ticks": int(scenario.n_ticks),
         "splits": sum(1 for e in events if e["kind"] == "split"),
+        "merges": sum(1 for e in events if e["kind"] == "merge"),
+        "final_groups": int(n_groups[-1]) if len(n_groups) else 0,
         "pin_changes": sum(1 for e in events if e["kind"] == "pin_change"),
         "faults": sum(1 for e in events if e["kind"] == "fault"),
         "max_groups": int(n_groups.max()) if len(n_groups) else 0,
@@ -71,7 +81,7 @@ def summarize(
         "max_final_distance_to_goal": float(final_dist[~final.failed].max())
         if (~final.failed).any()
         else None,
-        "arrival_radius": ARRIVAL_RADIUS,
+        "arrival_radius": radius,
         "arrival_time": arrival,
         "max_stranded": int(arrays["stranded"].sum(axis=1).max()) if len(q) else 0,
         "final_min_inter_agent_distance": min_pair,

@@ -142,16 +142,24 @@ def vn_estimate_error(arrays: dict[str, np.ndarray]) -> np.ndarray:
 def broken_edges_by_row(events: list[dict], ticks: np.ndarray) -> list[np.ndarray]:
     """For each recorded row, the (E, 2) edges broken by the splits in force at that row's tick.
 
-    A split event's tick is when the new grouping applies; its ``broken_edges`` stay broken from then on.
+    A split event's tick is when the new grouping applies; its ``broken_edges`` stay broken from then on,
+    until a merge event (safe model) restores the broken edges among its ``members``.
     """
-    splits = sorted((e["tick"], e.get("broken_edges", [])) for e in events if e["kind"] == "split")
+    changes = sorted(
+        ((e["tick"], e["kind"], e) for e in events if e["kind"] in ("split", "merge")), key=lambda c: c[0]
+    )
     out: list[np.ndarray] = []
     acc = np.zeros((0, 2), dtype=np.int64)
     j = 0
     for k in np.asarray(ticks):
-        while j < len(splits) and splits[j][0] <= k:
-            edges = np.asarray(splits[j][1], dtype=np.int64).reshape(-1, 2)
-            acc = np.unique(np.vstack([acc, np.sort(edges, axis=1)]), axis=0)
+        while j < len(changes) and changes[j][0] <= k:
+            _, kind, e = changes[j]
+            if kind == "split":
+                edges = np.asarray(e.get("broken_edges", []), dtype=np.int64).reshape(-1, 2)
+                acc = np.unique(np.vstack([acc, np.sort(edges, axis=1)]), axis=0)
+            elif len(acc):
+                inside = np.isin(acc, np.asarray(e.get("members", []), dtype=np.int64)).all(axis=1)
+                acc = acc[~inside]
             j += 1
         out.append(acc)
     return out

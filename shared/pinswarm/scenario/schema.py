@@ -76,6 +76,11 @@ Top level
                                (:func:`pinswarm.planning.refined`: shortest, taut routes). Off by
                                default: taut routes run along the r' band of an obstacle, and the
                                flank agents of a wide group dip into it (docs/choices.md).
+    ``plan_clearance``         ``"footprint"`` (default) or ``"r_prime"`` -- under the safe model the
+                               operators plan for the group's footprint (r' plus the group's radius
+                               where the map allows it); ``"r_prime"`` keeps the paper's r' (Table 1)
+                               while the rest of the safe model stays on. The paper model always
+                               plans at r'.
     ``informed``               bool, default false -- true gives every agent the navigation term
                                (plain-flocking baseline).
 
@@ -134,6 +139,7 @@ MULTIPLE_TOL = 1e-9
 PIN_SELECTIONS = ("gramian", "random", "degree")
 PLANNERS = ("rrt", "rrtconnect", "rrtstar")
 START_MODES = ("random-connected", "lattice")
+PLAN_CLEARANCES = ("footprint", "r_prime")
 WAYPOINT_ORIGINS = ("absolute", "centroid")
 
 _TOP_KEYS = (
@@ -143,7 +149,7 @@ _AGENT_KEYS = ("count", "positions", "region", "start", "jitter", "max_attempts"
 _WORLD_KEYS = ("bounds", "dt", "duration", "comm_delay", "record_every")
 _CONTROL_KEYS = (
     "operators pin_selection gramian_horizon split split_debounce acceptance_radius waypoint_spacing "
-    "planner planner_max_iterations planner_refine informed"
+    "planner planner_max_iterations planner_refine plan_clearance informed"
 ).split()
 _RESOLVED_KEYS = ("n_agents", "n_ticks", "delay_ticks", "split_debounce_ticks", "n_min", "faults")
 _RESOLVED_INFO = ("start", "source")
@@ -380,6 +386,7 @@ class Scenario:
     explicit_waypoints: np.ndarray | None  # (M, 2) absolute
     source: str
     start: str = "explicit"  # how initial_q was made: explicit | random-connected | lattice
+    plan_clearance: str = "footprint"
     spec: dict = field(default_factory=dict, repr=False)
 
     # Derived values.
@@ -440,6 +447,7 @@ class Scenario:
                 "planner": self.planner,
                 "planner_max_iterations": int(self.planner_max_iterations),
                 "planner_refine": bool(self.planner_refine),
+                "plan_clearance": self.plan_clearance,
                 "informed": bool(self.informed),
             },
             "params": self.params.to_dict(),
@@ -770,6 +778,9 @@ def parse_scenario(
         ),
         planner_refine=_bool(control.get("planner_refine", False), "control.planner_refine"),
         informed=_bool(control.get("informed", False), "control.informed"),
+        plan_clearance=_str(
+            control.get("plan_clearance", "footprint"), "control.plan_clearance", PLAN_CLEARANCES
+        ),
         params=params,
         faults=tuple(sorted(((a, t) for a, t in faults.items()), key=lambda at: (at[1], at[0]))),
         explicit_waypoints=None if waypoints is None else _frozen(waypoints),
