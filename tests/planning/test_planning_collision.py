@@ -204,3 +204,28 @@ def test_scalar_segment_equals_dense_formula(a, b, inflate, which):
     ]
     chk = CollisionChecker(obs, BOUNDS, inflate)
     assert chk.segment_valid(a, b) == bool(_dense_reference(obs, BOUNDS, inflate, [a], [b])[0])
+
+
+def test_scalar_wall_path_matches_the_vectorised_one_on_wall_maps():
+    """The Python-float wall loop (point and segment fast paths) gives the vectorised answers, also for
+    motions grazing the inflated walls and walls crossing each other."""
+    rng = np.random.default_rng(11)
+    for trial in range(20):
+        starts = rng.uniform(0, 20, size=(12, 2))
+        ends = starts + rng.normal(0, 6, size=(12, 2))
+        obs = ObstacleSet(walls=tuple(Wall(tuple(s), tuple(e)) for s, e in zip(starts, ends, strict=True)))
+        for inflate in (0.0, 0.5, 0.78):
+            chk = CollisionChecker(obs, BOUNDS, inflate)
+            a = rng.uniform(0, 20, size=(300, 2))
+            b = a + rng.normal(0, 2, size=(300, 2))
+            # Grazing motions: parallel to a wall at exactly the inflation distance.
+            w = rng.integers(0, 12, size=50)
+            d = ends[w] - starts[w]
+            n = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.linalg.norm(d, axis=1)[:, None]
+            a = np.vstack([a, starts[w] + inflate * n])
+            b = np.vstack([b, ends[w] + inflate * n])
+            vec = chk.segments_valid(a, b)
+            one = np.array([chk.segment_valid(p, q) for p, q in zip(a, b, strict=True)])
+            assert np.array_equal(vec, one), (trial, inflate)
+            pts = np.vstack([a, b])
+            assert np.array_equal(chk.points_valid(pts), [chk.point_valid(p) for p in pts]), (trial, inflate)

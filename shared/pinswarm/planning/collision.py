@@ -23,7 +23,9 @@ IEEE operations in the same order as the vectorised formulas (so the same bits),
 circle that invalidates the motion. A circle whose box, padded by ``1e-9`` times the problem's coordinate
 scale, does not overlap the segment's box is skipped: every point of the segment is then farther than
 the padded radius from the centre along x or y, so the exact formula would pass it too (its rounding
-error is ~1e-16 of that scale). The answers equal :meth:`CollisionChecker.segments_valid` /
+error is ~1e-16 of that scale). Walls (up to ``SCALAR_MAX_WALLS``) get the same treatment: a Python
+loop over :func:`segment_segment_distance2`'s operations, skipping walls whose box padded by the
+inflation (and the same 1e-9 margin) misses the point or the segment's box. The answers equal :meth:`CollisionChecker.segments_valid` /
 :meth:`CollisionChecker.points_valid` exactly (tested), only 5-7x faster for the benchmark's 8 circles.
 """
 
@@ -35,6 +37,7 @@ from pinswarm.geometry import Bounds, ObstacleSet
 
 __all__ = [
     "SCALAR_MAX_CIRCLES",
+    "SCALAR_MAX_WALLS",
     "SPARSE_MIN_SEGMENTS",
     "CollisionChecker",
     "point_segment_distance2",
@@ -46,6 +49,9 @@ __all__ = [
 
 SCALAR_MAX_CIRCLES = 64
 """Up to this many circles the single point / segment tests loop in Python (see the module docstring)."""
+
+SCALAR_MAX_WALLS = 64
+"""Up to this many walls the single point / segment tests loop in Python (as for the circles)."""
 
 SPARSE_MIN_SEGMENTS = 256
 """From this many segments (and up to ``SCALAR_MAX_CIRCLES`` circles) :meth:`CollisionChecker.segments_valid`
@@ -66,6 +72,23 @@ def point_segment_distance2(px, py, ax, ay, bx, by) -> np.ndarray:
     dot = rx * dx + ry * dy
     safe = np.where(length2 > 0.0, length2, 1.0)
     t = np.where(length2 > 0.0, np.minimum(np.maximum(dot / safe, 0.0), 1.0), 0.0)
+    ex = rx - t * dx
+    ey = ry - t * dy
+    return ex * ex + ey * ey
+
+
+def _point_segment_d2(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """:func:`point_segment_distance2` of one point and one segment in Python floats (same operations)."""
+    dx = bx - ax
+    dy = by - ay
+    length2 = dx * dx + dy * dy
+    rx = px - ax
+    ry = py - ay
+    if length2 > 0.0:
+        t = (rx * dx + ry * dy) / length2
+        t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+    else:
+        t = 0.0
     ex = rx - t * dx
     ey = ry - t * dy
     return ex * ex + ey * ey
@@ -128,6 +151,19 @@ class CollisionChecker:
         # 1-D copies for the single-point / single-segment fast paths (same formulas, same bits).
         self._cx1, self._cy1, self._r21 = self._cx[0], self._cy[0], self._r2[0]
         self._wall1 = (self._wsx[0], self._wsy[0], self._wex[0], self._wey[0])
+        # Plain-float wall records (start, end, padded box) for the scalar loops, or None.
+        self._walls_py = None
+        if 0 < ws.shape[0] <= SCALAR_MAX_WALLS:
+            b = bounds
+            scale = 1.0 + max(abs(b.xmin), abs(b.xmax), abs(b.ymin), abs(b.ymax))
+            scale += float(max(np.abs(ws).max(), np.abs(we).max())) + self.inflate
+            rp = self.inflate + 1e-9 * scale
+            self._walls_py = tuple(
+                (sx, sy, ex, ey, min(sx, ex) - rp, max(sx, ex) + rp, min(sy, ey) - rp, max(sy, ey) + rp)
+                for sx, sy, ex, ey in zip(
+                    ws[:, 0].tolist(), ws[:, 1].tolist(), we[:, 0].tolist(), we[:, 1].tolist(), strict=True
+                )
+            )
         # Plain-float circle records (cx, cy, r2, padded box) for the scalar loops, or None.
         self._circles_py = None
         if 0 < cc.shape[0] <= SCALAR_MAX_CIRCLES:
@@ -186,7 +222,14 @@ class CollisionChecker:
             ey = y - self._cy1
             if not (ex * ex + ey * ey >= self._r21).all():
                 return False
-        if self._has_walls:
+        if self._walls_py is not None:
+            w2 = self._w2
+            for sx, sy, ex, ey, x0, x1, y0, y1 in self._walls_py:
+                if x < x0 or x > x1 or y < y0 or y > y1:
+                    continue  # outside the padded box: certainly clear (module docstring)
+                if not _point_segment_d2(x, y, sx, sy, ex, ey) >= w2:
+                    return False
+        elif self._has_walls:
             d2 = point_segment_distance2(x, y, *self._wall1)
             if not (d2 >= self._w2).all():
                 return False
@@ -271,9 +314,40 @@ class CollisionChecker:
                 ex, ey = rx, ry
             if not (ex * ex + ey * ey >= self._r21).all():
                 return False
-        if self._has_walls:
+        if self._walls_py is not None:
+            if not self._segment_clear_of_walls(ax, ay, bx, by):
+                return False
+        elif self._has_walls:
             d2 = segment_segment_distance2(ax, ay, bx, by, *self._wall1)
             if not (d2 >= self._w2).all():
+                return False
+        return True
+
+    def _segment_clear_of_walls(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """The wall part of :meth:`segment_valid` as a Python loop: :func:`segment_segment_distance2`
+        with the same operations in the same order (same bits), walls whose padded box misses the
+        segment's box skipped."""
+        w2 = self._w2
+        lox, hix = (ax, bx) if ax <= bx else (bx, ax)
+        loy, hiy = (ay, by) if ay <= by else (by, ay)
+        for cx, cy, dx, dy, x0, x1, y0, y1 in self._walls_py:
+            if x1 < lox or x0 > hix or y1 < loy or y0 > hiy:
+                continue
+            o1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            o2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+            o3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+            o4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+            if ((o1 > 0.0 and o2 < 0.0) or (o1 < 0.0 and o2 > 0.0)) and (
+                (o3 > 0.0 and o4 < 0.0) or (o3 < 0.0 and o4 > 0.0)
+            ):
+                if not 0.0 >= w2:  # a proper crossing is at distance 0
+                    return False
+                continue
+            d2 = min(
+                min(_point_segment_d2(ax, ay, cx, cy, dx, dy), _point_segment_d2(bx, by, cx, cy, dx, dy)),
+                min(_point_segment_d2(cx, cy, ax, ay, bx, by), _point_segment_d2(dx, dy, ax, ay, bx, by)),
+            )
+            if not d2 >= w2:
                 return False
         return True
 
