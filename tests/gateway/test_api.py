@@ -334,3 +334,44 @@ def test_claims_survive_a_split(gateway, mission, admin, alice):
     )
     assert [c.group for c in admin.claims(m.id).claims] == [0]
     admin.stop_mission(m.id)
+
+
+TWO_CLUSTERS = {
+    "seed": 3,
+    "scenario": {"name": "two-clusters"},
+    "agents": {
+        "count": 8,
+        "positions": [[1, 1], [1.9, 1], [1, 1.9], [1.9, 1.9], [8, 1], [8.9, 1], [8, 1.9], [8.9, 1.9]],
+    },
+    "world": {"bounds": {"xmin": 0, "xmax": 10, "ymin": 0, "ymax": 10}, "duration": 40},
+    "goal": {"position": [5, 8]},
+    "control": {"operators": 2},
+}
+
+
+def test_merge_request_joins_two_groups(gateway, mission, admin, alice):
+    m = admin.start_mission(TWO_CLUSTERS, pace="realtime", agents_per_process=8, id="merge")
+    st = admin.state(m.id)
+    assert sorted(g.id for g in st.groups) == [0, 1]
+    for bad, status in (([0, 0], 422), ([0, 7], 404)):
+        with pytest.raises(ApiError) as exc:
+            admin.merge(m.id, *bad)
+        assert exc.value.status == status
+    with pytest.raises(ApiError) as exc:
+        alice.merge(m.id, 0, 1)  # an operator must hold both groups
+    assert exc.value.status == 403
+    accepted = admin.merge(m.id, 1, 0)
+    assert accepted.groups == [1, 0] and accepted.effective_tick > accepted.current_tick
+    ev = wait_for(lambda: admin.events(m.id, kind="merge").events, 20, "the merge event", interval=0.1)[0]
+    assert ev.tick == accepted.effective_tick
+    assert ev.data["group"] == 0 and ev.data["merged_group"] == 1 and ev.data["reason"] == "requested"
+    assert ev.data["members"] == list(range(8)) and ev.data["freed_operator"] == 1
+
+    def one_group():
+        s = admin.state(m.id)
+        return s if s.tick >= ev.tick and len(s.groups) == 1 else None
+
+    st = wait_for(one_group, 10, "one group in state")
+    assert st.groups[0].id == 0 and sorted(st.groups[0].members) == list(range(8))
+    assert sum(a.pin for a in st.agents) == 1
+    admin.stop_mission(m.id)

@@ -28,6 +28,7 @@ from .models import (
     EventsPage,
     GoalAccepted,
     Health,
+    MergeAccepted,
     Metrics,
     MissionCreate,
     MissionHealth,
@@ -213,6 +214,10 @@ class PinswarmClient:
             f"/missions/{mission_id}/goal" if group is None else f"/missions/{mission_id}/groups/{group}/goal"
         )
         return self._call("POST", path, GoalAccepted, {"x": x, "y": y})
+
+    def merge(self, mission_id: str, a: int, b: int) -> MergeAccepted:
+        """Ask the monitor to merge groups ``a`` and ``b`` (admin, or the holder of both)."""
+        return self._call("POST", f"/missions/{mission_id}/merge", MergeAccepted, {"groups": [a, b]})
 
     def claims(self, mission_id: str) -> ClaimList:
         return self._call("GET", f"/missions/{mission_id}/claims", ClaimList)

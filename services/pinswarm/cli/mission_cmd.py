@@ -6,6 +6,7 @@
     pinswarm mission list
     pinswarm mission state ID [--json]
     pinswarm mission goal ID X Y [--group G]                     # whole swarm without --group
+    pinswarm mission merge ID A B                                # merge groups A and B
     pinswarm mission claim ID G | release ID G | reference ID G X Y
     pinswarm mission pause ID | resume ID | step ID [--ticks N]
     pinswarm mission stop ID
@@ -67,6 +68,10 @@ def register(sub) -> None:
     g.add_argument("x", type=float)
     g.add_argument("y", type=float)
     g.add_argument("--group", type=int, default=None, help="group id (default: the whole swarm)")
+    mg = ms.add_parser("merge", help="merge two groups into one (the lower id keeps its operator)")
+    mg.add_argument("id")
+    mg.add_argument("a", type=int)
+    mg.add_argument("b", type=int)
     for name, helptext in (("claim", "take a group over from its RRT operator"), ("release", "hand it back")):
         c = ms.add_parser(name, help=helptext)
         c.add_argument("id")
@@ -156,6 +161,10 @@ def run(args) -> int:
                 out = c.set_goal(args.id, args.x, args.y, group=args.group)
                 who = "the whole swarm" if out.group is None else f"group {out.group}"
                 text = f"goal ({out.goal[0]:g}, {out.goal[1]:g}) for {who} from tick {out.effective_tick}"
+            elif cmd == "merge":
+                out = c.merge(args.id, args.a, args.b)
+                a, b = out.groups
+                text = f"merge of groups {a} and {b} decided for tick {out.effective_tick}"
             elif cmd == "claim":
                 out = c.claim(args.id, args.group)
                 text = (

@@ -15,6 +15,7 @@ GET         /missions/{id}/stream?rate=&limit=          Server-Sent Events of st
 GET         /missions/{id}/health                       the mission's services
 POST  A     /missions/{id}/goal                         a goal for the whole swarm -> 202 effective_tick
 POST  H     /missions/{id}/groups/{gid}/goal            a goal for one group -> 202 effective_tick
+POST  H     /missions/{id}/merge                        merge two groups {"groups": [a, b]} -> 202 tick
 GET         /missions/{id}/claims                       who holds which group
 POST  W     /missions/{id}/groups/{gid}/claim           an external operator takes the group over
 POST  H     /missions/{id}/groups/{gid}/release         hand it back to its RRT operator
@@ -58,6 +59,8 @@ from .models import (
     GoalAccepted,
     GoalRequest,
     Health,
+    MergeAccepted,
+    MergeRequest,
     Metrics,
     MissionCreate,
     MissionHealth,
@@ -429,6 +432,27 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
             effective_tick=at,
             current_tick=current,
             margin_ticks=margin,
+        )
+
+    @app.post(
+        f"{api}/missions/{{mission_id}}/merge",
+        status_code=202,
+        response_model=MergeAccepted,
+        responses=goal_errs,
+        tags=["goals"],
+    )
+    def merge_groups(who: Who, m: M, body: MergeRequest):
+        """Merge two groups (admin, or the holder of both); the monitor decides it with the tick before
+        ``effective_tick`` and logs a ``merge`` event (or ``merge_refused`` if a group is gone by then)."""
+        a, b = body.groups
+        if not who.is_admin:
+            with m.lock:
+                mgr.require_live(m)
+                for gid in (a, b):
+                    mgr.held_claim(m, gid, who, admin_may=True)
+        at, current, margin = mgr.request_merge(m, a, b)
+        return MergeAccepted(
+            mission=m.id, groups=[a, b], effective_tick=at, current_tick=current, margin_ticks=margin
         )
 
     # ------------------------------------------------------------------ operators

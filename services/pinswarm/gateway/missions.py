@@ -691,6 +691,20 @@ class MissionManager:
             self.publish(m, "monitor", "goal", {"group": gid, "goal": [float(x), float(y)], "at": at})
             return at, current, margin
 
+    def request_merge(self, m: Mission, a: int, b: int) -> tuple[int, int, int]:
+        """Promise a merge of groups ``a`` and ``b`` for ``effective_tick`` (timed like a goal)."""
+        with m.lock:
+            self.require_live(m)
+            live = m.snapshot.group_ids()
+            for gid in (a, b):
+                if gid not in live:
+                    raise ApiError(404, f"group {gid}: no such group in mission {m.id} (now: {sorted(live)})")
+            current = m.latest_tick
+            margin = self.margin_ticks(m)
+            at = current + margin
+            self.publish(m, "monitor", "merge", {"groups": [int(a), int(b)], "at": at})
+            return at, current, margin
+
     def group_operator(self, m: Mission, gid: int) -> int:
         a = m.snapshot.latest_assignment()
         g = a.group_by_id(gid) if a is not None else None

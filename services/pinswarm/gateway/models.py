@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from pinswarm.services.pacing import parse_pace  # noqa: F401  (re-exported for the gateway and client)
 
@@ -53,6 +53,19 @@ class PointIn(_Model):
 
 class GoalRequest(PointIn):
     """A goal for one group or for the whole swarm."""
+
+
+class MergeRequest(_Model):
+    """Two groups an operator asks to merge into one (the lower id keeps its id and operator)."""
+
+    groups: list[int] = Field(min_length=2, max_length=2, description="[a, b], two different group ids")
+
+    @model_validator(mode="after")
+    def _different(self):
+        a, b = self.groups
+        if a == b or a < 0 or b < 0:
+            raise ValueError("groups: two different group ids >= 0")
+        return self
 
 
 class ReferenceRequest(PointIn):
@@ -261,6 +274,14 @@ class Metrics(BaseModel):
 
 
 # ----------------------------------------------------------------------------- commands
+class MergeAccepted(BaseModel):
+    mission: str
+    groups: list[int]
+    effective_tick: int = Field(description="the monitor decides the merge with its decision on tick - 1")
+    current_tick: int
+    margin_ticks: int
+
+
 class GoalAccepted(BaseModel):
     mission: str
     group: int | None = Field(description="null: the whole swarm")
@@ -336,6 +357,8 @@ __all__ = [
     "GroupState",
     "Health",
     "MapInfo",
+    "MergeAccepted",
+    "MergeRequest",
     "Metrics",
     "SafetyMetrics",
     "MissionCreate",

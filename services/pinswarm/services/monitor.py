@@ -4,7 +4,9 @@ On the world's state of tick k it publishes the assignment in force from k+1 (wi
 the metric, stranded agents and events). On tick 0 it first publishes the initial assignment.
 Control (``control/monitor``): ``goal`` {"group": id | null, "goal": [x, y], "at": tick} takes effect at
 tick ``at`` (the decision on tick at-1), or with the next decision when ``at`` has passed, exactly as
-``Engine.schedule_goal`` in-process; the event log holds the tick it took effect.
+``Engine.schedule_goal`` in-process; ``merge`` {"groups": [a, b], "at": tick} is decided the same way
+(``Engine.schedule_merge``). Both go through :class:`pinswarm.components.schedule.MonitorInputs`; the
+event log holds the tick each took effect.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import logging
 import sys
 
+from pinswarm.components.schedule import MonitorInputs
 from pinswarm.engine import build_monitor
 from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
@@ -28,7 +31,7 @@ class MonitorService:
         self.args = args
         self.monitor = build_monitor(scenario)
         self.states: dict[int, object] = {}
-        self.pending_goals: list[tuple[int, int | None, tuple[float, float]]] = []
+        self.inputs = MonitorInputs()
         self.trace = Trace("monitor")
         self.stop = Stop()
         bus = self.bus = Bus("monitor", args.run, args.connect, config_file=args.zenoh_config)
@@ -53,10 +56,16 @@ class MonitorService:
             group = args.get("group")
             if group is not None and not isinstance(group, int):
                 raise ProtocolError("control.args.group: expected an integer or nil")
-            at = args.get("at")
-            if at is not None and not isinstance(at, int):
-                raise ProtocolError("control.args.at: expected a tick")
-            self.pending_goals.append((at if at is not None else 0, group, (float(goal[0]), float(goal[1]))))
+            self.inputs.goal(_at(args), group, (float(goal[0]), float(goal[1])))
+        elif command == "merge":
+            groups = args.get("groups")
+            if not (
+                isinstance(groups, list)
+                and len(groups) == 2
+                and all(isinstance(g, int) and not isinstance(g, bool) for g in groups)
+            ):
+                raise ProtocolError("control.args.groups: expected [a, b], two group ids")
+            self.inputs.merge(_at(args), groups[0], groups[1])
 
     def run(self) -> int:
         keys = self.bus.keys
@@ -77,11 +86,8 @@ class MonitorService:
                     0,
                     pm.assign_body(a0, -1, None, None, [e.to_dict() for e in events]),
                 )
-            # Goals promised for tick k+1 (or already due) join the decision taken on tick k.
-            due = [g for g in self.pending_goals if g[0] <= k + 1]
-            self.pending_goals = [g for g in self.pending_goals if g[0] > k + 1]
-            for _, group, goal in due:
-                self.monitor.set_goal(group, goal)
+            # Inputs promised for tick k+1 (or already due) join the decision taken on tick k.
+            self.inputs.apply_due(self.monitor, k)
             out = self.monitor.step(state)
             body = pm.assign_body(
                 out.assignment, k, out.metric, out.stranded, [e.to_dict() for e in out.events]
@@ -89,6 +95,13 @@ class MonitorService:
             self.bus.send(keys.assign, "assign", out.assignment.tick, body)
             self.trace.mark(k, "sent")
         return 0
+
+
+def _at(args: dict) -> int:
+    at = args.get("at")
+    if at is not None and (not isinstance(at, int) or isinstance(at, bool)):
+        raise ProtocolError("control.args.at: expected a tick")
+    return at if at is not None else 0
 
 
 def main(argv=None) -> int:

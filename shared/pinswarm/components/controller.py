@@ -70,6 +70,19 @@ def alpha_neighbour_mask(sense: SenseFrame, assignment: Assignment, n_total: int
     return ~np.isin(keys, assignment.broken_keys)
 
 
+def minimal_pin_scale(sense: SenseFrame, assignment: Assignment, rows, q_vn, params: Params) -> np.ndarray:
+    """The safe model's factor on a minimal group's pin term (eq 16, first case; docs/choices.md).
+
+    The group's centre moves by u_pin / N_s, so eq 16's gains reach the virtual node only when the pin's
+    term is scaled by N_s. A leash keeps the pin with its group: the factor falls linearly from N_s to 0
+    as the pin's distance to its own virtual-node estimate grows from r to 2r.
+    """
+    groups = assignment.group[sense.ids[rows]]
+    sizes = np.array([np.count_nonzero(assignment.group == g) for g in groups], dtype=float)
+    lead = np.sqrt(((sense.q[rows] - q_vn[rows]) ** 2).sum(axis=1))
+    return sizes * np.clip(2.0 - lead / params.r, 0.0, 1.0)
+
+
 def compute_terms(
     sense: SenseFrame,
     assignment: Assignment,
@@ -104,6 +117,8 @@ def compute_terms(
         u_gamma[mini_pin] = gamma_term_minimal(
             q_vn[mini_pin], p_vn[mini_pin], refs_q[mini_pin], refs_p[mini_pin], params
         )
+        if params.safe:
+            u_gamma[mini_pin] *= minimal_pin_scale(sense, assignment, mini_pin, q_vn, params)[:, None]
     u_coh = np.zeros((n, 2))
     if minimal.any():
         u_coh[minimal] = cohesion_term(

@@ -22,8 +22,9 @@ the paper's literal rule (``"paper"`` keeps it):
   within its sensing range r, and no split fires during the first ``SETTLE_SECONDS`` of a run (a random
   start is stretched everywhere, with no obstacle in sight);
 * groups merge again: two groups with the same goal (within ``MERGE_GOAL_TOLERANCE``) whose members
-  sense each other for ``debounce`` consecutive ticks, with no obstacle within r of any of their
-  members and ``MERGE_COOLDOWN_SECONDS`` after either was last split, become one group (the lower id
+  sense each other for ``debounce`` consecutive ticks, while no member of either would trigger a split
+  (stretched near an obstacle) and ``MERGE_COOLDOWN_SECONDS`` after either was last split, become one
+  group (the lower id
   keeps its id and operator; the edges broken between them are restored; the pin is chosen anew by the
   scenario's method; the other operator returns to the pool).
 """
@@ -247,7 +248,8 @@ class NetworkMonitor:
             merges.extend(self._merge(k, state, a, b, reason="requested"))
         self._pending_merges = []
         if self.safe_rules:
-            merges.extend(self._consider_merges(k, state, near))
+            stretched = near & ~np.isnan(metric) & (metric >= self.params.connectivity_threshold)
+            merges.extend(self._consider_merges(k, state, stretched))
         if any(e.kind == "merge" for e in merges):
             graph = self._graph(state)  # the edges broken between merged groups are restored
         events.extend(merges)
@@ -261,7 +263,7 @@ class NetworkMonitor:
             return np.zeros(self.n, dtype=bool)
         return self.obstacles.clearance(state.q) < self.params.r
 
-    def _consider_merges(self, k: int, state: WorldState, near: np.ndarray) -> list[Event]:
+    def _consider_merges(self, k: int, state: WorldState, stretched: np.ndarray) -> list[Event]:
         """The safe model's merge rule (module docstring)."""
         events: list[Event] = []
         group = np.full(self.n, -1, dtype=np.int64)
@@ -277,7 +279,7 @@ class NetworkMonitor:
         for pair in sorted(touching):
             ga, gb = self.groups[pair[0]], self.groups[pair[1]]
             goal_gap = np.hypot(ga.goal[0] - gb.goal[0], ga.goal[1] - gb.goal[1])
-            clear = not near[ga.members].any() and not near[gb.members].any()
+            clear = not stretched[ga.members].any() and not stretched[gb.members].any()
             cooled = min(k - ga.last_split, k - gb.last_split) >= self.merge_cooldown
             if goal_gap <= MERGE_GOAL_TOLERANCE and clear and cooled:
                 counts[pair] = self._merge_count.get(pair, 0) + 1

@@ -35,6 +35,7 @@ from pinswarm.components import (
     WorldState,
     sense,
 )
+from pinswarm.components.schedule import MonitorInputs
 from pinswarm.engine.summary import summarize
 from pinswarm.record import ARRAY_DTYPES
 from pinswarm.scenario import Scenario
@@ -221,11 +222,15 @@ class Engine:
             if tick == 0:
                 self.events.append(Event(0, "fault_injected", {"agent": int(agent)}))
         self.tick = 0
-        self.scheduled_goals: list[tuple[int, int | None, tuple[float, float]]] = []
+        self.inputs = MonitorInputs()
 
     def schedule_goal(self, at: int, group: int | None, goal: tuple[float, float]) -> None:
         """A goal for ``group`` (None: all) in force from tick ``at`` (the decision of tick at-1)."""
-        self.scheduled_goals.append((int(at), group, (float(goal[0]), float(goal[1]))))
+        self.inputs.goal(at, group, goal)
+
+    def schedule_merge(self, at: int, a: int, b: int) -> None:
+        """A request to merge groups ``a`` and ``b`` with the monitor's decision on tick at-1."""
+        self.inputs.merge(at, a, b)
 
     def step(self) -> None:
         sc = self.scenario
@@ -236,10 +241,7 @@ class Engine:
             frame, self.assignment, self.references, self.bus.deliver(k), exact_state=state
         )
         self.bus.send(outbox)
-        due = [g for g in self.scheduled_goals if g[0] <= k + 1]
-        self.scheduled_goals = [g for g in self.scheduled_goals if g[0] > k + 1]
-        for _, group, goal in due:
-            self.monitor.set_goal(group, goal)
+        self.inputs.apply_due(self.monitor, k)
         mon = self.monitor.step(state)
         self.events.extend(mon.events)
         refs, ev = serve_references(self.operators, state, self.assignment)
