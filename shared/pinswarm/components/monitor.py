@@ -21,6 +21,10 @@ the paper's literal rule (``"paper"`` keeps it):
 * splits serve avoidance: a member's metric counts towards a split only while an obstacle surface lies
   within its sensing range r, and no split fires during the first ``SETTLE_SECONDS`` of a run (a random
   start is stretched everywhere, with no obstacle in sight);
+* a stuck group may split: a non-minimal group whose centre has moved less than ``STUCK_DISTANCE``
+  in ``STUCK_SECONDS``, away from its goal and with an obstacle within r of a member, is split as if
+  stretched (the split event's ``reason`` says which), so that smaller groups with pins and routes of
+  their own can pass where the whole could not;
 * groups merge again: two groups with the same goal (within ``MERGE_GOAL_TOLERANCE``) whose members
   sense each other for ``debounce`` consecutive ticks, while no member of either would trigger a split
   (stretched near an obstacle) and ``MERGE_COOLDOWN_SECONDS`` after either was last split, become one
@@ -35,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pinswarm.arrival import arrival_radius
 from pinswarm.components.messages import Assignment, Event, GroupInfo, WorldState
 from pinswarm.geometry import ObstacleSet
 from pinswarm.network import (
@@ -52,6 +57,8 @@ from pinswarm.seeding import child_rng
 SETTLE_SECONDS = 3.0  # safe model: no split before this much simulated time
 MERGE_GOAL_TOLERANCE = 1.0  # m: goals this close count as the same goal
 MERGE_COOLDOWN_SECONDS = 5.0  # a group split this recently does not merge
+STUCK_DISTANCE = 0.5  # m: a group whose centre moves less than this ...
+STUCK_SECONDS = 10.0  # ... in this long, away from its goal and beside an obstacle, may be split
 
 
 @dataclass
@@ -65,6 +72,7 @@ class _Group:
     last_attempt: int = -(10**9)
     fragmented: bool = False
     last_split: int = -(10**9)
+    anchor: tuple[int, np.ndarray] | None = None  # (tick, centre) of the stuck test
 
 
 @dataclass(frozen=True)
@@ -112,6 +120,7 @@ class NetworkMonitor:
         self.safe_rules = params.safe
         self.settle_ticks = int(round(SETTLE_SECONDS / dt))
         self.merge_cooldown = int(round(MERGE_COOLDOWN_SECONDS / dt))
+        self.stuck_ticks = int(round(STUCK_SECONDS / dt))
         self._merge_count: dict[tuple[int, int], int] = {}
         self._pending_merges: list[tuple[int, int]] = []
 
@@ -257,6 +266,21 @@ class NetworkMonitor:
         self._assignment = self._assignment_for(k + 1)
         return MonitorOutput(assignment=self._assignment, metric=metric, stranded=stranded, events=events)
 
+    def _stuck(self, k: int, g: _Group, state: WorldState) -> bool:
+        """Safe model: the group's centre has moved less than ``STUCK_DISTANCE`` in ``STUCK_SECONDS``
+        while it is not within the arrival radius of its goal (the anchor then restarts)."""
+        centre = state.q[g.members].mean(axis=0)
+        if g.anchor is None or np.hypot(*(centre - g.anchor[1])) >= STUCK_DISTANCE:
+            g.anchor = (k, centre)
+            return False
+        if (k - g.anchor[0]) < self.stuck_ticks:
+            return False
+        g.anchor = (k, centre)
+        at_goal = np.hypot(centre[0] - g.goal[0], centre[1] - g.goal[1]) <= arrival_radius(
+            len(g.members), self.params.d
+        )
+        return not at_goal
+
     def _near_obstacle(self, state: WorldState) -> np.ndarray:
         """(N,) bool: an obstacle surface lies within the sensing range r of the agent."""
         if self.obstacles.n_circles + self.obstacles.n_walls == 0:
@@ -355,7 +379,8 @@ class NetworkMonitor:
                 stretched &= near[g.members] & (k >= self.settle_ticks)
             fire = bool(np.any(stretched))
             g.fire_count = g.fire_count + 1 if fire else 0
-            if g.fire_count < self.debounce or k - g.last_attempt < self.debounce:
+            stuck = near is not None and self._stuck(k, g, state) and bool(near[g.members].any())
+            if (g.fire_count < self.debounce and not stuck) or k - g.last_attempt < self.debounce:
                 continue
             op = self._free_operator()
             if op is None:
@@ -400,6 +425,7 @@ class NetworkMonitor:
                         "broken_edges": crossing.tolist(),
                         "cut_weight": float(split.weight),
                         "trigger_metric": float(np.nanmax(m)) if np.any(~np.isnan(m)) else None,
+                        "reason": "stretched" if g.fire_count >= self.debounce else "stuck",
                         "operator": g.operator,
                         "new_operator": op,
                     },

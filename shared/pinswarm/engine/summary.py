@@ -4,18 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from pinswarm.arrival import arrival_radius
 from pinswarm.components import WorldState
 from pinswarm.engine.safety_figures import safety_figures
 from pinswarm.scenario import Scenario
-
-ARRIVAL_RADIUS = 2.0  # m: the least arrival radius
-
-
-def arrival_radius(n_agents: int, d: float) -> float:
-    """The radius within which every live agent must be for the swarm to have arrived:
-    max(2 m, 0.6 d sqrt(N) + 0.5 m), about the radius of N agents packed at the lattice distance d plus
-    half a metre, so that a large swarm can arrive at all."""
-    return max(ARRIVAL_RADIUS, 0.6 * d * float(n_agents) ** 0.5 + 0.5)
 
 
 def group_sizes(group_row: np.ndarray) -> np.ndarray:
