@@ -28,19 +28,19 @@ def test_goal_latency_and_sse_rate_with_five_clients(gateway, mission, admin):
         t0 = time.monotonic()
         acc = admin.set_goal("main", x, y, group=0)
         t1 = time.monotonic()
+        # Wait for the promised tick (the group's goal may equal a goal an earlier test set), then
+        # check that the state of that tick carries the goal.
         st = wait_for(
-            lambda acc=acc: (
-                lambda s: s if next(g for g in s.groups if g.id == 0).goal == acc.goal else None
-            )(admin.state("main")),
+            lambda acc=acc: (lambda s: s if s.tick >= acc.effective_tick else None)(admin.state("main")),
             10,
-            "the goal in state",
+            "the promised tick in state",
             interval=0.005,
         )
         t2 = time.monotonic()
         posts.append(t1 - t0)
         effects.append(t2 - t0)
         promised.append(acc.margin_ticks * 0.02)
-        assert st.tick >= acc.effective_tick
+        assert next(g for g in st.groups if g.id == 0).goal == acc.goal
         ev = admin.events("main", kind="goal").events[-1]
         assert ev.tick == acc.effective_tick and ev.data["goal"] == acc.goal  # the promise held
     # -- SSE with 5 clients at once, at 20/s and at 50/s (the world's own rate in real time)
