@@ -1,6 +1,7 @@
 """``pinswarm experiment STUDY``: the Monte Carlo studies of the paper's claims (docs/experiments.md).
 
-Studies: ``pin-selection`` (§4.2), ``navigation`` (§4.1), ``fragmentation``, ``delay``. Each writes
+Studies: ``pin-selection`` (§4.2), ``navigation`` (§4.1), ``fragmentation``, ``delay``, ``missions``
+(the mission benchmark on generated maps). Each writes
 OUT/results.json, PNG figures, OUT/report.md (and OUT/timing.json with the wall time). Shared flags:
 ``--runs``, ``--seed``, ``--jobs`` (default: every core), ``--out``, ``--quiet``. Same seed, same numbers,
 whatever ``--jobs``.
@@ -22,6 +23,8 @@ STUDY_HELP = {
     "navigation": "§4.1 / Figs 3-5: the paper-navigation run: snapshots, connectivity metric, minimal group",
     "fragmentation": "active splitting vs plain pinning vs informed flocking over random obstacle fields",
     "delay": "minimal-group cohesion and tracking under link delays (virtual node, cohesion term)",
+    "missions": "mission benchmark on generated maps (circles, corridors, gaps, U traps, slaloms, mixed): "
+    "arrival and safety of the safe default, the literal paper model and informed flocking",
 }
 
 
@@ -67,11 +70,28 @@ def _delay_list(text: str) -> tuple[int, ...]:
     return tuple(sorted(out))
 
 
-def _common(p, *, runs: int, seed_default, seed_help: str) -> None:
+def _name_list(choices: tuple[str, ...]):
+    """A comma-separated, non-empty subset of ``choices`` without repeats (kept in the given order)."""
+
+    def parse(text: str) -> tuple[str, ...]:
+        parts = [p.strip() for p in text.split(",") if p.strip()]
+        if not parts:
+            raise argparse.ArgumentTypeError(f"must name at least one of {','.join(choices)}, got {text!r}")
+        for p in parts:
+            if p not in choices:
+                raise argparse.ArgumentTypeError(f"unknown name {p!r} (choose from {','.join(choices)})")
+        if len(set(parts)) != len(parts):
+            raise argparse.ArgumentTypeError(f"repeats a name: {text!r}")
+        return tuple(parts)
+
+    parse.__name__ = "list"
+    return parse
+
+
+def _runner_flags(p) -> None:
+    """--jobs, --out, --quiet: how a study runs and where it writes (never what it computes)."""
     from pinswarm.experiments.common import default_jobs
 
-    p.add_argument("--runs", type=_int_at_least(1), default=runs, help=f"iterations (default {runs})")
-    p.add_argument("--seed", type=_int_at_least(0), default=seed_default, help=seed_help)
     p.add_argument(
         "--jobs",
         type=_int_at_least(1),
@@ -80,13 +100,19 @@ def _common(p, *, runs: int, seed_default, seed_help: str) -> None:
     )
     p.add_argument("--out", default=None, help="output folder (default runs/experiments/<study>)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _common(p, *, runs: int, seed_default, seed_help: str) -> None:
+    p.add_argument("--runs", type=_int_at_least(1), default=runs, help=f"iterations (default {runs})")
+    p.add_argument("--seed", type=_int_at_least(0), default=seed_default, help=seed_help)
+    _runner_flags(p)
     p.add_argument("--duration", type=_positive_float, default=None, help="override the run duration (s)")
 
 
 def register(sub) -> None:
     p = sub.add_parser(
         "experiment",
-        help="run a study of the paper's claims (pin selection, navigation, fragmentation, delay)",
+        help="run a study (pin selection, navigation, fragmentation, delay, the missions benchmark)",
         description="Monte Carlo studies: each writes OUT/results.json, PNG figures and OUT/report.md. "
         "Same seed, same numbers, whatever --jobs.",
     )
@@ -130,6 +156,48 @@ def register(sub) -> None:
     s.add_argument("--scenario", default="paper-pin-selection", help="scenario (default paper-pin-selection)")
     s.add_argument("--no-ablation", action="store_true", help="skip the cohesion-off repetition")
     s.set_defaults(handler=run, study_name="delay")
+    _missions_parser(studies)
+
+
+def _missions_parser(studies) -> None:
+    from pinswarm.experiments.mission_maps import FAMILIES
+    from pinswarm.experiments.missions import DEFAULT_INFORMED, DEFAULT_MISSIONS, MODELS, QUICK_MISSIONS
+
+    s = studies.add_parser("missions", help=STUDY_HELP["missions"], description=STUDY_HELP["missions"])
+    s.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"smoke set: {QUICK_MISSIONS} small missions (N = 10, cut to 60 s) unless --runs is given",
+    )
+    s.add_argument(
+        "--runs",
+        type=_int_at_least(1),
+        default=None,
+        help=f"missions (map + start), each run under every model (default {DEFAULT_MISSIONS}; "
+        f"--quick: {QUICK_MISSIONS})",
+    )
+    s.add_argument("--seed", type=_int_at_least(0), default=0, help="study seed (default 0)")
+    _runner_flags(s)
+    s.add_argument(
+        "--models",
+        type=_name_list(MODELS),
+        default=MODELS,
+        help=f"models to compare, comma-separated (default {','.join(MODELS)})",
+    )
+    s.add_argument(
+        "--families",
+        type=_name_list(FAMILIES),
+        default=FAMILIES,
+        help=f"map families, comma-separated (default {','.join(FAMILIES)})",
+    )
+    s.add_argument(
+        "--informed-runs",
+        type=_int_at_least(0),
+        default=None,
+        help=f"run informed flocking on the first this many missions only (default {DEFAULT_INFORMED}, "
+        "to keep the default set within 15 minutes on 2 cores; give the mission count for all)",
+    )
+    s.set_defaults(handler=run, study_name="missions", duration=None)
 
 
 def _config(args):
@@ -152,6 +220,18 @@ def _config(args):
         from pinswarm.experiments import fragmentation as mod
 
         cfg = mod.Config(runs=args.runs, seed=args.seed, duration=args.duration)
+    elif study == "missions":
+        from pinswarm.experiments import missions as mod
+
+        default = mod.QUICK_MISSIONS if args.quick else mod.DEFAULT_MISSIONS
+        cfg = mod.Config(
+            runs=args.runs if args.runs is not None else default,
+            seed=args.seed,
+            models=tuple(args.models),
+            families=tuple(args.families),
+            quick=args.quick,
+            informed_runs=args.informed_runs if args.informed_runs is not None else mod.DEFAULT_INFORMED,
+        )
     else:
         from pinswarm.experiments import delay as mod
 
@@ -169,6 +249,11 @@ def _config(args):
 def _check_scenario(args) -> None:
     """Bad scenario input is a usage error (exit 2) found before anything runs or is written."""
     from pinswarm.scenario import ScenarioError, load_scenario
+
+    if args.study_name == "missions":
+        if args.informed_runs is not None and "informed" not in args.models:
+            raise UsageError("--informed-runs: informed flocking is not among --models")
+        return
 
     name = getattr(args, "scenario", None)
     overrides = {} if args.duration is None else {"world.duration": args.duration}
@@ -246,6 +331,16 @@ def headline(study: str, res: dict) -> list[str]:
             f"active splitting reduces stranded runs vs plain: {v['active_splitting_reduces_stranded_runs']} "
             f"(Δ {fmt(v['difference'], 3)} {fmt_ci(v['ci95'], 3)}, McNemar p {fmt_p(v['mcnemar_p'])})"
         )
+    elif study == "missions":
+        overall = res["summary"]["overall"]
+        for m, b in overall.items():
+            r = b["rates"]
+            lines.append(
+                f"{m}: arrived {r['arrived']['k']}/{r['arrived']['n']} {fmt_ci(r['arrived']['ci95'], 2)}, "
+                f"safe runs {r['safe_run']['k']}/{r['safe_run']['n']}, collisions {r['collided']['k']}, "
+                f"penetrations {r['penetrated']['k']}, spurious splits "
+                f"{fmt(b['measures']['spurious_splits']['total'], 0)}"
+            )
     elif study == "delay":
         s = res["summary"]["cohesion"]
         for d, e in s.items():

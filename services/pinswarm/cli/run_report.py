@@ -68,10 +68,33 @@ def unsafe_reasons(s: dict) -> list[str]:
     return reasons
 
 
-def report_run(summary: dict, operators: int) -> int:
-    """Print the closing lines; return the exit code the run deserves (0, or 1 when unsafe)."""
+def warnings_of(s: dict, events: list[dict]) -> list[str]:
+    """What a user should hear about a run that is safe but did not go well."""
+    out = []
+    no_route = [e for e in events if e.get("kind") == "no_route"]
+    for e in no_route:
+        out.append(
+            f"no route for group {e.get('group')} to {e.get('goal')} (tick {e['tick']}): {e.get('message')}"
+        )
+    stuck = sum(1 for e in events if e.get("kind") == "stuck")
+    if stuck:
+        out.append(f"{stuck} times a group made no progress along its path and was replanned (event 'stuck')")
+    if s.get("arrival_time") is None:
+        out.append(
+            "the swarm did not arrive: the farthest live agent ended "
+            f"{_m(s.get('max_final_distance_to_goal'))} from the goal "
+            f"(arrival radius {_m(s.get('arrival_radius'), 1)})"
+        )
+    return out
+
+
+def report_run(summary: dict, operators: int, events: list[dict] | None = None) -> int:
+    """Print the closing lines (warnings on stderr); return the exit code the run deserves (0, or 1 when
+    unsafe)."""
     for line in summary_lines(summary, operators):
         print(line)
+    for w in warnings_of(summary, events or []):
+        print(f"warning: {w}", file=sys.stderr)
     reasons = unsafe_reasons(summary)
     if reasons:
         print(f"UNSAFE run: {'; '.join(reasons)}", file=sys.stderr)

@@ -50,7 +50,7 @@ def run(args) -> int:
         f"{scenario.name}: {scenario.n_agents} agents, {scenario.n_ticks} ticks in {wall:.2f} s "
         f"({scenario.n_agents * scenario.n_ticks / wall:,.0f} agent-steps/s)"
     )
-    code = report_run(s, scenario.operators)
+    code = report_run(s, scenario.operators, result.events)
     print(f"  wrote {out}/run.npz and {out}/run.json")
     write_rerun_for_run(out, result.arrays, result.document(), args)
     return code

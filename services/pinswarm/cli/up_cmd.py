@@ -118,4 +118,4 @@ def run(args) -> int:
     if sum(drops.values()):
         print(f"  dropped messages: {drops}")
     _, doc = load_run(out)
-    return report_run(doc["summary"], scenario.operators)
+    return report_run(doc["summary"], scenario.operators, doc["events"])
