@@ -49,8 +49,10 @@ def test_up_equals_simulate_bit_for_bit(reference, tmp_path, delay, per_process)
     _, doc_sim = load_run(ref)
     assert doc_up["events"] == doc_sim["events"]
     assert doc_up["summary"] == doc_sim["summary"]
-    # The run exercised what makes the comparison meaningful: splits and minimal groups.
-    assert doc_up["summary"]["splits"] >= 1
+    # The run exercised what makes the comparison meaningful: splits, merges, minimal groups and the
+    # safety filter binding.
+    assert doc_up["summary"]["splits"] >= 1 and doc_up["summary"]["merges"] >= 1
+    assert (a["safety"] >= 2).any() and doc_up["summary"]["model"] == "safe"
     assert a["minimal"].any()
     assert np.isfinite(a["q_vn"]).any()
     assert doc_up["runtime"]["dropped_messages"] and sum(doc_up["runtime"]["dropped_messages"].values()) == 0
