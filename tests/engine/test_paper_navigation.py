@@ -149,7 +149,8 @@ def test_applied_u_is_the_filtered_nominal_input(nav_run):
 
 def test_references_are_waypoints_of_the_logged_plans(nav_run):
     # A reference is a waypoint of a logged plan, except at the goal, where the group-aware operator
-    # leads the pin to goal + (pin - group centre) as observed on the tick before.
+    # leads the pin to goal + (pin - group centre) as observed on the tick before, once the centre is
+    # within the arrival radius.
     _, arrays, doc = nav_run
     waypoints = {tuple(np.round(w, 12)) for e in doc["events"] if e["kind"] == "plan" for w in e["waypoints"]}
     goal = np.asarray(doc["scenario"]["goal"]["position"])

@@ -26,8 +26,9 @@ Group-aware operators (``OperatorConfig.group_aware``, on under the safe model; 
 * a group whose progress grows by less than ``STUCK_PROGRESS`` in ``STUCK_SECONDS`` is stuck: event
   ``stuck``, and the operator replans from the centre with the stretch just failed blocked (a circle
   of ``BLOCK_RADIUS`` around the waypoint it was led to), falling back to an unblocked plan;
-* at the last waypoint (the goal) the pin of a non-minimal group is led to goal + (pin - centre), so
-  that the group's centre comes to rest on the goal (a minimal group steers its centre already);
+* at the last waypoint (the goal), once the group's centre is within the arrival radius of it, the pin
+  of a non-minimal group is led to goal + (pin - centre), so that the group's centre comes to rest on
+  the goal (a minimal group steers its centre already);
 * a goal with no route is reported once (event ``no_route``); the operator then backs off, doubling
   the wait between attempts up to ``MAX_RETRY_TICKS``.
 """
@@ -39,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pinswarm.arrival import arrival_radius
 from pinswarm.components.messages import Assignment, Event, GroupInfo, Reference, WorldState
 from pinswarm.geometry import Bounds, Circle, ObstacleSet
 from pinswarm.planning import PlanRequest, WaypointFollower, plan, refined
@@ -67,6 +69,7 @@ class OperatorConfig:
     retry_ticks: int = 50
     refine: bool = False  # plan with pinswarm.planning.refined (taut, shortest routes)
     group_aware: bool = False  # the safe model's operator (module docstring)
+    d: float = 1.0  # lattice distance (the arrival radius)
     footprint: bool = True  # group-aware plans keep the group's footprint off obstacles (else r')
     dt: float = 0.02
 
@@ -349,8 +352,11 @@ class Operator:
         self.index = max(self.index, lookahead_index(self.arc, self.progress, lookahead))
         wp = self.waypoints[self.index]
         final = self.index == len(self.waypoints) - 1
-        if final and not info.minimal and info.pin >= 0:
-            # At the goal the group's centre, not its pin, should come to rest on it.
+        near_goal = np.hypot(*(centre - wp)) <= arrival_radius(len(members), cfg.d)
+        if final and near_goal and not info.minimal and info.pin >= 0:
+            # At the goal the group's centre, not its pin, should come to rest on it (only once the
+            # centre is within the arrival radius: a pin that leads a moving group must not drag the
+            # reference along).
             wp = wp + (state.q[info.pin] - centre)
         status = "arrived" if final else "ok"
         return Reference(

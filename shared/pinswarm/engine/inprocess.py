@@ -121,6 +121,7 @@ def operator_config(scenario: Scenario) -> OperatorConfig:
         explicit_waypoints=scenario.explicit_waypoints,
         group_aware=scenario.params.safe and scenario.explicit_waypoints is None,
         footprint=scenario.plan_clearance == "footprint",
+        d=scenario.params.d,
         dt=scenario.dt,
     )
 

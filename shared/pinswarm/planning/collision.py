@@ -25,8 +25,9 @@ scale, does not overlap the segment's box is skipped: every point of the segment
 the padded radius from the centre along x or y, so the exact formula would pass it too (its rounding
 error is ~1e-16 of that scale). Walls (up to ``SCALAR_MAX_WALLS``) get the same treatment: a Python
 loop over :func:`segment_segment_distance2`'s operations, skipping walls whose box padded by the
-inflation (and the same 1e-9 margin) misses the point or the segment's box. The answers equal :meth:`CollisionChecker.segments_valid` /
-:meth:`CollisionChecker.points_valid` exactly (tested), only 5-7x faster for the benchmark's 8 circles.
+inflation (and the same 1e-9 margin) misses the point or the segment's box. The answers equal
+:meth:`CollisionChecker.segments_valid` / :meth:`CollisionChecker.points_valid` exactly (tested), only
+5-7x faster for the benchmark's 8 circles.
 """
 
 from __future__ import annotations
