@@ -25,6 +25,10 @@ the paper's literal rule (``"paper"`` keeps it):
   in ``STUCK_SECONDS``, away from its goal and with an obstacle within r of a member, is split as if
   stretched (the split event's ``reason`` says which), so that smaller groups with pins and routes of
   their own can pass where the whole could not;
+* a piece of a group cut off from its pin (the group's own graph in pieces for ``debounce`` ticks)
+  becomes a group of its own when an operator is free (event ``regroup``), so that it is led to the
+  goal and can merge there, instead of drifting; it may be smaller than N_min, but the groups never
+  outnumber the operators;
 * groups merge again: two groups with the same goal (within ``MERGE_GOAL_TOLERANCE``) whose members
   sense each other for ``debounce`` consecutive ticks, while no member of either would trigger a split
   (stretched near an obstacle) and ``MERGE_COOLDOWN_SECONDS`` after either was last split, become one
@@ -71,6 +75,7 @@ class _Group:
     fire_count: int = 0
     last_attempt: int = -(10**9)
     fragmented: bool = False
+    fragment_count: int = 0  # consecutive ticks the group's own graph has been in pieces
     last_split: int = -(10**9)
     anchor: tuple[int, np.ndarray] | None = None  # (tick, centre) of the stuck test
 
@@ -262,9 +267,59 @@ class NetworkMonitor:
         if any(e.kind == "merge" for e in merges):
             graph = self._graph(state)  # the edges broken between merged groups are restored
         events.extend(merges)
+        if self.safe_rules:
+            events.extend(self._regroup_fragments(k, graph))
         stranded = self._stranded_and_fragments(k, graph, events)
         self._assignment = self._assignment_for(k + 1)
         return MonitorOutput(assignment=self._assignment, metric=metric, stranded=stranded, events=events)
+
+    def _regroup_fragments(self, k: int, graph: np.ndarray) -> list[Event]:
+        """Safe model: a piece of a group cut off from its pin for ``debounce`` ticks becomes a group of
+        its own when an operator is free (the largest such piece first), so that it is led to the goal
+        rather than left to drift; the groups never outnumber the operators."""
+        events: list[Event] = []
+        live = np.flatnonzero(~self.failed)
+        _, intra = self._labels(graph, live)
+        for gid in sorted(self.groups):
+            g = self.groups[gid]
+            parts = intra[g.members]
+            if g.pin < 0 or not (parts != parts[0]).any():
+                g.fragment_count = 0
+                continue
+            g.fragment_count += 1
+            if g.fragment_count < self.debounce:
+                continue
+            op = self._free_operator()
+            if op is None:
+                continue
+            labels, counts = np.unique(parts[parts != intra[g.pin]], return_counts=True)
+            piece = g.members[parts == labels[np.argmax(counts)]]
+            g.members = g.members[~np.isin(g.members, piece)]
+            g.fragment_count = 0
+            new_gid = self.next_gid
+            self.next_gid += 1
+            new = _Group(gid=new_gid, members=np.sort(piece), pin=-1, operator=op, goal=g.goal)
+            new.pin = self._choose_pin(new.members, graph)
+            new.last_split = k
+            self.groups[new_gid] = new
+            self._labels_cache = None
+            events.append(
+                Event(
+                    k + 1,
+                    "regroup",
+                    {
+                        "group": gid,
+                        "new_group": new_gid,
+                        "members": g.members.tolist(),
+                        "new_members": new.members.tolist(),
+                        "new_pin": int(new.pin),
+                        "operator": g.operator,
+                        "new_operator": op,
+                        "reason": "cut off from the pin",
+                    },
+                )
+            )
+        return events
 
     def _stuck(self, k: int, g: _Group, state: WorldState) -> bool:
         """Safe model: the group's centre has moved less than ``STUCK_DISTANCE`` in ``STUCK_SECONDS``
