@@ -226,6 +226,11 @@ class AgentController:
         for r in np.flatnonzero(candidates):
             ref = references.get(int(groups[r]))
             if ref is None or ref.status in ("idle", "no_path"):
+                if self.params.safe and ref is not None:
+                    # Safe model: a pin without a route holds its group where it is (brakes) instead
+                    # of letting it drift on at its last velocity.
+                    gains[r] = 1.0
+                    refs_q[r] = sense.q[r]
                 continue
             gains[r] = 1.0
             refs_q[r] = ref.q_ref

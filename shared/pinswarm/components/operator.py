@@ -135,6 +135,13 @@ class Operator:
             spacing=cfg.spacing,
         )
         if cfg.group_aware:
+            b, pad = cfg.bounds, cfg.inflate
+            inside = (
+                min(max(request.start[0], b.xmin + pad), b.xmax - pad),
+                min(max(request.start[1], b.ymin + pad), b.ymax - pad),
+            )
+            if inside != request.start:  # a group that drifted off the map plans from its edge
+                request = dataclasses.replace(request, start=inside)
             return self._plan_for_group(tick, request, radius)
         result = plan(refined(request) if cfg.refine else request)
         self.plan_count += 1
