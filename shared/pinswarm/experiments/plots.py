@@ -465,3 +465,126 @@ def delay_series_figure(path: Path, series: dict, dt: float, title: str) -> None
     axes[0].legend(fontsize=7)
     fig.suptitle(title, fontsize=11)
     _save(fig, path)
+
+
+# -------------------------------------------------------------------------------------------- missions
+
+
+def mission_grid_figure(path: Path, panels: list[dict], models, labels: dict, title: str) -> None:
+    """Trajectories on generated missions (rows: missions, columns: models).
+
+    Each panel row holds ``map`` (``obstacles``, ``bounds``, ``goal``, ``radius``, ``start_region``,
+    ``title``) and ``runs`` {model: {``trail`` (K, N, 2), ``final_q``, ``final_group``, ``failed``,
+    ``splits`` [{``centroid``, ``spurious``}], ``title``}}. Drawn: obstacles (grey; walls as thick lines),
+    the start region (dashed box), the goal and its arrival radius (green), each agent's trajectory
+    (thin, colour of its final group), the end positions (dots; failed agents as black crosses) and the
+    splits (red diamonds at the split group's centre; hollow: spurious, no obstacle within 2r). The view
+    covers the map's bounds (thin box) and every trajectory, so agents that left the map stay visible.
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Rectangle
+
+    rows, cols = len(panels), len(models)
+    width = 4.6
+    heights = []
+    for panel in panels:
+        b = panel["map"]["bounds"]
+        aspect = (b["ymax"] - b["ymin"]) / (b["xmax"] - b["xmin"])
+        heights.append(min(2.2, max(0.45, aspect)) * width + 0.8)
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(width * cols, sum(heights) + 1.0),
+        squeeze=False,
+        gridspec_kw={"height_ratios": heights},
+    )
+    for r, panel in enumerate(panels):
+        mp = panel["map"]
+        b = mp["bounds"]
+        for c, model in enumerate(models):
+            ax = axes[r, c]
+            run = panel["runs"].get(model)
+            _draw_obstacles(ax, mp["obstacles"])
+            sr = mp["start_region"]
+            ax.add_patch(
+                Rectangle(
+                    (sr["xmin"], sr["ymin"]),
+                    sr["xmax"] - sr["xmin"],
+                    sr["ymax"] - sr["ymin"],
+                    fill=False,
+                    ls="--",
+                    lw=0.8,
+                    color="0.35",
+                )
+            )
+            ax.add_patch(CirclePatch(mp["goal"], mp["radius"], fill=False, color="green", lw=1.0, ls="-"))
+            ax.plot(*mp["goal"], marker="P", ms=9, color="green", mec="k")
+            if run is None:
+                ax.text(0.5, 0.5, "not run", transform=ax.transAxes, ha="center", va="center")
+            else:
+                trail, group = np.asarray(run["trail"]), np.asarray(run["final_group"])
+                for i in range(trail.shape[1]):
+                    ax.plot(trail[:, i, 0], trail[:, i, 1], color=_gcol(int(group[i])), lw=0.5, alpha=0.5)
+                q, failed = np.asarray(run["final_q"]), np.asarray(run["failed"], dtype=bool)
+                for gid in np.unique(group[~failed]):
+                    sel = (group == gid) & ~failed
+                    ax.scatter(
+                        q[sel, 0], q[sel, 1], s=9, color=_gcol(int(gid)), edgecolor="k", lw=0.3, zorder=3
+                    )
+                if failed.any():
+                    ax.scatter(q[failed, 0], q[failed, 1], s=14, marker="x", color="k", zorder=3)
+                for sp in run["splits"]:
+                    ax.scatter(
+                        [sp["centroid"][0]],
+                        [sp["centroid"][1]],
+                        s=55,
+                        marker="D",
+                        facecolor="none" if sp["spurious"] else "tab:red",
+                        edgecolor="tab:red",
+                        lw=1.2,
+                        zorder=5,
+                    )
+                ax.set_title(run["title"], fontsize=7)
+            # The map's bounds (thin box); the view widens to show agents that left them.
+            ax.add_patch(
+                Rectangle(
+                    (b["xmin"], b["ymin"]), b["xmax"] - b["xmin"], b["ymax"] - b["ymin"], fill=False, lw=0.5
+                )
+            )
+            lo, hi = np.array([b["xmin"], b["ymin"]]), np.array([b["xmax"], b["ymax"]])
+            if run is not None:
+                pts = np.asarray(run["trail"]).reshape(-1, 2)
+                pts = pts[np.isfinite(pts).all(axis=1)]
+                if len(pts):
+                    lo, hi = np.minimum(lo, pts.min(axis=0) - 0.5), np.maximum(hi, pts.max(axis=0) + 0.5)
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[1], hi[1])
+            ax.set_aspect("equal")
+            ax.tick_params(labelsize=6)
+            if c == 0:
+                ax.set_ylabel(mp["title"], fontsize=7)
+        for c, model in enumerate(models):
+            axes[0, c].annotate(
+                labels.get(model, model),
+                (0.5, 1.0),
+                xycoords="axes fraction",
+                xytext=(0, 22),
+                textcoords="offset points",
+                ha="center",
+                fontsize=10,
+                weight="bold",
+            )
+    handles = [
+        Line2D([], [], color="0.3", lw=3, label="wall"),
+        Line2D([], [], ls="", marker="o", color="0.55", ms=9, label="circle"),
+        Line2D([], [], color="0.35", ls="--", label="start region"),
+        Line2D([], [], color="green", marker="P", mec="k", label="goal and arrival radius"),
+        Line2D([], [], ls="", marker="o", color="tab:blue", mec="k", label="end position (colour = group)"),
+        Line2D([], [], ls="", marker="D", color="tab:red", label="split"),
+        Line2D([], [], ls="", marker="D", mfc="none", color="tab:red", label="spurious split"),
+    ]
+    total = sum(heights) + 1.0
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=7, frameon=False)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout(rect=(0, 0.45 / total, 1, 1 - 0.35 / total))
+    _save(fig, path)
