@@ -35,6 +35,7 @@ from pinswarm.model import (
     sum_by_owner,
 )
 from pinswarm.model.safety import (
+    BUFFER,
     FilterResult,
     SafetyRows,
     concat_rows,
@@ -74,13 +75,15 @@ def minimal_pin_scale(sense: SenseFrame, assignment: Assignment, rows, q_vn, par
     """The safe model's factor on a minimal group's pin term (eq 16, first case; docs/choices.md).
 
     The group's centre moves by u_pin / N_s, so eq 16's gains reach the virtual node only when the pin's
-    term is scaled by N_s. A leash keeps the pin with its group: the factor falls linearly from N_s to 0
-    as the pin's distance to its own virtual-node estimate grows from r to 2r.
+    term is scaled by N_s. A leash keeps the pin with its group: with R = 0.6 d sqrt(N_s) (about the
+    radius of N_s agents at the lattice distance), the factor falls linearly from N_s to 0 as the pin's
+    distance to its own virtual-node estimate grows from R + r to R + 2r.
     """
     groups = assignment.group[sense.ids[rows]]
     sizes = np.array([np.count_nonzero(assignment.group == g) for g in groups], dtype=float)
     lead = np.sqrt(((sense.q[rows] - q_vn[rows]) ** 2).sum(axis=1))
-    return sizes * np.clip(2.0 - lead / params.r, 0.0, 1.0)
+    extent = 0.6 * params.d * np.sqrt(sizes)
+    return sizes * np.clip(2.0 - (lead - extent) / params.r, 0.0, 1.0)
 
 
 def compute_terms(
@@ -146,19 +149,19 @@ def safety_rows(sense: SenseFrame, params: Params, dt: float) -> SafetyRows:
         return np.stack([towards, np.zeros_like(towards)], axis=1)
 
     pairs = pair_rows(
-        owner, dq, dp, coincident, reach=params.d_safe, a_brake=params.a_brake, dt=dt, share=0.5
+        owner, dq, dp, coincident, reach=params.d_safe + BUFFER, a_brake=params.a_brake, dt=dt, share=0.5
     )
     statics = pair_rows(
         sense.static_owner,
         sense.static_dq,
         -sense.p[sense.static_owner],
         sense.static_dir,
-        reach=sense.static_reach,
+        reach=sense.static_reach + BUFFER,
         a_brake=params.a_brake,
         dt=dt,
         share=1.0,
     )
-    v_max = speed_limit(params.a_brake, params.r, params.d_safe, params.clearance, dt)
+    v_max = speed_limit(params.a_brake, params.r, params.d_safe + BUFFER, params.clearance + BUFFER, dt)
     speed = speed_rows(sense.p, v_max, params.u_max, dt)
     return concat_rows([pairs, statics, speed])
 
