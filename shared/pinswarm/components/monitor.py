@@ -437,6 +437,7 @@ class NetworkMonitor:
             stuck = near is not None and self._stuck(k, g, state) and bool(near[g.members].any())
             if (g.fire_count < self.debounce and not stuck) or k - g.last_attempt < self.debounce:
                 continue
+            reason = "stretched" if g.fire_count >= self.debounce else "stuck"
             op = self._free_operator()
             if op is None:
                 continue
@@ -480,7 +481,7 @@ class NetworkMonitor:
                         "broken_edges": crossing.tolist(),
                         "cut_weight": float(split.weight),
                         "trigger_metric": float(np.nanmax(m)) if np.any(~np.isnan(m)) else None,
-                        "reason": "stretched" if g.fire_count >= self.debounce else "stuck",
+                        "reason": reason,
                         "operator": g.operator,
                         "new_operator": op,
                     },

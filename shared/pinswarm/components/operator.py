@@ -144,11 +144,19 @@ class Operator:
                 request = dataclasses.replace(request, start=inside)
             return self._plan_for_group(tick, request, radius)
         result = plan(refined(request) if cfg.refine else request)
+        self._take(tick, result)
+        return self._plan_event(tick, request, result, int(result.iterations))
+
+    def _take(self, tick: int, result) -> None:
+        """Adopt a plan result: the waypoints, the status, index 0."""
         self.plan_count += 1
         self.last_plan_tick = tick
         self.status = "ok" if result.status == "ok" else "no_path"
         self.waypoints = np.asarray(result.waypoints, dtype=float).reshape(-1, 2)
         self.index = 0
+
+    def _plan_event(self, tick: int, request: PlanRequest, result, iterations: int, **extra) -> Event:
+        cfg = self.config
         return Event(
             tick,
             "plan",
@@ -157,12 +165,13 @@ class Operator:
                 "group": self.gid,
                 "status": result.status,
                 "message": result.message,
-                "start": [float(start[0]), float(start[1])],
-                "goal": list(goal),
+                "start": [float(request.start[0]), float(request.start[1])],
+                "goal": list(request.goal),
                 "length": float(result.length),
-                "iterations": int(result.iterations),
+                "iterations": iterations,
                 "planner": cfg.planner,
-                "seed": int(seed),
+                "seed": int(request.seed),
+                **extra,
                 "waypoints": self.waypoints.tolist(),
             },
         )
@@ -194,12 +203,8 @@ class Operator:
                 used = (extra, obstacles is blocked)
                 break
         self.block = None
-        self.plan_count += 1
-        self.last_plan_tick = tick
+        self._take(tick, result)
         ok = result.status == "ok"
-        self.status = "ok" if ok else "no_path"
-        self.waypoints = np.asarray(result.waypoints, dtype=float).reshape(-1, 2)
-        self.index = 0
         self.arc = arc_lengths(self.waypoints)
         self.progress = 0.0
         self.mark = (tick, 0.0)
@@ -207,25 +212,14 @@ class Operator:
         self.retry = (
             cfg.retry_ticks if ok else min(cfg.retry_ticks * 2 ** (self.failures - 1), MAX_RETRY_TICKS)
         )
-        return Event(
+        return self._plan_event(
             tick,
-            "plan",
-            {
-                "operator": self.op_id,
-                "group": self.gid,
-                "status": result.status,
-                "message": result.message,
-                "start": list(request.start),
-                "goal": list(request.goal),
-                "length": float(result.length),
-                "iterations": iterations,
-                "planner": cfg.planner,
-                "seed": int(request.seed),
-                "clearance": float(cfg.inflate + used[0]) if used else None,
-                "route_blocked": bool(used[1]) if used else False,
-                "group_radius": float(radius),
-                "waypoints": self.waypoints.tolist(),
-            },
+            request,
+            result,
+            iterations,
+            clearance=float(cfg.inflate + used[0]) if used else None,
+            route_blocked=bool(used[1]) if used else False,
+            group_radius=float(radius),
         )
 
     def claim(self, claimant: str) -> None:
