@@ -56,6 +56,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pinswarm.arrival import arrival_radius as summary_arrival_radius
+
 __all__ = [
     "DURATION_CAP",
     "FAMILIES",
@@ -103,8 +105,9 @@ def swarm_radius(n_agents: int, d: float = 1.0) -> float:
 
 
 def arrival_radius(n_agents: int, d: float = 1.0) -> float:
-    """The issue's arrival radius ``max(2 m, 0.6·d·√N + 0.5 m)``."""
-    return max(2.0, swarm_radius(n_agents, d) + 0.5)
+    """The issue's arrival radius ``max(2 m, 0.6·d·√N + 0.5 m)``: the run summary's own
+    (:func:`pinswarm.arrival.arrival_radius`), so the study and the summary judge arrival alike."""
+    return summary_arrival_radius(n_agents, d)
 
 
 def duration_for(route_length: float) -> float:
