@@ -230,7 +230,10 @@ class Mission:
             self.snapshot.ingest(key, payload, time.monotonic())
 
     def on_liveliness(self, sample) -> None:
-        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        parsed = self.keys.parse(str(sample.key_expr))
+        if parsed is None or parsed.topic != "alive":
+            return
+        name = parsed.arg
         with self.lock:
             if sample.kind == zenoh.SampleKind.PUT:
                 self.alive.add(name)
@@ -453,16 +456,11 @@ class MissionManager:
             m = Mission(mid, sc, req, cfg.data_dir / mid)
             self.missions[mid] = m
         # Subscribe before the services start, so tick 0 and the initial assignment are seen.
-        root = m.keys.root
-        for expr in (
-            f"{root}/world/state",
-            f"{root}/monitor/assign",
-            f"{root}/operator/*/ref",
-            f"{root}/agents/*/cmd",
-        ):
+        k = m.keys
+        for expr in (k.state, k.assign, k.ref(k.ANY), k.cmd(k.ANY)):
             m.subscribers.append(self.session.declare_subscriber(expr, m.on_sample))
         m.subscribers.append(
-            self.session.liveliness().declare_subscriber(f"{root}/alive/*", m.on_liveliness, history=True)
+            self.session.liveliness().declare_subscriber(k.alive(k.ANY), m.on_liveliness, history=True)
         )
         fut: Future = Future()
         self._jobs.put(("start", m, fut))
@@ -618,20 +616,10 @@ class MissionManager:
                 claim.operator = g.operator
                 if claim.reference is not None:
                     self.publish(m, f"operator-{g.operator}", "reference", {"q_ref": list(claim.reference)})
-            if claim.waypoints:
-                tracked = snap.tracked_point(gid)
-                if tracked is None:
-                    continue
-                radius = claim.acceptance_radius or m.sc.acceptance_radius
-                i = claim.index
-                while i < len(claim.waypoints) - 1 and math.dist(tracked, claim.waypoints[i]) <= radius:
-                    i += 1
-                if i != claim.index:
-                    claim.index = i
-                    claim.reference = claim.waypoints[i]
-                    self.publish(
-                        m, f"operator-{claim.operator}", "reference", {"q_ref": list(claim.reference)}
-                    )
+            tracked = snap.tracked_point(gid) if claim.waypoints else None
+            if tracked is not None and claim.advance(tracked, m.sc.acceptance_radius):
+                claim.note(m.latest_tick)
+                self.publish(m, f"operator-{claim.operator}", "reference", {"q_ref": list(claim.reference)})
 
     # ------------------------------------------------------------------ records of earlier runs
     def _load_records(self) -> None:
@@ -676,34 +664,35 @@ class MissionManager:
             rate = 1000.0
         return max(2, math.ceil(self.config.goal_latency_s * rate))
 
+    def _promise(self, m: Mission, command: str, args: dict) -> tuple[int, int, int]:
+        """Send a monitor input promised for ``effective_tick`` (module doc, "Goal timing"); under m.lock,
+        after the request was checked. Returns (effective_tick, current_tick, margin_ticks)."""
+        current = m.latest_tick
+        margin = self.margin_ticks(m)
+        at = current + margin
+        self.publish(m, "monitor", command, {**args, "at": at})
+        return at, current, margin
+
+    def _require_groups(self, m: Mission, *gids: int) -> None:
+        live = m.snapshot.group_ids()
+        for gid in gids:
+            if gid not in live:
+                raise ApiError(404, f"group {gid}: no such group in mission {m.id} (now: {sorted(live)})")
+
     def set_goal(self, m: Mission, gid: int | None, x: float, y: float) -> tuple[int, int, int]:
         with m.lock:
             self.require_live(m)
-            if gid is not None and gid not in m.snapshot.group_ids():
-                raise ApiError(
-                    404,
-                    f"group {gid}: no such group in mission {m.id} (now: {sorted(m.snapshot.group_ids())})",
-                )
+            if gid is not None:
+                self._require_groups(m, gid)
             check_point(m.sc, x, y)
-            current = m.latest_tick
-            margin = self.margin_ticks(m)
-            at = current + margin
-            self.publish(m, "monitor", "goal", {"group": gid, "goal": [float(x), float(y)], "at": at})
-            return at, current, margin
+            return self._promise(m, "goal", {"group": gid, "goal": [float(x), float(y)]})
 
     def request_merge(self, m: Mission, a: int, b: int) -> tuple[int, int, int]:
         """Promise a merge of groups ``a`` and ``b`` for ``effective_tick`` (timed like a goal)."""
         with m.lock:
             self.require_live(m)
-            live = m.snapshot.group_ids()
-            for gid in (a, b):
-                if gid not in live:
-                    raise ApiError(404, f"group {gid}: no such group in mission {m.id} (now: {sorted(live)})")
-            current = m.latest_tick
-            margin = self.margin_ticks(m)
-            at = current + margin
-            self.publish(m, "monitor", "merge", {"groups": [int(a), int(b)], "at": at})
-            return at, current, margin
+            self._require_groups(m, a, b)
+            return self._promise(m, "merge", {"groups": [int(a), int(b)]})
 
     def group_operator(self, m: Mission, gid: int) -> int:
         a = m.snapshot.latest_assignment()
@@ -773,6 +762,7 @@ class MissionManager:
             c = self.held_claim(m, gid, ident, admin_may=False)
             check_point(m.sc, x, y, "reference")
             c.waypoints, c.index, c.reference = None, 0, (float(x), float(y))
+            c.note(m.latest_tick)
             self.publish(m, f"operator-{c.operator}", "reference", {"q_ref": [float(x), float(y)]})
             return c
 
@@ -785,6 +775,7 @@ class MissionManager:
             for i, (x, y) in enumerate(pts):
                 check_point(m.sc, x, y, f"waypoints[{i}]")
             c.waypoints, c.index, c.reference, c.acceptance_radius = pts, 0, pts[0], radius
+            c.note(m.latest_tick)
             self.publish(m, f"operator-{c.operator}", "reference", {"q_ref": list(pts[0])})
             return c
 

@@ -75,7 +75,8 @@ class ReferenceRequest(PointIn):
 class WaypointsRequest(_Model):
     """Waypoints an external operator hands to the gateway; it serves them in order as references,
     advancing once the group's tracked point (the pin, or the centre of a minimal group) is within
-    ``acceptance_radius`` (default: the scenario's) of the current one."""
+    ``acceptance_radius`` (default: the scenario's) of the current one, or already closer to the next
+    one (``pinswarm.planning.WaypointFollower``: a group pushed past a waypoint is not steered back)."""
 
     waypoints: list[PointIn] = Field(min_length=1, max_length=1000)
     acceptance_radius: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)

@@ -11,6 +11,10 @@ state, assignment (``monitor/assign`` up to T) and every operator's reference (u
 row T of the answer is what the in-process engine records as row T. Group goals and paths therefore change
 in ``state`` exactly at the tick a goal takes effect.
 
+Every field of ``state`` and ``metrics`` is of that one tick T: the pin effort is the command in force at
+T, the safety figures span the ticks up to T, and a claim (which the gateway keeps, not the services) is
+shown as it was noted at T (:meth:`ClaimView.at`), never as changed since.
+
 * A message that fails protocol validation (or belongs to another run) is dropped and counted by reason
   (``drops``); it never raises.
 * ``cmd`` payloads are decoded only for the shards that hold a pin (pin effort is all the gateway needs).
@@ -30,10 +34,13 @@ from typing import Any
 import numpy as np
 
 from pinswarm.components.messages import Assignment, Reference, WorldState
+from pinswarm.components.operator import Operator
 from pinswarm.engine.safety_figures import RunningSafety
 from pinswarm.network import remove_edges
-from pinswarm.protocol import ProtocolError, decode
+from pinswarm.planning import WaypointFollower
+from pinswarm.protocol import Keys, ProtocolError, decode
 from pinswarm.protocol import messages as pm
+from pinswarm.protocol.shards import shard_ids, shard_of
 from pinswarm.scenario import Scenario
 
 from .models import (
@@ -52,18 +59,18 @@ MAX_EVENTS = 20_000
 RATE_WINDOW_S = 2.0
 
 
-def shard_map(n_agents: int, per_process: int) -> dict[int, np.ndarray]:
-    """Shard s holds agents [s*K, (s+1)*K) (as ``pinswarm.services.common.shard_ids``)."""
-    k = max(1, int(per_process))
-    return {
-        s: np.arange(s * k, min((s + 1) * k, n_agents), dtype=np.int64)
-        for s in range((n_agents + k - 1) // k)
-    }
+# A claim's route: (waypoints, index of the one served, reference served)
+Route = tuple[tuple[tuple[float, float], ...] | None, int, tuple[float, float] | None]
 
 
 @dataclass
 class ClaimView:
-    """What the gateway knows of an external operator's hold on a group (for ``state``)."""
+    """What the gateway knows of an external operator's hold on a group (for ``state``).
+
+    The fields are the gateway's working copy; every change is noted with the latest tick seen
+    (:meth:`note`), and ``state`` of tick T shows the claim as noted at T (:meth:`at`): a claim made
+    after T is not shown in the state of T.
+    """
 
     claimant: str
     operator: int
@@ -72,6 +79,37 @@ class ClaimView:
     index: int = 0
     reference: tuple[float, float] | None = None
     acceptance_radius: float | None = None
+    log: list[tuple[int, Route]] = field(default_factory=list, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.log:
+            self.note(self.since_tick)
+
+    @property
+    def route(self) -> Route:
+        wps = tuple(self.waypoints) if self.waypoints else None
+        return (wps, self.index, self.reference)
+
+    def note(self, tick: int) -> None:
+        """Record the current waypoints, index and reference as in force from ``tick``."""
+        self.log.append((int(tick), self.route))
+        del self.log[:-KEEP_TICKS]
+
+    def at(self, tick: int) -> Route | None:
+        """The route as noted at ``tick`` (None: the claim was not made yet at that tick)."""
+        return _in_force(dict(self.log), tick)
+
+    def advance(self, tracked, default_radius: float) -> bool:
+        """Serve the next waypoints by :class:`~pinswarm.planning.WaypointFollower`'s rule from the
+        tracked point; True if the reference changed."""
+        if not self.waypoints:
+            return False
+        radius = self.acceptance_radius if self.acceptance_radius is not None else default_radius
+        i = WaypointFollower(np.asarray(self.waypoints, dtype=float), radius).advance(self.index, tracked)
+        if i == self.index:
+            return False
+        self.index, self.reference = i, self.waypoints[i]
+        return True
 
 
 @dataclass
@@ -88,6 +126,11 @@ def _pt(v) -> tuple[float, float]:
     return (float(v[0]), float(v[1]))
 
 
+def _figures(r: RunningSafety) -> dict:
+    """The fields of :class:`SafetyMetrics` as ``r`` holds them now (a copy)."""
+    return {k: getattr(r, k) for k in SafetyMetrics.model_fields}
+
+
 def _in_force(d: dict[int, Any], tick: int):
     """The value whose key is the largest <= tick (None if there is none)."""
     best = None
@@ -101,14 +144,12 @@ def _in_force(d: dict[int, Any], tick: int):
 class MissionSnapshot:
     def __init__(self, run: str, scenario: Scenario, agents_per_process: int = 1):
         self.run = run
-        self.root = f"pinswarm/{run}/"
+        self.keys = Keys(run)
         self.sc = scenario
         self.n = scenario.n_agents
         self.ops = scenario.operators
-        self.shards = shard_map(self.n, agents_per_process)
-        self.shard_of = np.zeros(self.n, dtype=np.int64)
-        for s, ids in self.shards.items():
-            self.shard_of[ids] = s
+        self.shards = shard_ids(self.n, agents_per_process)
+        self.shard_of = shard_of(self.n, agents_per_process)
         self.states: dict[int, WorldState] = {}
         self.assigns: dict[int, Assignment] = {}
         self.observations: dict[int, np.ndarray] = {}  # observed tick -> metric (N,)
@@ -117,7 +158,7 @@ class MissionSnapshot:
         self.pending: dict[int, _Pending] = {}
         self.events: deque[EventModel] = deque(maxlen=MAX_EVENTS)
         self.seq = 0
-        self.u_pin: dict[int, tuple[int, tuple[float, float]]] = {}
+        self.u_pin: dict[int, dict[int, tuple[float, float]]] = {}  # cmd tick -> {agent: u} (pin shards)
         self.pin_shards: set[int] = set()
         self.drops: Counter = Counter()
         self.received: Counter = Counter()
@@ -128,24 +169,25 @@ class MissionSnapshot:
         self._window: deque[tuple[float, int]] = deque()
         self._cache: tuple | None = None
         self.safety = RunningSafety(scenario.obstacles, scenario.params.d_safe)
+        self.safety_by_tick: dict[int, dict] = {}  # state tick -> the run-wide figures up to that tick
 
     # ------------------------------------------------------------------ ingest
     def ingest(self, key: str, payload: bytes, now: float = 0.0) -> None:
         """Decode, validate and file one sample; malformed or foreign ones are dropped and counted."""
-        if not key.startswith(self.root):
+        parsed = self.keys.parse(key)
+        if parsed is None:
             self.drops["foreign key"] += 1
             return
-        suffix = key[len(self.root) :]
-        parts = suffix.split("/")
+        topic, arg = parsed
         try:
-            if suffix == "world/state":
+            if topic == "state":
                 self._on_state(decode(payload, run=self.run, kinds={"state"}), now)
-            elif suffix == "monitor/assign":
+            elif topic == "assign":
                 self._on_assign(decode(payload, run=self.run, kinds={"assign"}))
-            elif len(parts) == 3 and parts[0] == "operator" and parts[2] == "ref":
-                self._on_ref(decode(payload, run=self.run, kinds={"ref"}), parts[1])
-            elif len(parts) == 3 and parts[0] == "agents" and parts[2] == "cmd":
-                if parts[1].isdigit() and int(parts[1]) in self.pin_shards:
+            elif topic == "ref":
+                self._on_ref(decode(payload, run=self.run, kinds={"ref"}), arg)
+            elif topic == "cmd":
+                if arg.isdigit() and int(arg) in self.pin_shards:
                     self._on_cmd(decode(payload, run=self.run, kinds={"cmd"}))
                 return
             else:
@@ -160,6 +202,8 @@ class MissionSnapshot:
         self.received["state"] += 1
         if s.tick > self.last_state:  # each tick counts once towards the run-wide safety figures
             self.safety.update(s.tick, s.q, s.failed)
+            self.safety_by_tick[s.tick] = _figures(self.safety)
+            self._prune(self.safety_by_tick)
         self.states[s.tick] = s
         self.last_state = max(self.last_state, s.tick)
         self._prune(self.states)
@@ -202,8 +246,10 @@ class MissionSnapshot:
     def _on_cmd(self, msg: dict) -> None:
         _shard, cmd, _tables = pm.cmd_from(msg, self.n, self.shards)
         self.received["cmd"] += 1
+        row = self.u_pin.setdefault(cmd.tick, {})
         for i, agent in enumerate(cmd.ids):
-            self.u_pin[int(agent)] = (cmd.tick, _pt(cmd.u[i]))
+            row[int(agent)] = _pt(cmd.u[i])
+        self._prune(self.u_pin)
 
     @staticmethod
     def _prune(d: dict[int, Any]) -> None:
@@ -313,7 +359,8 @@ class MissionSnapshot:
         return {g.gid for g in a.groups} if a else set()
 
     def tracked_point(self, gid: int) -> tuple[float, float] | None:
-        """The point the group's reference steers (the pin, or the centre of a minimal group) at T."""
+        """The point the group's reference steers at T: :meth:`Operator.tracked_point` (the pin, or the
+        centre of a minimal group)."""
         t = self.tick
         if t is None:
             return None
@@ -321,10 +368,15 @@ class MissionSnapshot:
         g = a.group_by_id(gid) if a else None
         if g is None or not g.members:
             return None
-        q = self.states[t].q
-        if g.minimal or g.pin < 0:
-            return _pt(q[list(g.members)].mean(axis=0))
-        return _pt(q[g.pin])
+        return _pt(Operator.tracked_point(g, self.states[t]))
+
+    def pin_effort_at(self, agent: int, tick: int) -> float | None:
+        """|u| of ``agent``'s command in force at ``tick`` (None if its shard's commands were not read)."""
+        best = None
+        for k, row in self.u_pin.items():
+            if k <= tick and agent in row and (best is None or k > best):
+                best = k
+        return None if best is None else _finite(float(np.hypot(*self.u_pin[best][agent])))
 
     # ------------------------------------------------------------------ answers
     def state(
@@ -333,8 +385,9 @@ class MissionSnapshot:
         t = self.tick
         if t is None:
             return None
-        claims = claims or {}
-        key = (t, status, paused, tuple((g, c.claimant, c.index, c.reference) for g, c in claims.items()))
+        # Each claim as noted at T (a claim or route the gateway changed after T shows from that tick on).
+        routes = {g: (c, r) for g, c in (claims or {}).items() if (r := c.at(t)) is not None}
+        key = (t, status, paused, tuple((g, c.claimant, r) for g, (c, r) in routes.items()))
         if self._cache is not None and self._cache[0] == key:
             return self._cache[1]
         s = self.states[t]
@@ -359,11 +412,12 @@ class MissionSnapshot:
             ref = self.reference_at(g.operator, t)
             if ref is not None and ref.gid != g.gid:
                 ref = None
-            claim = claims.get(g.gid)
-            if claim is not None and claim.waypoints:
-                path = list(claim.waypoints)
+            claim, route = routes.get(g.gid, (None, None))
+            wps, index, reference = route if route is not None else (None, 0, None)
+            if claim is not None and wps:
+                path = list(wps)
             elif claim is not None:
-                path = [claim.reference] if claim.reference else []
+                path = [reference] if reference else []
             else:
                 path = self.plan_at(g.operator, g.gid, t)
             members = list(g.members)
@@ -379,7 +433,7 @@ class MissionSnapshot:
                     centroid=centroid,
                     path=path,
                     waypoint=_pt(ref.q_ref) if ref is not None and ref.status != "idle" else None,
-                    waypoint_index=(claim.index if claim and claim.waypoints else ref.waypoint_index)
+                    waypoint_index=(index if claim is not None and wps else ref.waypoint_index)
                     if ref is not None and ref.status != "idle"
                     else None,
                     status=ref.status if ref is not None else None,
@@ -422,10 +476,7 @@ class MissionSnapshot:
             if ref is not None and ref.gid == g.gid and ref.status in ("ok", "arrived", "external"):
                 c = s.q[members].mean(axis=0)
                 err = _finite(float(np.hypot(c[0] - ref.q_ref[0], c[1] - ref.q_ref[1])))
-            effort = None
-            if g.pin >= 0 and g.pin in self.u_pin:
-                u = self.u_pin[g.pin][1]
-                effort = _finite(float(np.hypot(*u)))
+            effort = self.pin_effort_at(g.pin, t) if g.pin >= 0 else None
             gm = metric[members] if metric is not None else np.zeros(0)
             gm = gm[np.isfinite(gm)]
             per_group.append(
@@ -454,21 +505,12 @@ class MissionSnapshot:
             groups=per_group,
             tick_rate=round(self.rate_at(now), 3),
             dropped_messages=self.dropped,
-            safety=self.safety_metrics(),
+            safety=self.safety_metrics(t),
         )
 
-    def safety_metrics(self) -> SafetyMetrics:
-        r = self.safety
-        return SafetyMetrics(
-            d_safe=r.d_safe,
-            min_separation=r.min_separation,
-            min_separation_tick=r.min_separation_tick,
-            min_separation_pair=r.min_separation_pair,
-            min_clearance=r.min_clearance,
-            min_clearance_tick=r.min_clearance_tick,
-            min_clearance_agent=r.min_clearance_agent,
-            min_clearance_obstacle=r.min_clearance_obstacle,
-            agent_ticks_below_d_safe=r.agent_ticks_below_d_safe,
-            obstacle_penetrations=r.obstacle_penetrations,
-            max_penetration_depth=r.max_penetration_depth,
-        )
+    def safety_metrics(self, tick: int | None = None) -> SafetyMetrics:
+        """The run-wide safety figures over the ticks up to ``tick`` (default: every tick seen)."""
+        figures = _in_force(self.safety_by_tick, tick) if tick is not None else None
+        if figures is None:
+            figures = _figures(self.safety)
+        return SafetyMetrics(**figures)

@@ -12,9 +12,10 @@ import sys
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-
+from pinswarm.protocol.shards import shard_ids  # noqa: E402  (the one shard map, re-exported)
 from pinswarm.scenario import Scenario, parse_scenario  # noqa: E402
+
+__all__ = ["Stop", "base_parser", "run_service", "setup", "shard_ids", "write_exit_report"]
 
 
 def base_parser(description: str) -> argparse.ArgumentParser:
@@ -35,15 +36,6 @@ def setup(args, service: str) -> Scenario:
     )
     with open(args.scenario) as fh:
         return parse_scenario(json.load(fh), source=args.scenario)
-
-
-def shard_ids(n_agents: int, per_process: int) -> dict[int, np.ndarray]:
-    """Shard s holds agents [s*K, (s+1)*K)."""
-    k = max(1, int(per_process))
-    return {
-        s: np.arange(s * k, min((s + 1) * k, n_agents), dtype=np.int64)
-        for s in range((n_agents + k - 1) // k)
-    }
 
 
 class Stop:

@@ -13,11 +13,16 @@ key                                what
 ``pinswarm/<run>/status/<service>``  readiness, completion, errors (service -> launcher)
 ``pinswarm/<run>/alive/<service>``   liveliness tokens (one per process)
 =================================  ===========================================================
+
+A ``*`` in place of ``<s>``, ``<o>`` or ``<service>`` (``Keys.ANY``) is a zenoh wildcard of one chunk:
+``Keys.cmd(Keys.ANY)`` subscribes to every shard's commands. :meth:`Keys.parse` maps a concrete key of
+the run back to its topic and argument, so no caller splits key strings by hand.
 """
 
 from __future__ import annotations
 
 import re
+from typing import NamedTuple
 
 _RUN_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 
@@ -28,10 +33,43 @@ def check_run_id(run: str) -> str:
     return run
 
 
+class Key(NamedTuple):
+    """A parsed key of one run: its ``topic`` (the name of the :class:`Keys` member that builds it:
+    ``state``, ``tick``, ``row``, ``assign``, ``cmd``, ``ref``, ``control``, ``status``, ``alive``)
+    and its argument (shard, operator, target or service; None for the fixed keys)."""
+
+    topic: str
+    arg: str | None = None
+
+
+# (first chunk, last chunk) of a three-chunk key -> topic; the middle chunk is the argument
+_WITH_ARG = {("agents", "cmd"): "cmd", ("operator", "ref"): "ref"}
+# first chunk of a two-chunk key with an argument -> topic
+_TAIL_ARG = {"control": "control", "status": "status", "alive": "alive"}
+_FIXED = {"world/state": "state", "world/tick": "tick", "world/row": "row", "monitor/assign": "assign"}
+
+
 class Keys:
+    ANY = "*"  # one-chunk wildcard, in place of a shard, operator, target or service
+
     def __init__(self, run: str):
         self.run = check_run_id(run)
         self.root = f"pinswarm/{run}"
+
+    def parse(self, key: str) -> Key | None:
+        """The topic and argument of ``key``, or None if it is not a key of this run's layout."""
+        prefix = self.root + "/"
+        if not key.startswith(prefix):
+            return None
+        suffix = key[len(prefix) :]
+        if suffix in _FIXED:
+            return Key(_FIXED[suffix])
+        parts = suffix.split("/")
+        if len(parts) == 3 and (parts[0], parts[2]) in _WITH_ARG and parts[1]:
+            return Key(_WITH_ARG[parts[0], parts[2]], parts[1])
+        if len(parts) == 2 and parts[0] in _TAIL_ARG and parts[1]:
+            return Key(_TAIL_ARG[parts[0]], parts[1])
+        return None
 
     @property
     def state(self) -> str:

@@ -1,0 +1,26 @@
+"""The shard map of the distributed runtime: which agents each agent process ("shard") holds.
+
+Shard s holds agents [s*K, (s+1)*K) for K agents per process (the last shard may hold fewer). The world,
+the agent shards, the launcher and the gateway all read this one map, so a ``cmd`` message's ids can be
+checked against it (``pinswarm.protocol.messages.cmd_from``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["shard_ids", "shard_of"]
+
+
+def shard_ids(n_agents: int, per_process: int) -> dict[int, np.ndarray]:
+    """Shard s -> its agent ids [s*K, (s+1)*K), K = ``per_process`` (at least 1)."""
+    k = max(1, int(per_process))
+    return {
+        s: np.arange(s * k, min((s + 1) * k, n_agents), dtype=np.int64)
+        for s in range((n_agents + k - 1) // k)
+    }
+
+
+def shard_of(n_agents: int, per_process: int) -> np.ndarray:
+    """Agent id -> the shard that holds it, (N,) int64."""
+    return np.arange(n_agents, dtype=np.int64) // max(1, int(per_process))
