@@ -62,3 +62,21 @@ def test_distributed_rows_print_both_barrier_ratios():
     assert "N= 10 K=1 (15 procs)" in text
     assert "ratio 0.245 [0.240, 0.250]" in text
     assert "ratio 0.140" in text
+
+
+def test_gateway_rows_print_latency_promises_and_sse_rates():
+    g = {
+        "mission": "paper-navigation, realtime, 10 agents, 5 per process",
+        "goals": 5,
+        "goal_post_response_s": stats([0.004, 0.003, 0.024]),
+        "goal_post_to_effect_in_state_s": stats([0.265, 0.209, 0.272]),
+        "promised_margin_s": stats([0.26, 0.26]),
+        "promises_held": 4,
+        "sse_clients": 5,
+        "sse_states_per_s": {"20": [17.0, 16.75, 17.25], "50": [40.5, 39.0]},
+    }
+    text = format_report({"gateway": g})
+    assert "goal POST answered in 4.0 ms median (max 24.0)" in text
+    assert "0.265 s after the POST (max 0.272), margin 0.260 s; promises held 4/5" in text
+    assert "SSE rate=20: 5 clients at once, 16.75-17.25 states/s each" in text
+    assert "SSE rate=50: 5 clients at once, 39.00-40.50 states/s each" in text

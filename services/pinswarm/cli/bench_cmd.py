@@ -9,7 +9,7 @@ import time
 
 from pinswarm.cli.errors import UsageError
 
-ENTRIES = ("engine_scaling", "pin_selection", "planning", "distributed_tick", "experiment_wall")
+ENTRIES = ("engine_scaling", "pin_selection", "planning", "distributed_tick", "experiment_wall", "gateway")
 
 
 def register(sub) -> None:
@@ -17,7 +17,8 @@ def register(sub) -> None:
         "bench",
         help="run the benchmarks; print a table and write JSON",
         description="Benchmarks of the engine, pin selection, planning, the distributed tick "
-        "(beside a bare zenoh barrier measured in the same run) and the pin-selection study.",
+        "(beside a bare zenoh barrier measured in the same run), the pin-selection study and the "
+        "mission-control gateway (goal POST -> effect, SSE rate with 5 clients).",
     )
     p.add_argument("--quick", action="store_true", help="smaller sizes and fewer repeats (minutes, not tens)")
     p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
@@ -70,6 +71,10 @@ def run(args) -> int:
         )
     if "experiment_wall" in only:
         results["experiment_wall"] = _experiment_wall(quick)
+    if "gateway" in only:
+        from pinswarm.gateway.bench import gateway_latency
+
+        results["gateway"] = gateway_latency(goals=3 if quick else 5, seconds=2.0 if quick else 4.0)
     print(format_report(results))
     if args.json_out:
         with open(args.json_out, "w") as fh:
@@ -135,6 +140,24 @@ def format_report(r: dict) -> str:
         lines.append(
             f"experiment_wall: `pinswarm {x['command']}` took {x['seconds']:.1f} s (exit {x['exit']})"
         )
+    if "gateway" in r:
+        g = r["gateway"]
+        post, eff, margin = (
+            g["goal_post_response_s"],
+            g["goal_post_to_effect_in_state_s"],
+            g["promised_margin_s"],
+        )
+        lines.append(f"gateway ({g['mission']})")
+        lines.append(
+            f"  goal POST answered in {post['median'] * 1e3:.1f} ms median (max {post['max'] * 1e3:.1f}); "
+            f"promised tick in state {eff['median']:.3f} s after the POST (max {eff['max']:.3f}), "
+            f"margin {margin['median']:.3f} s; promises held {g['promises_held']}/{g['goals']}"
+        )
+        for rate, per_client in g["sse_states_per_s"].items():
+            lines.append(
+                f"  SSE rate={rate}: {g['sse_clients']} clients at once, "
+                f"{min(per_client):.2f}-{max(per_client):.2f} states/s each"
+            )
     if not lines:
         raise UsageError("--only: nothing selected")
     return "\n".join(lines)
