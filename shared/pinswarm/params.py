@@ -1,6 +1,6 @@
 """Control-law parameters: Table 1 of the paper as one frozen, validated object.
 
-Names follow the paper, with the errata of DESIGN §5:
+Names follow the paper (docs/model.md §4.5), with the errata of docs/model.md §5:
 
 * ``a = b = 5`` (Table 1 omits them; Olfati-Saber 2006), so ``c = |a-b|/sqrt(4ab) = 0`` in eq 7.
 * ``h`` is Table 1's μ = 0.5, the bump function's plateau (eq 9). The paper reuses μ for the circle

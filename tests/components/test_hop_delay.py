@@ -1,4 +1,5 @@
-"""Hop delays (eq 14, DESIGN §4): j's state reaches i exactly h_ij * c ticks late, by message passing."""
+"""Hop delays (eq 14, docs/model.md §3): j's state reaches i exactly h_ij * c ticks late, by message
+passing."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The central test: the distributed wiring reproduces the in-process engine exactly (DESIGN §2)."""
+"""The central test: the distributed wiring reproduces the in-process engine exactly (docs/model.md §1)."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""β-agents (Olfati-Saber 2006 §VII; DESIGN §5) including the inside-obstacle rule."""
+"""β-agents (Olfati-Saber 2006 §VII; docs/model.md §4.3) including the inside-obstacle rule."""
 
 import math
 

@@ -1,7 +1,7 @@
 """Router service: a zenoh session in router mode on explicit endpoints (loopback by default).
 
 ``python -m pinswarm.services.router --listen tcp/127.0.0.1:7447 [--connect tcp/127.0.0.1:7448]``
-A second router given ``--connect`` links two "hosts" (DESIGN §2). Runs until SIGTERM / SIGINT.
+A second router given ``--connect`` links two "hosts" (docs/model.md §1). Runs until SIGTERM / SIGINT.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The four components of DESIGN §2, each a deterministic ``step`` over tick-stamped messages."""
+"""The four components of docs/model.md §1, each a deterministic ``step`` over tick-stamped messages."""
 
 from pinswarm.components.controller import AgentController, ControlTerms, compute_terms
 from pinswarm.components.messages import (

@@ -199,7 +199,7 @@ class AgentController:
         self.last_terms: ControlTerms | None = None
 
     def relay_links(self, sense: SenseFrame, assignment: Assignment) -> tuple[np.ndarray, np.ndarray]:
-        """The links (own relaying agent i, neighbour j) along which tables travel (DESIGN §4).
+        """The links (own relaying agent i, neighbour j) along which tables travel (docs/model.md §3).
 
         i sends its table to j at k and receives j's table sent at k (both merged at k + c): j is an
         α-neighbour of i (not broken by a split) in the same minimal group. Grouped by i, ascending.

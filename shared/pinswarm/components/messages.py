@@ -1,6 +1,6 @@
 """Messages exchanged by the components, each stamped with the tick it belongs to.
 
-Fixed latencies (identical in every wiring; DESIGN §3):
+Fixed latencies (identical in every wiring; docs/model.md §2):
 
 * ``WorldState`` for tick k is published after integrating ``u[k-1]``.
 * ``Assignment`` decided by the monitor at tick k applies at tick k+1 (``tick`` = k+1).
@@ -35,7 +35,7 @@ class WorldState:
 
 @dataclass(frozen=True)
 class SenseFrame:
-    """What the agents of one shard sense at ``tick`` (DESIGN §2: agents get only their sensors' data).
+    """What the agents of one shard sense at ``tick`` (docs/model.md §1: agents get only their sensors' data).
 
     Pair arrays are indexed by ``owner``, a row index into ``ids``.
     """
@@ -123,7 +123,8 @@ class Reference:
 
 @dataclass(frozen=True, eq=False)
 class TableBatch:
-    """Freshest-state tables (DESIGN §4) sent at ``sent_tick`` by the agents ``senders``, in flat arrays.
+    """Freshest-state tables (docs/model.md §3) sent at ``sent_tick`` by the agents ``senders``, in flat
+    arrays.
 
     Sender ``senders[m]`` sends the entries ``e`` in ``[entry_start[m], entry_start[m + 1])`` (agent
     ``ids[e]`` with the tick ``stamps[e]`` of the state ``q[e]``, ``p[e]``) to the agents

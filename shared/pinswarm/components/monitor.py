@@ -1,7 +1,7 @@
 """NetworkMonitor: the logical network. Proximity graph, connectivity metric (eq 11), active splitting
 (§3.2), groups and minimal groups, pin selection (eq 12, §3.3) and operator assignment (§3.1).
 
-Rules (documented choices where the paper is silent; DESIGN §5):
+Rules (documented choices where the paper is silent; docs/model.md §6):
 
 * Graph: proximity pairs within r among live agents, minus every edge a split has broken (kept broken).
 * N_min = floor(N / operators) with the initial N; a group is minimal when |S| < 2 N_min.

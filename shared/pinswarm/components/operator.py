@@ -243,7 +243,8 @@ class Operator:
 
         The operator acts on the assignment in force at k, not on the monitor's decision of the same
         tick: a group created at k+1 is planned for on tick k+1 and gets its reference from k+2. This keeps
-        the operators off the tick's critical path in the distributed runtime (DESIGN §3: fixed latencies).
+        the operators off the tick's critical path in the distributed runtime (docs/model.md §2: fixed
+        latencies).
         """
         k = state.tick
         tick = k + 1 if tick is None else int(tick)

@@ -1,4 +1,5 @@
-"""Freshest-state tables relayed between neighbours: eq 14's hop delays done as message passing (DESIGN §4).
+"""Freshest-state tables relayed between neighbours: eq 14's hop delays done as message passing
+(docs/model.md §3).
 
 Protocol, identical in every wiring (c = Δt/dt ticks, c >= 1):
 

@@ -1,6 +1,6 @@
 """In-process engine: the four components wired over an in-memory bus with the distributed latencies.
 
-Per tick k (DESIGN §3):
+Per tick k (docs/model.md §2):
 
 1. the world publishes ``WorldState(k)`` (after integrating u[k-1]) and the shard's sense frame;
 2. the controller merges the tables sent at k - c, computes u[k] (eq 17) with the assignment and the

@@ -1,4 +1,4 @@
-"""Pure flocking math of the control law (paper eqs 3-10, 15, 16; DESIGN §5 errata).
+"""Pure flocking math of the control law (paper eqs 3-10, 15, 16; docs/model.md §5 errata).
 
 * :mod:`.functions` — σ-norm, σ₁, bump, φ, φ_α, φ_β, adjacencies (eqs 4-10);
 * :mod:`.beta_agents` — obstacle β-agents (Olfati-Saber 2006 §VII) with an explicit inside-obstacle rule;

@@ -1,7 +1,7 @@
 """β-agents: the obstacle's virtual agents of Olfati-Saber (2006, §VII), used by u^β in eq 3.
 
 For each agent i and obstacle k the β-agent (q̂_ik, p̂_ik) is the obstacle's point nearest to q_i, moving
-with the projection of p_i onto the obstacle's tangent (DESIGN §5):
+with the projection of p_i onto the obstacle's tangent (docs/model.md §4.3):
 
 * circle (centre y, radius R): μ = R/‖q - y‖, a = (q - y)/‖q - y‖, P = I - a aᵀ,
   q̂ = μ q + (1 - μ) y (computed as the equal y + R a), p̂ = μ P p;

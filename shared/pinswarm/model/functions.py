@@ -2,7 +2,7 @@
 
 Every function accepts numpy arrays (or Python scalars) and is vectorised. Vector arguments carry their
 components on the LAST axis, shape ``(..., M)`` (M = 2 in this project); the result drops that axis.
-Formulas follow DESIGN §5, whose errata override the paper's text:
+Formulas follow docs/model.md §4.2, whose errata (docs/model.md §5) override the paper's text:
 
 * eq 5 is garbled in the paper; the σ-norm is ``(sqrt(1 + ε‖z‖²) - 1) / ε``;
 * σ₁ (eq 4) is the VECTOR map ``z / sqrt(1 + ‖z‖²)``, not an elementwise one;
@@ -104,7 +104,7 @@ def bump(x, h: float):
 def phi(x, a: float, b: float):
     """Uneven sigmoid φ(x) = 0.5 ((a + b) σ₁(x + c) + (a - b)), c = |a - b| / sqrt(4ab) (eq 7).
 
-    Needs ``0 < a <= b``; then φ(0) = 0. With a = b (DESIGN §5: a = b = 5) c = 0 and φ = a σ₁.
+    Needs ``0 < a <= b``; then φ(0) = 0. With a = b (docs/model.md §5: a = b = 5) c = 0 and φ = a σ₁.
     """
     c = abs(a - b) / np.sqrt(4.0 * a * b)
     x = np.asarray(x, dtype=float)
@@ -121,7 +121,7 @@ def phi_alpha(x, params: Params):
 
 
 def phi_beta(x, params: Params):
-    """Repulsive action function φ_β(x) = ρ_h(x / d_β) (σ₁(x - d_β) - 1) (eq 8, with DESIGN §5's d_β).
+    """Repulsive action function φ_β(x) = ρ_h(x / d_β) (σ₁(x - d_β) - 1) (eq 8, with docs/model.md §5's d_β).
 
     ``x`` is a σ-norm distance ‖q̂_ik - q_i‖_σ. Non-positive everywhere; zero for x >= d_β = ‖d'‖_σ.
     """

@@ -81,7 +81,7 @@ def alpha_repulsion_pairs(dq, params: Params) -> np.ndarray:
 
 
 def beta_pairs(dq_hat, dp_hat, params: Params) -> np.ndarray:
-    """Per-β-agent contributions (eq 3, second line, with eqs 6, 8, 10 and DESIGN §5's d_β).
+    """Per-β-agent contributions (eq 3, second line, with eqs 6, 8, 10 and docs/model.md §5's d_β).
 
     ``dq_hat = q̂_ik - q_i`` and ``dp_hat = p̂_ik - p_i``, shape (K, 2). Returns
 

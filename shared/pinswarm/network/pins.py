@@ -1,6 +1,6 @@
 """Selection of a group's pin (§3.3): controllability-Gramian trace (eq 12), random, or max degree.
 
-Eq 12 with the erratum of DESIGN §5 (``B_j B_K^T`` is ``B_j B_j^T``): for the group adjacency ``A``
+Eq 12 with the erratum of docs/model.md §5 (``B_j B_K^T`` is ``B_j B_j^T``): for the group adjacency ``A``
 (raw 0/1, used as the dynamics matrix) and the input ``B_j = e_j``,
 
     trace W_j = sum_{tau=0}^{T-1} || A^tau e_j ||^2.

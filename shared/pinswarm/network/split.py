@@ -1,7 +1,7 @@
-"""Group sizes (§3.1), minimal groups and the active split of a group (§3.2, DESIGN §5).
+"""Group sizes (§3.1), minimal groups and the active split of a group (§3.2, docs/model.md §6).
 
 The paper says *when* to split (a node's eq 11 metric reaches the threshold, the group is not minimal)
-but not *which* edges to break. DESIGN §5's choice is implemented here:
+but not *which* edges to break. docs/model.md §6.2's choice is implemented here:
 
 1. Edge weights are the closeness of the two agents, the eq 10 adjacency element
    ``w_ij = rho_h(||q_j - q_i||_sigma / r_alpha)`` (eq 9 bump, eq 5 sigma-norm), i.e. exactly the
@@ -109,7 +109,7 @@ def is_minimal(size: int, nmin: int) -> bool:
 
 
 def _sigma_norm(z: FloatArray, epsilon: float) -> FloatArray:
-    """sigma-norm of distances (eq 5, corrected, DESIGN §5): (sqrt(1 + eps z^2) - 1) / eps."""
+    """sigma-norm of distances (eq 5, corrected, docs/model.md §5): (sqrt(1 + eps z^2) - 1) / eps."""
     return (np.sqrt(1.0 + epsilon * z * z) - 1.0) / epsilon
 
 
@@ -384,7 +384,7 @@ def find_split(
     nmin: int,
     params: Params | None = None,
 ) -> Split | None:
-    """Split a group into two connected parts of at least ``nmin`` agents each (§3.2, DESIGN §5).
+    """Split a group into two connected parts of at least ``nmin`` agents each (§3.2, docs/model.md §6.2).
 
     Parameters
     ----------
