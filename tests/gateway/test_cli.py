@@ -71,9 +71,9 @@ def test_serve_generates_and_prints_an_admin_token(tmp_path):
     gw = Gateway(tmp_path, tokens=False)
     try:
         gw.wait_ready()
-        text = wait_for(lambda: "?token=" in gw.log_text() and gw.log_text(), 10, "the token line")
+        text = wait_for(lambda: "#token=" in gw.log_text() and gw.log_text(), 10, "the token line")
         token = re.search(r"generated admin token .*: (\S+)", text).group(1)
-        assert f"{gw.url}/?token={token}" in text
+        assert f"{gw.url}/#token={token}" in text  # a fragment: never in a server log
         url = f"{gw.url}/api/v1/missions/none/pause"
         assert httpx.post(url, headers={"Authorization": f"Bearer {token}"}).status_code == 404  # auth passed
         assert httpx.post(url, headers={"Authorization": "Bearer not-the-token"}).status_code == 401

@@ -29,6 +29,14 @@ def register(sub) -> None:
     )
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8000, help="HTTP port (default 8000)")
+    p.add_argument(
+        "--allowed-host",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a Host name the gateway answers besides localhost, 127.0.0.1, ::1 and --host (repeatable; "
+        "other Host headers get 400, against DNS rebinding; '*' allows any)",
+    )
     p.add_argument("--router", default=None, help="use this running zenoh router, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--router-port", type=int, default=None, help="port of the router started (default: free)")
     p.add_argument(
@@ -51,12 +59,17 @@ def run(args) -> int:
     from pinswarm.gateway.app import create_app
     from pinswarm.gateway.auth import TokenError, TokenStore
     from pinswarm.gateway.missions import GatewayConfig
+    from pinswarm.gateway.web_security import allowed_hosts, check_host_name
     from pinswarm.services.launcher import DEPLOY, _die_with_parent, free_port, wait_port
 
     if not (0 < args.port < 65536):
         raise UsageError("--port: expected 1-65535")
     if args.max_missions < 1 or args.max_processes < 4:
         raise UsageError("--max-missions must be >= 1 and --max-processes >= 4")
+    try:
+        hosts = allowed_hosts(args.host, [check_host_name(h) for h in args.allowed_host])
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
     try:
         tokens = TokenStore.from_sources(args.tokens)
     except TokenError as exc:
@@ -90,7 +103,7 @@ def run(args) -> int:
             max_processes=args.max_processes,
             router_proc=router_proc,
         )
-        app = create_app(config)
+        app = create_app(config, allowed_hosts=hosts)
         url = f"http://{args.host if ':' not in args.host else f'[{args.host}]'}:{args.port}/"
         print(
             f"pinswarm serve: mission control on {url} (router {endpoint}, records in {data_dir})", flush=True
@@ -104,7 +117,7 @@ def run(args) -> int:
                 "pinswarm serve: generated admin token (set PINSWARM_ADMIN_TOKEN to choose one): "
                 f"{tokens.admin}"
             )
-            print(f"    {url}?token={tokens.admin}", flush=True)
+            print(f"    {url}#token={tokens.admin}", flush=True)  # a fragment never reaches a server log
         uvicorn.run(
             app,
             host=args.host,

@@ -7,6 +7,7 @@ method      path                                        what
 ==========  ==========================================  ================================================
 GET         /scenarios                                  bundled scenarios
 POST  A     /missions                                   start a mission -> 201 MissionInfo
+POST  A     /scenarios/parse                            a scenario file's text -> its inline mapping
 GET         /missions, /missions/{id}                   list, show
 DELETE A    /missions/{id}                              stop it (the record is kept)
 POST  A     /missions/{id}/pause | resume | step | pace  world controls -> 202
@@ -21,6 +22,7 @@ POST  W     /missions/{id}/groups/{gid}/claim           an external operator tak
 POST  H     /missions/{id}/groups/{gid}/release         hand it back to its RRT operator
 POST  W     /missions/{id}/groups/{gid}/reference       (holder) one reference q_ref -> 202
 POST  W     /missions/{id}/groups/{gid}/waypoints       (holder) waypoints the gateway serves -> 202
+GET         /missions/{id}/history?since= | history/frame?tick=&trail=   the sampled past (plots, scrubbing)
 GET         /healthz                                    readiness of the gateway, router, missions
 GET         /                                           the web page; /docs the OpenAPI UI
 ==========  ==========================================  ================================================
@@ -33,6 +35,7 @@ conflict (ended mission, held group, limits), 422 invalid input (bounds, obstacl
 import asyncio
 import contextlib
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Annotated
 
@@ -47,6 +50,8 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from pinswarm.scenario import list_bundled
 
 from .auth import Identity
+from .docs_pages import mount_docs
+from .history_api import HistoryRecorder, add_history_routes, recording
 from .missions import ApiError, GatewayConfig, Mission, MissionManager
 from .models import (
     API_PREFIX,
@@ -76,7 +81,9 @@ from .models import (
     WaypointsRequest,
     parse_pace,
 )
+from .scenario_upload import add_upload_route
 from .sse import state_events
+from .web_security import LOOPBACK_HOSTS, WebSecurityMiddleware
 
 STATIC = Path(__file__).resolve().parent / "static"
 _bearer = HTTPBearer(auto_error=False, description="admin or operator token (see docs/mission-control.md)")
@@ -124,14 +131,20 @@ MissionId = Annotated[str, PathParam(pattern=MISSION_ID_PATTERN, description="mi
 GroupId = Annotated[int, PathParam(ge=0, le=2**31, description="group id")]
 
 
-def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> FastAPI:
+def create_app(
+    config: GatewayConfig, manager: MissionManager | None = None, allowed_hosts: Iterable[str] | None = None
+) -> FastAPI:
+    """The gateway's app; ``allowed_hosts``: the Host names it answers (default: loopback; see
+    :mod:`.web_security`)."""
     mgr = manager or MissionManager(config)
+    recorder = HistoryRecorder(mgr)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):
         await asyncio.to_thread(mgr.open)
         try:
-            yield
+            with recording(recorder):
+                yield
         finally:
             await asyncio.to_thread(mgr.close)
 
@@ -141,8 +154,15 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
         description="Run swarm missions over REST: start them, watch them live, set goals for groups, "
         "take a group over from its RRT operator. Writes need `Authorization: Bearer <token>`.",
         lifespan=lifespan,
+        docs_url=None,  # served from local assets by mount_docs (below)
+        redoc_url=None,
     )
     app.state.manager = mgr
+    # -- web page hardening and the offline API docs (web_security.py, docs_pages.py)
+    app.add_middleware(
+        WebSecurityMiddleware, hosts=LOOPBACK_HOSTS if allowed_hosts is None else allowed_hosts
+    )
+    mount_docs(app)
 
     # ------------------------------------------------------------------ errors
     @app.exception_handler(ApiError)
@@ -516,4 +536,7 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
             waypoints=len(c.waypoints or ()),
         )
 
+    # ------------------------------------------------------------------ history, scenario files (own modules)
+    add_history_routes(app, mgr, recorder, _errors)
+    add_upload_route(app, Admin, _errors)
     return app

@@ -1,0 +1,98 @@
+"""``POST /api/v1/scenarios/parse``: a scenario file's text -> the inline mapping ``POST /missions`` takes.
+
+The web page's start form reads a scenario file the user picks (TOML, as the bundled ones, or JSON) and
+sends its text here; the answer is the mapping, validated by the scenario schema (422 naming the field or
+the TOML line otherwise), with the figures the form shows (name, agents, duration). The page then starts
+the mission with ``{"scenario": <that mapping>, ...}``. The gateway reads no file: the text is the body.
+
+Admin only (only the admin starts missions), a JSON body (so a foreign web page cannot send it without a
+CORS preflight, which the gateway does not grant), at most :data:`MAX_TEXT` characters.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from typing import Any, Literal
+
+from fastapi import FastAPI
+from pydantic import BaseModel, ConfigDict, Field
+
+from pinswarm.scenario import ScenarioError, parse_scenario
+
+from .missions import MAX_AGENTS, ApiError
+from .models import API_PREFIX
+
+MAX_TEXT = 1_000_000
+
+
+class ScenarioText(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    text: str = Field(max_length=MAX_TEXT, description="the file's contents")
+    format: Literal["toml", "json"] = Field(default="toml", description="toml (as bundled) or json")
+    filename: str | None = Field(default=None, max_length=255, description="for messages only")
+
+
+class ParsedScenario(BaseModel):
+    scenario: dict[str, Any] = Field(description="the inline mapping for POST /missions")
+    name: str
+    description: str
+    n_agents: int
+    operators: int
+    duration: float
+
+
+def parse_text(body: ScenarioText) -> ParsedScenario:
+    label = body.filename or f"<uploaded {body.format}>"
+    try:
+        mapping = tomllib.loads(body.text) if body.format == "toml" else json.loads(body.text)
+    except (tomllib.TOMLDecodeError, ValueError) as exc:  # the message carries the line and column
+        raise ApiError(422, f"scenario: {label}: {body.format.upper()} syntax error: {exc}") from None
+    except RecursionError:
+        raise ApiError(422, f"scenario: {label}: nested too deeply") from None
+    if not isinstance(mapping, dict):
+        raise ApiError(422, f"scenario: {label}: must be a table, got {type(mapping).__name__}")
+    try:
+        json.dumps(mapping, allow_nan=False)  # TOML dates, inf or nan cannot travel as the API's JSON
+    except (TypeError, ValueError) as exc:
+        raise ApiError(422, f"scenario: {label}: holds a value JSON cannot carry ({exc})") from None
+    agents = mapping.get("agents")
+    count = agents.get("count") if isinstance(agents, dict) else None
+    if isinstance(count, int) and count > MAX_AGENTS:
+        raise ApiError(422, f"agents.count: at most {MAX_AGENTS} agents per mission")
+    try:
+        sc = parse_scenario(mapping, label)
+    except ScenarioError as exc:
+        raise ApiError(422, f"scenario: {exc}") from None
+    except (
+        TypeError,
+        ValueError,
+        KeyError,
+        AttributeError,
+        IndexError,
+        OverflowError,
+        RecursionError,
+    ) as exc:
+        raise ApiError(422, f"scenario: invalid ({type(exc).__name__}: {exc})") from None
+    return ParsedScenario(
+        scenario=mapping,
+        name=sc.name,
+        description=sc.description,
+        n_agents=sc.n_agents,
+        operators=sc.operators,
+        duration=sc.duration,
+    )
+
+
+def add_upload_route(app: FastAPI, admin_dependency, errors) -> None:
+    """Register ``POST /scenarios/parse`` behind ``admin_dependency`` (tag "missions")."""
+
+    @app.post(
+        f"{API_PREFIX}/scenarios/parse",
+        response_model=ParsedScenario,
+        responses=errors(401, 403, 422),
+        tags=["missions"],
+    )
+    def parse_scenario_text(body: ScenarioText, who: admin_dependency):
+        return parse_text(body)
