@@ -20,6 +20,7 @@ import pytest
 
 from pinswarm.client import ApiError, PinswarmClient
 
+CHROMIUM = "/usr/bin/chromium"
 ADMIN = "admin-token-0001"
 ALICE = "alice-token-0001"
 BOB = "bob-token-0000001"
@@ -55,6 +56,7 @@ class Gateway:
         env: dict | None = None,
         tokens: bool = True,
         data: Path | None = None,
+        args: list[str] | None = None,
     ):
         self.root = root
         self.data = data or root / "data"
@@ -71,6 +73,7 @@ class Gateway:
             str(self.data),
             "--max-missions",
             str(max_missions),
+            *(args or []),
         ]
         if tokens:
             tok = root / "tokens.json"
@@ -191,3 +194,17 @@ def alice(gateway):
 def bob(gateway):
     with gateway.client(BOB) as c:
         yield c
+
+
+@pytest.fixture(scope="session")
+def browser():
+    """Debian's Chromium driven by Python playwright (no browser download)."""
+    if not Path(CHROMIUM).exists():
+        pytest.skip("Debian's chromium is not installed")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu"])
+        try:
+            yield b
+        finally:
+            b.close()

@@ -10,21 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from .conftest import ADMIN, wait_for
+from .conftest import ADMIN, CHROMIUM, wait_for
 
-CHROMIUM = "/usr/bin/chromium"
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed")
-
-
-@pytest.fixture(scope="module")
-def browser():
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu"])
-        try:
-            yield b
-        finally:
-            b.close()
 
 
 def free_point(state, info, candidates):
@@ -41,8 +29,9 @@ def test_page_draws_the_mission_and_a_click_sets_a_goal(gateway, mission, admin,
     page = browser.new_page(viewport={"width": 1400, "height": 820})
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
-    page.goto(f"{gateway.url}/?mission=main&token={ADMIN}")
-    page.wait_for_function("document.getElementById('map').dataset.agents === '10'", timeout=20_000)
+    page.goto(f"{gateway.url}/?mission=main#token={ADMIN}")
+    # Functions, not expressions: the page's CSP forbids eval, which playwright uses for a bare expression.
+    page.wait_for_function("() => document.getElementById('map').dataset.agents === '10'", timeout=20_000)
     # The canvas really holds the agents: the pixel under agent 0 is its group's colour, not the map's.
     rgba = page.evaluate(
         """() => {
@@ -63,8 +52,8 @@ def test_page_draws_the_mission_and_a_click_sets_a_goal(gateway, mission, admin,
         st, admin.mission("main"), [(20.0, 13.0), (26.0, 2.0), (8.0, 1.5), (2.0, 12.5), (15.0, 1.0)]
     )
     sx, sy = page.evaluate(f"window.pinswarm.toScreen({x}, {y})")
-    page.locator("#map").click(position={"x": sx, "y": sy})
-    page.wait_for_function("window.pinswarm.lastGoal !== null", timeout=10_000)
+    page.locator("#map").click(position={"x": sx, "y": sy})  # a group target: no confirmation
+    page.wait_for_function("() => window.pinswarm.lastGoal !== null", timeout=10_000)
     goal = page.evaluate("window.pinswarm.lastGoal")
     assert goal["group"] == 0 and math.dist(goal["goal"], (x, y)) < 0.05
 
@@ -75,7 +64,8 @@ def test_page_draws_the_mission_and_a_click_sets_a_goal(gateway, mission, admin,
 
     wait_for(shown, 15, "the clicked goal in the mission's state")
     page.wait_for_function(
-        f"window.pinswarm.state && window.pinswarm.state.tick > {goal['effective_tick']}", timeout=10_000
+        f"() => window.pinswarm.state && window.pinswarm.state.tick > {goal['effective_tick']}",
+        timeout=10_000,
     )
     time.sleep(0.5)  # the metrics / events panels refresh every second
     shot = tmp_path / "mission-control.png"
