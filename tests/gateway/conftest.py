@@ -208,3 +208,22 @@ def browser():
             yield b
         finally:
             b.close()
+
+
+ALLOWED_HOST = "pinswarm.test"
+
+
+@pytest.fixture(scope="session")
+def logged_gateway(tmp_path_factory):
+    """A second gateway with uvicorn's access log on and one extra allowed Host name (``pinswarm.test``)."""
+    gw = Gateway(
+        tmp_path_factory.mktemp("logged-gateway"),
+        max_missions=2,
+        args=["--log-level", "info", "--allowed-host", ALLOWED_HOST],
+    )
+    try:
+        gw.wait_ready()
+        yield gw
+    finally:
+        left = gw.stop()
+        assert left == [], f"service processes outlived the gateway: {left}"

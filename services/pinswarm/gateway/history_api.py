@@ -12,8 +12,6 @@ snapshot's public answers (``state``, ``metrics``), under the mission's lock, an
 outside it. Missions that ended before this gateway started have no history (404 on the frame).
 """
 
-from __future__ import annotations
-
 import contextlib
 import logging
 import threading
@@ -86,9 +84,14 @@ class HistoryRecorder:
             return h.add(s)
 
 
+MissionIdParam = Annotated[str, PathParam(pattern=MISSION_ID_PATTERN, description="mission id")]
+
+
 def add_history_routes(app: FastAPI, mgr: MissionManager, recorder: HistoryRecorder, errors) -> None:
-    """Register the two history routes (tag "state"); ``errors(*codes)`` documents their error answers."""
-    mission_id = Annotated[str, PathParam(pattern=MISSION_ID_PATTERN, description="mission id")]
+    """Register the two history routes (tag "state"); ``errors(*codes)`` documents their error answers.
+
+    (This module does not use ``from __future__ import annotations``: FastAPI reads the route signatures.)
+    """
 
     @app.get(
         f"{API_PREFIX}/missions/{{mission_id}}/history",
@@ -97,7 +100,7 @@ def add_history_routes(app: FastAPI, mgr: MissionManager, recorder: HistoryRecor
         tags=["state"],
     )
     def history(
-        mission_id: mission_id,
+        mission_id: MissionIdParam,
         since: Annotated[int, Query(ge=0, le=2**62, description="first tick to return")] = 0,
     ):
         m = mgr.get(mission_id)
@@ -115,7 +118,7 @@ def add_history_routes(app: FastAPI, mgr: MissionManager, recorder: HistoryRecor
         tags=["state"],
     )
     def history_frame(
-        mission_id: mission_id,
+        mission_id: MissionIdParam,
         tick: Annotated[
             int | None, Query(ge=0, le=2**62, description="the tick to show (default: the latest)")
         ] = None,

@@ -9,8 +9,6 @@ Admin only (only the admin starts missions), a JSON body (so a foreign web page 
 CORS preflight, which the gateway does not grant), at most :data:`MAX_TEXT` characters.
 """
 
-from __future__ import annotations
-
 import json
 import tomllib
 from typing import Any, Literal

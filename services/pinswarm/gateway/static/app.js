@@ -333,7 +333,7 @@
     if (S.scrub === null) sl.value = sl.max;
     $('live').classList.toggle('on', S.scrub === null);
     const dt = S.info ? S.info.dt : 0.02;
-    $('scrub-label').textContent = S.scrub !== null ? `replay t = ${(S.scrub * dt).toFixed(1)} s` : n ? `live · ${n} samples, every ${(h.stride_ticks * dt).toFixed(2)} s` : '—';
+    $('scrub-label').textContent = S.scrub !== null ? `replay t = ${(S.scrub * dt).toFixed(1)} s` : n ? `live · ${n} samples over ${h.time[n - 1].toFixed(0)} s` : '—';
     const rp = $('replay');
     rp.hidden = S.scrub === null;
     rp.textContent = S.frame && S.scrub !== null ? `REPLAY · t = ${S.frame.time.toFixed(1)} s (tick ${S.frame.tick}) · goals are sent only live` : '';

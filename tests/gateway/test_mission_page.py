@@ -1,0 +1,191 @@
+"""The mission page in real Chromium against a real gateway and mission: what a controller sees and does.
+
+Checked by what the page shows (DOM state, canvas pixels and the counters the drawing code leaves on the
+canvas), never by pixel comparison. Screenshots go to PINSWARM_SCREENSHOT_DIR when it is set.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from pathlib import Path
+
+import httpx
+import pytest
+
+from .conftest import ADMIN, CHROMIUM, wait_for
+from .test_browser import free_point
+
+pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed")
+W, H = 1280, 800
+
+
+def shot(page, tmp_path: Path, name: str) -> Path:
+    path = tmp_path / name
+    page.screenshot(path=str(path))
+    if os.environ.get("PINSWARM_SCREENSHOT_DIR"):
+        shutil.copy(path, Path(os.environ["PINSWARM_SCREENSHOT_DIR"]) / name)
+    return path
+
+
+@pytest.fixture
+def page(gateway, mission, browser):
+    pg = browser.new_page(viewport={"width": W, "height": H})
+    pg.errors = []
+    pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+    pg.goto(f"{gateway.url}/?mission=main#token={ADMIN}")
+    pg.wait_for_function("() => document.getElementById('map').dataset.agents === '10'", timeout=20_000)
+    yield pg
+    assert pg.errors == []
+    pg.close()
+
+
+def canvas_pixel(page, x: float, y: float) -> list[int]:
+    return page.evaluate(
+        """([x, y]) => {
+          const c = document.getElementById('map'), d = window.pinswarm.view.dpr;
+          return Array.from(c.getContext('2d').getImageData(Math.round(x * d), Math.round(y * d), 1, 1).data);
+        }""",
+        [x, y],
+    )
+
+
+def test_layout_holds_at_1280_and_the_plots_fill(page, tmp_path):
+    # One header row, nothing wider than the window, a map of useful size beside the side panels.
+    box = page.evaluate(
+        """() => {
+          const r = (id) => document.querySelector(id).getBoundingClientRect();
+          return {header: r('header').height, page: document.documentElement.scrollWidth,
+                  map: [r('#map').width, r('#map').height], aside: r('aside').left, plots: r('.plots').bottom,
+                  token: r('#token').right};
+        }"""
+    )
+    assert box["header"] < 60 and box["page"] <= W and box["token"] <= W, box
+    assert box["map"][0] > 600 and box["map"][1] > 300 and box["aside"] >= box["map"][0], box
+    assert box["plots"] <= H, box
+    # The four plots get the sampled history (a point per sample) and the threshold line's caption.
+    page.wait_for_function(
+        "() => ['plot-conn', 'plot-track', 'plot-safe', 'plot-rate'].every("
+        "(id) => Number(document.getElementById(id).dataset.points) >= 5)",
+        timeout=15_000,
+    )
+    assert "/ 0.4" in page.locator("#p-conn").inner_text()
+    h = page.evaluate("window.pinswarm.hist")
+    assert h["d_safe"] == 0.3 and len(h["tick"]) == len(h["min_separation"]) >= 5
+    assert all(b > a for a, b in zip(h["tick"], h["tick"][1:], strict=False))
+    assert min(v for v in h["min_separation"] if v is not None) >= 0.3 - 1e-6  # the safe default holds
+    # Metrics and tick agree: no "—" tick while the metrics are filled in.
+    page.wait_for_function("() => document.getElementById('k-rate').textContent !== '—'", timeout=5_000)
+    assert page.locator("#m-tick").inner_text() != "—"
+    # Trails are drawn behind the agents once a few states are in.
+    page.wait_for_function("() => Number(document.getElementById('map').dataset.trail) >= 10", timeout=10_000)
+    assert shot(page, tmp_path, "mission-page-1280.png").stat().st_size > 20_000
+
+
+def test_zoom_and_pan_move_the_view(page):
+    a0 = page.evaluate("(() => { const a = window.pinswarm.state.agents[0]; return a.q; })()")
+    before = page.evaluate(f"window.pinswarm.toScreen({a0[0]}, {a0[1]})")
+    s0 = page.evaluate("window.pinswarm.view.s")
+    page.click("#zoom-in")
+    assert page.evaluate("window.pinswarm.view.s") == pytest.approx(s0 * 1.4)
+    # Wheel zoom about the pointer keeps the world point under it in place.
+    left, top = page.evaluate(
+        "(() => { const r = document.getElementById('map').getBoundingClientRect();"
+        " return [r.left, r.top]; })()"
+    )
+    world_under = f"window.pinswarm.toWorld({400 - left}, {300 - top})"
+    page.mouse.move(400, 300)
+    under = page.evaluate(world_under)
+    page.mouse.wheel(0, -300)
+    page.wait_for_function(f"() => window.pinswarm.view.s > {s0 * 1.45}", timeout=5_000)
+    assert math.dist(under, page.evaluate(world_under)) < 1e-6
+    # Drag pans by the mouse's offset; it does not send a goal.
+    ox = page.evaluate("window.pinswarm.view.ox")
+    page.mouse.move(500, 400)
+    page.mouse.down()
+    page.mouse.move(560, 420, steps=6)
+    page.mouse.up()
+    assert page.evaluate("window.pinswarm.view.ox") == pytest.approx(ox + 60, abs=1.5)
+    assert page.evaluate("window.pinswarm.lastGoal") is None and page.locator("#confirm").is_hidden()
+    page.click("#zoom-fit")
+    assert page.evaluate("window.pinswarm.view.s") == pytest.approx(s0)
+    assert page.evaluate(f"window.pinswarm.toScreen({a0[0]}, {a0[1]})") == pytest.approx(before, abs=1e-6)
+
+
+def test_a_click_outside_the_map_is_refused_with_a_message(page):
+    # The top-left corner of the canvas lies in the padding around the map: outside the bounds.
+    x, y = page.evaluate("window.pinswarm.toWorld(6, 6)")
+    assert x < 0 or y > 14
+    page.locator("#map").click(position={"x": 6, "y": 6})
+    toast = page.locator("#toast")
+    page.wait_for_function("() => document.getElementById('toast').dataset.kind === 'error'", timeout=3_000)
+    assert "outside the map" in toast.inner_text() and "x 0…30 m" in toast.inner_text()
+    assert page.evaluate("window.pinswarm.lastGoal") is None and page.locator("#confirm").is_hidden()
+
+
+def test_a_whole_swarm_goal_asks_first(page, admin):
+    st, info = admin.state("main"), admin.mission("main")
+    x, y = free_point(st, info, [(20.0, 13.0), (26.0, 2.0), (8.0, 1.5), (2.0, 12.5), (15.0, 1.0)])
+    assert page.locator("#goal-target").input_value() == "all"
+    sx, sy = page.evaluate(f"window.pinswarm.toScreen({x}, {y})")
+    page.locator("#map").click(position={"x": sx, "y": sy})
+    confirm = page.locator("#confirm")
+    assert confirm.is_visible() and "whole swarm (10 agents)" in confirm.inner_text()
+    page.click("#confirm-no")
+    assert confirm.is_hidden() and page.evaluate("window.pinswarm.lastGoal") is None
+    goals_before = [g.goal for g in admin.state("main").groups]
+    page.locator("#map").click(position={"x": sx, "y": sy})
+    page.click("#confirm-yes")
+    page.wait_for_function("() => window.pinswarm.lastGoal !== null", timeout=10_000)
+    goal = page.evaluate("window.pinswarm.lastGoal")
+    assert goal["group"] is None and math.dist(goal["goal"], (x, y)) < 0.05
+
+    def every_group_has_it():
+        s = admin.state("main")
+        return s.tick > goal["effective_tick"] and all(
+            math.dist(g.goal, goal["goal"]) < 1e-9 for g in s.groups
+        )
+
+    wait_for(every_group_has_it, 15, "the whole-swarm goal in every group")
+    assert goals_before  # there were groups to re-target
+
+
+def test_scrubbing_replays_the_recorded_past(page, gateway, tmp_path):
+    page.wait_for_function(
+        "() => window.pinswarm.hist && window.pinswarm.hist.tick.length >= 20", timeout=20_000
+    )
+    live_tick = page.evaluate("window.pinswarm.state.tick")
+    # Drag the timeline to the first quarter of the history.
+    page.evaluate(
+        """() => { const s = document.getElementById('scrub');
+                   s.value = String(Math.floor(Number(s.max) / 4)); s.dispatchEvent(new Event('input')); }"""
+    )
+    page.wait_for_function(
+        "() => window.pinswarm.frame !== null && document.getElementById('map').dataset.mode === 'replay'",
+        timeout=5_000,
+    )
+    page.wait_for_function("() => document.getElementById('map').dataset.agents === '10'", timeout=5_000)
+    frame = page.evaluate("window.pinswarm.frame")
+    assert frame["tick"] < live_tick and len(frame["q"]) == 10
+    assert (
+        page.locator("#replay").is_visible()
+        and f"tick {frame['tick']}" in page.locator("#replay").inner_text()
+    )
+    # The canvas shows the recorded positions: the pixel under a recorded agent is its group's colour.
+    a = next(i for i, p in enumerate(frame["pin"]) if not p)
+    rgba = canvas_pixel(
+        page, *page.evaluate(f"window.pinswarm.toScreen({frame['q'][a][0]}, {frame['q'][a][1]})")
+    )
+    assert rgba[3] == 255 and max(rgba[:3]) - min(rgba[:3]) > 40, rgba
+    # The page shows what the history endpoint recorded for that tick.
+    r = httpx.get(f"{gateway.url}/api/v1/missions/main/history/frame", params={"tick": frame["tick"]})
+    assert r.status_code == 200 and r.json()["q"] == frame["q"]
+    shot(page, tmp_path, "mission-page-replay.png")
+    # No goals while replaying; "live" returns to the live state.
+    page.locator("#map").click(position={"x": 300, "y": 300})
+    page.wait_for_function("() => document.getElementById('toast').dataset.kind === 'error'", timeout=3_000)
+    assert "Replaying" in page.locator("#toast").inner_text()
+    page.click("#live")
+    page.wait_for_function("() => document.getElementById('map').dataset.mode === 'live'", timeout=3_000)
+    assert page.evaluate("window.pinswarm.frame") is None
