@@ -6,6 +6,7 @@ canvas), never by pixel comparison. Screenshots go to PINSWARM_SCREENSHOT_DIR wh
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -189,3 +190,91 @@ def test_scrubbing_replays_the_recorded_past(page, gateway, tmp_path):
     page.click("#live")
     page.wait_for_function("() => document.getElementById('map').dataset.mode === 'live'", timeout=3_000)
     assert page.evaluate("window.pinswarm.frame") is None
+
+
+BOXED = """
+seed = 3
+
+[scenario]
+name = "boxed-goal"
+description = "The goal sits inside a closed square of walls: there is no route to it."
+
+[agents]
+count = 6
+region = { xmin = 1.0, xmax = 4.0, ymin = 3.0, ymax = 6.0 }
+
+[world]
+bounds = { xmin = 0.0, xmax = 24.0, ymin = 0.0, ymax = 10.0 }
+duration = 30.0
+
+[goal]
+position = [18.0, 5.0]
+
+[control]
+operators = 1
+""" + "".join(
+    f"\n[[obstacles.wall]]\nstart = [{a[0]}, {a[1]}]\nend = [{b[0]}, {b[1]}]\n"
+    for a, b in [((15, 2), (21, 2)), ((21, 2), (21, 8)), ((21, 8), (15, 8)), ((15, 8), (15, 2))]
+)
+
+
+def test_start_form_uploads_a_scenario_shows_progress_and_a_group_with_no_route(
+    logged_gateway, browser, tmp_path
+):
+    gw = logged_gateway
+    page = browser.new_page(viewport={"width": W, "height": H})
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{gw.url}/#token={ADMIN}")
+    page.click("#new-mission-open")
+    assert page.locator("#new-mission").is_visible()
+    # A broken file: the schema's message, with its line, in the form; nothing is started.
+    bad = tmp_path / "broken.toml"
+    bad.write_text(BOXED.replace("count = 6", "count = six"))
+    page.set_input_files("#scenario-file", str(bad))
+    page.wait_for_function("() => document.getElementById('form-error').textContent !== ''", timeout=10_000)
+    assert "TOML syntax error" in page.locator("#form-error").inner_text()
+    assert "line" in page.locator("#form-error").inner_text()
+    good = tmp_path / "boxed.toml"
+    good.write_text(BOXED)
+    page.set_input_files("#scenario-file", str(good))
+    page.wait_for_function("() => document.getElementById('file-info').textContent !== ''", timeout=10_000)
+    assert page.locator("#file-info").inner_text() == "boxed-goal: 6 agents, 1 operator, 30 s"
+    assert page.locator("#form-error").inner_text() == ""
+    page.fill("#f-seed", "7")
+    page.fill("#f-duration", "40")
+    page.fill("#f-apc", "3")
+    page.fill("#f-id", "boxed")
+    # Watch the progress indicator from the click on.
+    page.evaluate(
+        """() => { window.__progress = [];
+          new MutationObserver(() => { const p = document.getElementById('progress');
+            if (!p.hidden) window.__progress.push(document.getElementById('progress-text').textContent); })
+          .observe(document.getElementById('progress'), {subtree: true, childList: true, attributes: true,
+                                                          characterData: true}); }"""
+    )
+    page.click("#new-mission-submit")
+    assert page.locator("#progress").is_visible()
+    page.wait_for_function("() => document.getElementById('map').dataset.agents === '6'", timeout=90_000)
+    page.wait_for_function("() => document.getElementById('progress').hidden", timeout=5_000)
+    seen = page.evaluate("window.__progress")
+    assert seen and seen[0].startswith("Starting"), seen
+    assert any("services up" in s for s in seen), seen
+    # The request carried the form's fields.
+    record = json.loads((gw.data / "boxed" / "mission.json").read_text())
+    req = record["request"]
+    assert (req["seed"], req["duration"], req["agents_per_process"]) == (7, 40.0, 3)
+    assert req["scenario"]["scenario"]["name"] == "boxed-goal" and record["mission"]["processes"] == 5
+    assert page.locator("#m-scenario").inner_text() == "boxed-goal"
+    # The operator finds no route into the box: the group says so.
+    page.wait_for_function(
+        "() => Array.from(document.querySelectorAll('#groups .gstatus'))"
+        ".some((e) => e.textContent === 'no route')",
+        timeout=30_000,
+    )
+    assert "no_route" in page.locator("#events").inner_text()
+    shot(page, tmp_path, "mission-page-no-route.png")
+    assert errors == []
+    page.close()
+    with gw.client() as c:
+        c.stop_mission("boxed")

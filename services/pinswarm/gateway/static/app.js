@@ -528,7 +528,8 @@
       const format = /\.json$/i.test(file.name) ? 'json' : 'toml';
       const parsed = await api('POST', '/scenarios/parse', { text, format, filename: file.name });
       S.upload = parsed;
-      $('file-info').textContent = `${parsed.name}: ${parsed.n_agents} agents, ${parsed.operators} operators, ${parsed.duration} s`;
+      const plural = (n, what) => `${n} ${what}${n === 1 ? '' : 's'}`;
+      $('file-info').textContent = `${parsed.name}: ${plural(parsed.n_agents, 'agent')}, ${plural(parsed.operators, 'operator')}, ${parsed.duration} s`;
     } catch (e) { formError(e.status === 401 ? 'Needs the admin token: ' + e.message : e.message); }
   });
 
