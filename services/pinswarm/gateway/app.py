@@ -22,9 +22,10 @@ POST  W     /missions/{id}/groups/{gid}/claim           an external operator tak
 POST  H     /missions/{id}/groups/{gid}/release         hand it back to its RRT operator
 POST  W     /missions/{id}/groups/{gid}/reference       (holder) one reference q_ref -> 202
 POST  W     /missions/{id}/groups/{gid}/waypoints       (holder) waypoints the gateway serves -> 202
-GET         /missions/{id}/history?since= | history/frame?tick=&trail=   the sampled past (plots, scrubbing)
+GET         /missions/{id}/history?since=               the sampled past (the page's plots)
+GET         /missions/{id}/history/frame?tick=&trail=   one recorded frame and its trail (replay)
 GET         /healthz                                    readiness of the gateway, router, missions
-GET         /                                           the web page; /docs the OpenAPI UI
+GET         /                                           the web page; /docs, /redoc the API docs (offline)
 ==========  ==========================================  ================================================
 
 Errors are ``ErrorModel`` bodies: 401 no or unknown token, 403 not yours, 404 unknown id, 409 a state
