@@ -1,8 +1,9 @@
 """``POST /api/v1/scenarios/parse``: a scenario file's text -> the inline mapping ``POST /missions`` takes.
 
 The web page's start form reads a scenario file the user picks (TOML, as the bundled ones, or JSON) and
-sends its text here; the answer is the mapping, validated by the scenario schema (422 naming the field or
-the TOML line otherwise), with the figures the form shows (name, agents, duration). The page then starts
+sends its text here; the answer is the mapping, validated as ``POST /missions`` validates an inline
+scenario (422 naming the field, or the TOML line), with the figures the form shows (name, agents,
+duration). The page then starts
 the mission with ``{"scenario": <that mapping>, ...}``. The gateway reads no file: the text is the body.
 
 Admin only (only the admin starts missions), a JSON body (so a foreign web page cannot send it without a
@@ -16,10 +17,8 @@ from typing import Any, Literal
 from fastapi import FastAPI
 from pydantic import BaseModel, ConfigDict, Field
 
-from pinswarm.scenario import ScenarioError, parse_scenario
-
-from .missions import MAX_AGENTS, ApiError
-from .models import API_PREFIX
+from .missions import ApiError, build_scenario
+from .models import API_PREFIX, MissionCreate
 
 MAX_TEXT = 1_000_000
 
@@ -53,26 +52,9 @@ def parse_text(body: ScenarioText) -> ParsedScenario:
         raise ApiError(422, f"scenario: {label}: must be a table, got {type(mapping).__name__}")
     try:
         json.dumps(mapping, allow_nan=False)  # TOML dates, inf or nan cannot travel as the API's JSON
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, RecursionError) as exc:
         raise ApiError(422, f"scenario: {label}: holds a value JSON cannot carry ({exc})") from None
-    agents = mapping.get("agents")
-    count = agents.get("count") if isinstance(agents, dict) else None
-    if isinstance(count, int) and count > MAX_AGENTS:
-        raise ApiError(422, f"agents.count: at most {MAX_AGENTS} agents per mission")
-    try:
-        sc = parse_scenario(mapping, label)
-    except ScenarioError as exc:
-        raise ApiError(422, f"scenario: {exc}") from None
-    except (
-        TypeError,
-        ValueError,
-        KeyError,
-        AttributeError,
-        IndexError,
-        OverflowError,
-        RecursionError,
-    ) as exc:
-        raise ApiError(422, f"scenario: invalid ({type(exc).__name__}: {exc})") from None
+    sc = build_scenario(MissionCreate(scenario=mapping))  # exactly as POST /missions will judge it
     return ParsedScenario(
         scenario=mapping,
         name=sc.name,

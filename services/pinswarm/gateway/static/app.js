@@ -113,6 +113,12 @@
     $('events').replaceChildren();
     renderMission(); renderScrub(); draw(); connect();
     pollEvents(); pollMetrics(); pollHistory();
+    if (S.info && S.info.status === 'starting' && !(S.starting && S.starting.id === id)) {
+      S.starting = { id };
+      trackProgress(id);
+    } else if (S.starting && S.starting.id !== id) {
+      endProgress();
+    }
   }
 
   function connect() {
@@ -482,7 +488,9 @@
     $('confirm').hidden = true;
     if (g) sendGoal(g, 'all');
   });
-  $('confirm-no').addEventListener('click', () => { S.pendingGoal = null; $('confirm').hidden = true; toast('Goal not sent'); });
+  const cancelGoal = () => { S.pendingGoal = null; $('confirm').hidden = true; toast('Goal not sent'); };
+  $('confirm-no').addEventListener('click', cancelGoal);
+  document.addEventListener('keydown', (ev) => { if (ev.key === 'Escape' && !$('confirm').hidden) cancelGoal(); });
   $('goal-target').addEventListener('change', (ev) => { S.target = ev.target.value; renderGroups(); draw(); });
   $('mission-picker').addEventListener('change', (ev) => { if (ev.target.value) select(ev.target.value); });
 
@@ -559,9 +567,8 @@
       dlg.close();
       toast(`Mission ${m.id} starting`);
       await refreshMissions();
-      select(m.id);
-      S.starting = { id: m.id };
-      trackProgress(m.id);
+      select(m.id); // shows the progress while it is starting
+      if (!S.starting) { S.starting = { id: m.id }; trackProgress(m.id); } // until its first state
     } catch (e) {
       endProgress();
       formError(e.status === 401 ? 'Needs the admin token: ' + e.message : e.message);
