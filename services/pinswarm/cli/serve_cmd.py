@@ -2,7 +2,8 @@
 
 Missions are then created through the API (``POST /api/v1/missions``, ``pinswarm mission start``, or the
 web page at ``/``). The gateway binds to 127.0.0.1 unless ``--host`` says otherwise; ``--router`` uses a
-running router instead of starting one. Tokens: ``--tokens FILE``, ``PINSWARM_ADMIN_TOKEN``,
+running router instead of starting one; ``--allowed-host`` adds a Host name it answers besides loopback
+and ``--host`` (others get 400: docs/security-web.md). Tokens: ``--tokens FILE``, ``PINSWARM_ADMIN_TOKEN``,
 ``PINSWARM_OPERATOR_TOKENS``; without an admin token one is generated and printed.
 
 Also runnable as ``python -m pinswarm.cli.serve_cmd [options]``.
@@ -25,7 +26,8 @@ def register(sub) -> None:
         "serve",
         help="start the mission-control gateway (REST API, web page) and a zenoh router",
         description="Start a zenoh router on loopback and the mission-control gateway. Missions are created "
-        "through the API; open the printed URL for the web page, /docs for the OpenAPI UI.",
+        "through the API; open the printed URL for the web page, /docs or /redoc for the API reference "
+        "(both work offline). Only the Host names loopback, --host and --allowed-host are answered.",
     )
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8000, help="HTTP port (default 8000)")
@@ -111,6 +113,9 @@ def run(args) -> int:
         if args.host not in ("127.0.0.1", "localhost", "::1"):
             print(
                 "pinswarm serve: warning: bound beyond loopback; anyone who can reach it can read", flush=True
+            )
+            print(
+                f"pinswarm serve: Host names answered: {', '.join(sorted(hosts))} (--allowed-host adds one)"
             )
         if tokens.generated:
             print(
