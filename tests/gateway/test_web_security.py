@@ -237,3 +237,15 @@ def test_the_token_never_reaches_the_access_log(logged_gateway, browser):
     assert "GET /api/v1/missions/logged/stream?rate=15 HTTP/1.1" in log  # the access log is on
     assert "POST /api/v1/missions/logged/pause" in log
     assert ADMIN not in log and "token=" not in log
+
+
+@needs_chromium
+def test_another_page_cannot_frame_the_gateway(gateway, browser):
+    page = browser.new_page()
+    page.set_content(f'<iframe id="f" src="{gateway.url}/" width="800" height="600"></iframe>')
+    page.wait_for_timeout(1500)
+    child = [f for f in page.frames if f != page.main_frame]
+    assert len(child) == 1
+    # Refused by frame-ancestors 'none': the frame holds Chromium's error page, not the mission page.
+    assert child[0].url.startswith("chrome-error://") and child[0].query_selector("#map") is None
+    page.close()
