@@ -6,6 +6,10 @@
 * :mod:`.auth` — bearer tokens (admin, operators).
 * :mod:`.models` — the pydantic request/response models (also used by ``pinswarm.client``).
 * :mod:`.sse` — the Server-Sent Events stream.
+* :mod:`.web_security` — security headers and the Host allow-list (an ASGI middleware).
+* :mod:`.docs_pages` — /docs and /redoc from local assets.
+* :mod:`.history` (pure) and :mod:`.history_api` — the sampled past of each mission, for the page.
+* :mod:`.scenario_upload` — a scenario file's text -> the inline mapping of ``POST /missions``.
 
 It never runs the model itself. Importing this package imports nothing heavy.
 """
