@@ -196,9 +196,11 @@ def bob(gateway):
         yield c
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser():
-    """Debian's Chromium driven by Python playwright (no browser download)."""
+    """Debian's Chromium driven by Python playwright (no browser download). Per module: playwright's sync
+    API keeps an event loop running in this thread while it is open, which other tests' asyncio.run
+    would trip on."""
     if not Path(CHROMIUM).exists():
         pytest.skip("Debian's chromium is not installed")
     sync_api = pytest.importorskip("playwright.sync_api")

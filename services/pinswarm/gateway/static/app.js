@@ -272,31 +272,42 @@
     else if ((e.kind === 'plan' && e.data.status === 'ok') || e.kind === 'goal') delete S.noRoute[g];
   }
 
-  async function pollEvents() {
+  // One request at a time per poller: a slow answer must not be appended twice.
+  function single(fn) {
+    let busy = false;
+    return async () => {
+      if (busy) return;
+      busy = true;
+      try { await fn(); } finally { busy = false; }
+    };
+  }
+
+  const pollEvents = single(async () => {
     const id = S.id;
     if (!id) return;
     try {
       const page = await api('GET', `${mpath('/events')}?since=${S.since}&limit=500`);
       if (S.id !== id) return;
-      for (const e of page.events) noteEvent(e);
-      S.events.push(...page.events);
+      const fresh = page.events.filter((e) => e.seq >= S.since);
+      for (const e of fresh) noteEvent(e);
+      S.events.push(...fresh);
       if (S.events.length > 200) S.events.splice(0, S.events.length - 200);
       S.since = page.next;
       if (page.events.length) { renderEvents(); renderGroups(); }
     } catch (e) { /* retried below */ }
-  }
-  async function pollMetrics() {
+  });
+  const pollMetrics = single(async () => {
     const id = S.id;
     if (!id) return;
     try {
       const k = await api('GET', mpath('/metrics'));
       if (S.id === id) { S.metrics = k; renderMetrics(); }
     } catch (e) { /* not live */ }
-  }
+  });
 
   // ------------------------------------------------------------------ history: plots and scrubbing
   const COLS = ['tick', 'time', 'connectivity_max', 'tracking_error', 'min_separation', 'min_clearance', 'tick_rate', 'group_count'];
-  async function pollHistory() {
+  const pollHistory = single(async () => {
     const id = S.id;
     if (!id) return;
     const h = S.hist;
@@ -304,14 +315,16 @@
     try {
       const page = await api('GET', `${mpath('/history')}?since=${since}`);
       if (S.id !== id) return;
-      if (!h || page.stride_ticks !== h.stride_ticks || !since) {
+      if (!h || S.hist !== h || page.stride_ticks !== h.stride_ticks || !since) {
         S.hist = page;
       } else {
-        for (const c of COLS) h[c].push(...page[c]);
+        const last = h.tick.length ? h.tick[h.tick.length - 1] : -1;
+        const from = page.tick.findIndex((t) => t > last);
+        if (from >= 0) for (const c of COLS) h[c].push(...page[c].slice(from));
       }
       renderPlots(); renderScrub();
     } catch (e) { /* no history (yet) */ }
-  }
+  });
 
   function renderPlots() {
     const h = S.hist;
