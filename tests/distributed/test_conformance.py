@@ -58,3 +58,31 @@ def test_up_equals_simulate_bit_for_bit(reference, tmp_path, delay, per_process)
     assert doc_up["runtime"]["dropped_messages"] and sum(doc_up["runtime"]["dropped_messages"].values()) == 0
     pids = json.loads((out / ".pinswarm" / "processes.json").read_text())["pids"].values()
     assert kill_leftovers(pids) == []
+
+
+def test_up_equals_simulate_while_a_straggler_is_led_back(tmp_path):
+    """The safe model's rejoin routes (Reference.rejoin) cross the wire: up equals simulate bit for bit."""
+    scenario = "tests/scenarios/straggler-behind-wall.toml"
+    sim, up = tmp_path / "sim", tmp_path / "up"
+    proc = cli("simulate", scenario, "--out", str(sim), "--delay-ticks", "2", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    proc = cli(
+        "up",
+        scenario,
+        "--out",
+        str(up),
+        "--delay-ticks",
+        "2",
+        "--agents-per-process",
+        "2",
+        "--port",
+        str(free_port()),
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert_same_record(up, sim)
+    _, doc_up = load_run(up)
+    _, doc_sim = load_run(sim)
+    assert doc_up["events"] == doc_sim["events"]
+    assert any(e["kind"] == "rejoin" for e in doc_up["events"])
+    pids = json.loads((up / ".pinswarm" / "processes.json").read_text())["pids"].values()
+    assert kill_leftovers(pids) == []

@@ -138,3 +138,15 @@ def test_runs_with_their_own_obstacle_fields_equal_alone_runs():
     assert json.dumps(rows, sort_keys=True, default=lambda a: a.tolist()) == json.dumps(
         alone, sort_keys=True, default=lambda a: a.tolist()
     )
+
+
+def test_runs_with_stragglers_led_back_equal_alone_runs():
+    # Reference.rejoin names agents by their run's ids; the batch renumbers them into its own.
+    scenarios = [
+        load_scenario(
+            "tests/scenarios/straggler-behind-wall.toml", overrides={"seed": s, "world.duration": 8.0}
+        )
+        for s in (3, 4)
+    ]
+    assert any(e["kind"] == "rejoin" for e in Engine(scenarios[1]).run().events)
+    _assert_identical(scenarios)

@@ -8,6 +8,10 @@ u_i = u_i^α + u_i^β + u_i^γ + u_i^c  (eq 17), with
   in a minimal group it steers the pin's own virtual-node estimate (eq 16, first case);
 * u^c for every member of a minimal group, towards its own virtual-node estimate (eq 15).
 
+A member its operator leads back to its group (``Reference.rejoin``, safe model:
+:mod:`pinswarm.components.rejoin`) gets eq 16's plain form towards its rejoin waypoint in place of
+u^c, whose straight pull at the group's centre would hold it against the wall it is caught behind.
+
 Under ``Params.model == "safe"`` (the default; docs/choices.md) two departures from the paper: a pair
 whose edge a split broke keeps the repulsive part of its α gradient term
 (:func:`pinswarm.model.alpha_repulsion_pairs`), and the eq 17 sum is only the *nominal* input, which
@@ -96,8 +100,10 @@ def compute_terms(
     p_vn: np.ndarray,
     params: Params,
     n_total: int,
+    rejoin: np.ndarray | None = None,
 ) -> ControlTerms:
-    """Eq 17 for the shard. ``gains`` is g_i (0/1); ``q_vn``/``p_vn`` are NaN outside minimal groups."""
+    """Eq 17 for the shard. ``gains`` is g_i (0/1); ``q_vn``/``p_vn`` are NaN outside minimal groups;
+    ``rejoin`` (n,) bool marks members led back to their group (module docstring)."""
     n = len(sense.ids)
     mask = alpha_neighbour_mask(sense, assignment, n_total)
     a_pairs = alpha_pairs(sense.nbr_dq[mask], sense.nbr_dp[mask], params)
@@ -110,12 +116,13 @@ def compute_terms(
     b_pairs = beta_pairs(sense.beta_dq, sense.beta_dp, params)
     u_beta = sum_by_owner(b_pairs, sense.beta_owner, n)
     minimal = assignment.minimal[sense.ids]
+    rejoin = np.zeros(n, dtype=bool) if rejoin is None else rejoin
     u_gamma = np.zeros((n, 2))
     pinned = gains > 0
-    plain = pinned & ~minimal
+    plain = pinned & (~minimal | rejoin)
     if plain.any():
         u_gamma[plain] = gamma_term(sense.q[plain], sense.p[plain], refs_q[plain], refs_p[plain], params)
-    mini_pin = pinned & minimal
+    mini_pin = pinned & minimal & ~rejoin
     if mini_pin.any():
         u_gamma[mini_pin] = gamma_term_minimal(
             q_vn[mini_pin], p_vn[mini_pin], refs_q[mini_pin], refs_p[mini_pin], params
@@ -123,9 +130,10 @@ def compute_terms(
         if params.safe:
             u_gamma[mini_pin] *= minimal_pin_scale(sense, assignment, mini_pin, q_vn, params)[:, None]
     u_coh = np.zeros((n, 2))
-    if minimal.any():
-        u_coh[minimal] = cohesion_term(
-            sense.q[minimal], sense.p[minimal], q_vn[minimal], p_vn[minimal], params
+    cohesive = minimal & ~rejoin
+    if cohesive.any():
+        u_coh[cohesive] = cohesion_term(
+            sense.q[cohesive], sense.p[cohesive], q_vn[cohesive], p_vn[cohesive], params
         )
     failed = sense.failed
     if failed.any():
@@ -217,11 +225,13 @@ class AgentController:
         return owner_ids[sel][order], sense.nbr_id[sel][order]
 
     def _references(self, sense: SenseFrame, assignment: Assignment, references: dict[int, Reference]):
-        """g_i and the navigation reference (q_goal, p_goal of eq 16) of every shard agent."""
+        """g_i, the navigation reference (q_goal, p_goal of eq 16) of every shard agent, and the rows
+        led back to their group (``Reference.rejoin``)."""
         n = len(self.ids)
         gains = np.zeros(n)
         refs_q = np.full((n, 2), np.nan)
         refs_p = np.zeros((n, 2))
+        rejoin = np.zeros(n, dtype=bool)
         groups = assignment.group[self.ids]
         candidates = (groups >= 0) & ~sense.failed
         if not self.informed:
@@ -238,7 +248,16 @@ class AgentController:
             gains[r] = 1.0
             refs_q[r] = ref.q_ref
             refs_p[r] = ref.p_ref
-        return gains, refs_q, refs_p
+        for gid in sorted(references):
+            ref = references[gid]
+            for agent, x, y in ref.rejoin if ref is not None else ():
+                r = int(np.searchsorted(self.ids, agent))
+                if r < n and self.ids[r] == agent and assignment.group[agent] == gid and not sense.failed[r]:
+                    gains[r] = 1.0
+                    refs_q[r] = (x, y)
+                    refs_p[r] = 0.0
+                    rejoin[r] = True
+        return gains, refs_q, refs_p, rejoin
 
     def step(
         self,
@@ -281,8 +300,10 @@ class AgentController:
                     members = np.flatnonzero(member_mask[i]) + agents[i] // self.block * self.block
                     q_vn[r] = exact_state.q[members].sum(axis=0) / len(members)
                     p_vn[r] = exact_state.p[members].sum(axis=0) / len(members)
-        gains, refs_q, refs_p = self._references(sense, assignment, references)
-        terms = compute_terms(sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total)
+        gains, refs_q, refs_p, rejoin = self._references(sense, assignment, references)
+        terms = compute_terms(
+            sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total, rejoin
+        )
         self.last_terms = terms
         u_nominal = terms.total
         if self.params.safe:

@@ -110,6 +110,8 @@ class Reference:
     """An operator's navigation reference for its group, in force from ``tick`` on (eq 16: q_goal, p_goal).
 
     ``status`` is "ok", "arrived", "no_path", "idle" or "external" (an external operator holds the group).
+    ``rejoin`` (safe model) lists ``(agent, x, y)``: members cut off from the rest of the group and the
+    waypoint of the route that leads them back (:mod:`pinswarm.components.rejoin`).
     """
 
     tick: int
@@ -119,6 +121,7 @@ class Reference:
     p_ref: tuple[float, float]
     waypoint_index: int
     status: str
+    rejoin: tuple[tuple[int, float, float], ...] = ()
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,7 +30,9 @@ Group-aware operators (``OperatorConfig.group_aware``, on under the safe model; 
   of a non-minimal group is led to goal + (pin - centre), so that the group's centre comes to rest on
   the goal (a minimal group steers its centre already);
 * a goal with no route is reported once (event ``no_route``); the operator then backs off, doubling
-  the wait between attempts up to ``MAX_RETRY_TICKS``.
+  the wait between attempts up to ``MAX_RETRY_TICKS``;
+* members cut off from the rest of the group (typically behind a wall whose end the group rounded) are
+  led back along a route of their own (:mod:`pinswarm.components.rejoin`, ``Reference.rejoin``).
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ import numpy as np
 
 from pinswarm.arrival import arrival_radius
 from pinswarm.components.messages import Assignment, Event, GroupInfo, Reference, WorldState
+from pinswarm.components.rejoin import RejoinGuide
 from pinswarm.geometry import Bounds, Circle, ObstacleSet
 from pinswarm.planning import PlanRequest, WaypointFollower, plan, refined
 from pinswarm.planning.progress import arc_lengths, lookahead_index, project_progress
@@ -72,6 +75,7 @@ class OperatorConfig:
     d: float = 1.0  # lattice distance (the arrival radius)
     footprint: bool = True  # group-aware plans keep the group's footprint off obstacles (else r')
     dt: float = 0.02
+    sense_range: float = 1.3  # r: members within it of one another are in one piece (rejoin)
 
 
 class Operator:
@@ -95,6 +99,7 @@ class Operator:
         self.failures = 0  # consecutive plans without a route
         self.retry = config.retry_ticks
         self.block: tuple[float, float] | None = None  # the stretch a stuck group failed on
+        self.rejoin = RejoinGuide(self.op_id, config)
 
     @staticmethod
     def tracked_point(info: GroupInfo, state: WorldState) -> np.ndarray:
@@ -297,6 +302,8 @@ class Operator:
         replan = info.gid != self.gid or info.members != self.members or new_goal
         if new_goal:
             self.failures, self.retry = 0, cfg.retry_ticks
+        if info.gid != self.gid:
+            self.rejoin.reset()
         if self.status == "no_path" and k - self.last_plan_tick >= self.retry:
             replan = True
         self.gid, self.members, self.goal = info.gid, info.members, info.goal
@@ -347,9 +354,10 @@ class Operator:
                         },
                     )
                 )
+        rejoin = self.rejoin.step(k, tick, state, info, events)
         if self.status != "ok" or len(self.waypoints) == 0:
             return Reference(
-                tick, self.op_id, info.gid, tuple(map(float, centre)), (0.0, 0.0), -1, self.status
+                tick, self.op_id, info.gid, tuple(map(float, centre)), (0.0, 0.0), -1, self.status, rejoin
             ), events
         self.index = max(self.index, lookahead_index(self.arc, self.progress, lookahead))
         wp = self.waypoints[self.index]
@@ -362,5 +370,5 @@ class Operator:
             wp = wp + (state.q[info.pin] - centre)
         status = "arrived" if final else "ok"
         return Reference(
-            tick, self.op_id, info.gid, (float(wp[0]), float(wp[1])), (0.0, 0.0), self.index, status
+            tick, self.op_id, info.gid, (float(wp[0]), float(wp[1])), (0.0, 0.0), self.index, status, rejoin
         ), events

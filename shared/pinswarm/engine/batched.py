@@ -21,6 +21,8 @@ batch they run in.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from pinswarm.components import (
@@ -158,7 +160,11 @@ class BatchedEngine:
             broken=np.concatenate(broken).astype(np.int64) if broken else np.zeros((0, 2), dtype=np.int64),
             groups=(),
         )
-        refs = {b * GID_STRIDE + gid: r for b, rs in enumerate(self.references) for gid, r in rs.items()}
+        refs = {
+            b * GID_STRIDE + gid: _shift_rejoin(r, b * n)
+            for b, rs in enumerate(self.references)
+            for gid, r in rs.items()
+        }
         return merged, refs
 
     # ------------------------------------------------------------------ one tick
@@ -247,3 +253,10 @@ class BatchedEngine:
             )
             for b, sc in enumerate(self.scenarios)
         ]
+
+
+def _shift_rejoin(ref: Reference | None, base: int) -> Reference | None:
+    """The reference with its rejoin agents renumbered into the batch (run b's agents start at base)."""
+    if ref is None or not ref.rejoin:
+        return ref
+    return dataclasses.replace(ref, rejoin=tuple((a + base, x, y) for a, x, y in ref.rejoin))

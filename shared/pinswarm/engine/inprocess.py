@@ -123,6 +123,7 @@ def operator_config(scenario: Scenario) -> OperatorConfig:
         footprint=scenario.plan_clearance == "footprint",
         d=scenario.params.d,
         dt=scenario.dt,
+        sense_range=scenario.params.r,
     )
 
 

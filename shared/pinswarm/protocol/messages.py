@@ -12,7 +12,7 @@ cmd        ``agents/<shard>/cmd``          shard, ids (n,), u, u_nominal, q_ref,
                                            entry_start (M+1,), ids, stamps (E,) i8, q, p (E,2) f8
 assign     ``monitor/assign``              assignment {group, pin, minimal, broken, groups[]},
                                            observed (tick seen, -1 initial), metric, stranded, events
-ref        ``operator/<op>/ref``           operator, observed, ref {gid, q_ref, p_ref, index, status}
+ref        ``operator/<op>/ref``           operator, observed, ref {gid, q_ref, p_ref, index, status, rejoin}
                                            or nil, events
 row        ``world/row``                   row {t, tick, q, p, u, group, ...: one recorded row}, events,
                                            tick_latency (s or nil)
@@ -282,6 +282,7 @@ def ref_body(operator: int, observed: int, ref: Reference | None, events: list[d
             "p_ref": list(ref.p_ref),
             "index": ref.waypoint_index,
             "status": ref.status,
+            "rejoin": [[int(a), float(x), float(y)] for a, x, y in ref.rejoin],
         }
     return {"operator": operator, "observed": observed, "ref": r, "events": events}
 
@@ -308,8 +309,26 @@ def ref_from(msg: dict, operators: int) -> tuple[int, int, Reference | None, lis
             p_ref=_xy(_get(r, "p_ref", "ref.ref"), "ref.ref.p_ref"),
             waypoint_index=_int(r, "index", "ref.ref", -1),
             status=status,
+            rejoin=_rejoin(r.get("rejoin", [])),
         )
     return op, observed, ref, _events(b, "ref")
+
+
+def _rejoin(raw) -> tuple[tuple[int, float, float], ...]:
+    """``ref.ref.rejoin``: [[agent, x, y], ...] with finite coordinates."""
+    if not isinstance(raw, list):
+        raise ProtocolError("ref.ref.rejoin: expected a list")
+    out = []
+    for e in raw:
+        if not (isinstance(e, list) and len(e) == 3) or isinstance(e[0], bool) or not isinstance(e[0], int):
+            raise ProtocolError("ref.ref.rejoin: expected [agent, x, y] entries")
+        if e[0] < 0:
+            raise ProtocolError("ref.ref.rejoin: agent must be >= 0")
+        x, y = _xy(e[1:], "ref.ref.rejoin")
+        if not (np.isfinite(x) and np.isfinite(y)):
+            raise ProtocolError("ref.ref.rejoin: coordinates must be finite")
+        out.append((int(e[0]), x, y))
+    return tuple(out)
 
 
 # ----------------------------------------------------------------------------- tick

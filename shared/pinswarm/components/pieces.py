@@ -1,0 +1,112 @@
+"""A group in pieces, and the stranded piece its operator leads back (safe model; docs/choices.md,
+"Navigation").
+
+A group rounding the end of a wall can leave a few members on its far side. Under eq 15 a minimal
+group's cohesion term pulls them straight at the wall, towards the group's centre, so they stay there and
+anchor the whole group. A group-aware operator then plans a route for them back to the rest
+(:class:`pinswarm.components.operator.Operator`, ``Reference.rejoin``); this module finds them. Pure:
+positions in, ids out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pinswarm.geometry import ObstacleSet
+from pinswarm.network import components, proximity_edges
+
+__all__ = ["Pieces", "group_pieces", "sight_blocked"]
+
+
+@dataclass(frozen=True)
+class Pieces:
+    """The pieces of a group: members within r of one another (transitively), with no obstacle on the
+    straight line between them, form one piece."""
+
+    main: np.ndarray  # member ids of the largest piece
+    stranded: np.ndarray  # member ids of the largest other piece without the pin (may be empty)
+    gap: float  # distance between the two pieces' centres (0 when whole)
+    target: tuple[float, float] | None  # the main piece's centre (None when whole)
+    start: tuple[float, float] | None  # the stranded piece's centre (None when whole)
+
+    @property
+    def whole(self) -> bool:
+        """No piece is cut off (the group is whole, or only its pin is apart)."""
+        return len(self.stranded) == 0
+
+
+def sight_blocked(a: np.ndarray, b: np.ndarray, obstacles: ObstacleSet) -> np.ndarray:
+    """(E,) bool: the segment a[e]-b[e] crosses a wall or passes through a circle."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    out = np.zeros(len(a), dtype=bool)
+    if len(a) == 0:
+        return out
+    if obstacles.n_walls:
+        s, e = obstacles.wall_starts[None, :, :], obstacles.wall_ends[None, :, :]
+        p, q = a[:, None, :], b[:, None, :]
+
+        def orient(u, v, w):
+            return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (
+                w[..., 0] - u[..., 0]
+            )
+
+        d1, d2 = orient(p, q, s), orient(p, q, e)
+        d3, d4 = orient(s, e, p), orient(s, e, q)
+        out |= ((d1 * d2 <= 0) & (d3 * d4 <= 0)).any(axis=1)
+    if obstacles.n_circles:
+        c = obstacles.circle_centers[None, :, :]
+        d = (b - a)[:, None, :]
+        length2 = d[..., 0] ** 2 + d[..., 1] ** 2
+        t = ((c[..., 0] - a[:, None, 0]) * d[..., 0] + (c[..., 1] - a[:, None, 1]) * d[..., 1]) / np.where(
+            length2 > 0, length2, 1.0
+        )
+        t = np.clip(t, 0.0, 1.0)
+        cx = a[:, None, 0] + t * d[..., 0] - c[..., 0]
+        cy = a[:, None, 1] + t * d[..., 1] - c[..., 1]
+        out |= (cx**2 + cy**2 < obstacles.circle_radii[None, :] ** 2).any(axis=1)
+    return out
+
+
+def group_pieces(
+    q: np.ndarray, members: np.ndarray, pin: int, r: float, obstacles: ObstacleSet | None = None
+) -> Pieces:
+    """The group's pieces (members in sight of one another through ``obstacles``, if given).
+
+    ``q`` is every agent's position, ``members`` the group's ids (ascending), ``pin`` its pin (-1: none).
+    The main piece is the largest (ties: the one with the smallest member id); the stranded piece is
+    the largest of the others (same tie rule) that does not hold the pin: a pin that leads its group
+    is where the group is going, not a piece cut off from it.
+    """
+    members = np.asarray(members, dtype=np.int64)
+    pts = np.asarray(q, dtype=float)[members]
+    edges = proximity_edges(pts, r)
+    if obstacles is not None and len(edges):
+        edges = edges[~sight_blocked(pts[edges[:, 0]], pts[edges[:, 1]], obstacles)]
+    labels = components(len(members), edges)
+    counts = np.bincount(labels)
+    if len(counts) < 2:
+        return Pieces(members, members[:0], 0.0, None, None)
+    main_label = int(np.argmax(counts))  # argmax: the first (smallest member id) among ties
+    others = counts.copy()
+    others[main_label] = -1
+    where = np.flatnonzero(members == pin)
+    if len(where):
+        others[labels[where[0]]] = -1
+    if others.max() <= 0:
+        return Pieces(members, members[:0], 0.0, None, None)
+    stranded_label = int(np.argmax(others))
+    main = labels == main_label
+    stranded = labels == stranded_label
+    c_main = pts[main].mean(axis=0)
+    c_stranded = pts[stranded].mean(axis=0)
+    gap = float(np.hypot(*(c_stranded - c_main)))
+    return Pieces(
+        members[main],
+        members[stranded],
+        gap,
+        (float(c_main[0]), float(c_main[1])),
+        (float(c_stranded[0]), float(c_stranded[1])),
+    )
