@@ -48,17 +48,45 @@ def config_from_file(path: str, **endpoints) -> zenoh.Config:
     return cfg
 
 
+def session_config(
+    mode: str,
+    *,
+    listen: list[str] = (),
+    connect: list[str] = (),
+    config_file: str | None = None,
+    identity_file: str | None = None,
+) -> zenoh.Config:
+    """The config of a process's session: a template file or the built-in one, endpoints, and the
+    credentials (and, for a router, the ACL) of its identity file (``pinswarm.services.credentials``)."""
+    cfg = (
+        config_from_file(config_file, listen=list(listen), connect=list(connect))
+        if config_file
+        else zenoh_config(mode, listen=listen, connect=connect)
+    )
+    if identity_file:
+        from pinswarm.services.credentials import apply_identity
+
+        apply_identity(cfg, identity_file)
+    return cfg
+
+
 class Bus:
     """One service's zenoh session with its publishers, subscriptions and validated inbox."""
 
-    def __init__(self, service: str, run: str, connect: str, *, config_file: str | None = None):
+    def __init__(
+        self,
+        service: str,
+        run: str,
+        connect: str,
+        *,
+        config_file: str | None = None,
+        identity_file: str | None = None,
+    ):
         self.service = service
         self.keys = Keys(run)
         self.run = run
-        cfg = (
-            config_from_file(config_file, connect=[connect])
-            if config_file
-            else zenoh_config("client", connect=[connect])
+        cfg = session_config(
+            "client", connect=[connect], config_file=config_file, identity_file=identity_file
         )
         self.session = zenoh.open(cfg)
         self.inbox: queue.Queue = queue.Queue()

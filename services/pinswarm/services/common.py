@@ -23,6 +23,7 @@ def base_parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--connect", required=True, help="router endpoint, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--scenario", required=True, help="resolved scenario JSON written by the launcher")
     p.add_argument("--zenoh-config", default=None, help="JSON5 zenoh config file (endpoints overridden)")
+    p.add_argument("--zenoh-identity", default=None, help="0600 JSON file: this process's router credentials")
     p.add_argument("--agents-per-process", type=int, default=1)
     p.add_argument("--log-level", default="WARNING")
     p.add_argument("--status-dir", default=None, help="folder for this process's exit report (drop counts)")

@@ -4,6 +4,11 @@ Processes (``single`` topology): router, world, monitor, one operator per availa
 shard per ``K`` agents. ``two-hosts`` adds a second router linked to the first: the agents connect to
 router A, the world, monitor and operators to router B.
 
+Routers accept only authenticated sessions: the launcher draws the run's credentials
+(``pinswarm.services.credentials``), gives each router the user dictionary and the ACL, and each service
+its own 0600 identity file (its path on the command line, never the secret itself, and never in the
+environment, from which the launcher also strips the gateway's tokens).
+
 Every child gets PR_SET_PDEATHSIG (SIGTERM) so that none outlives the launcher, and the launcher ends
 them all by PID on exit. A child that dies is reported by name; if it is not an agent shard, the world is
 asked to stop, so the record is kept up to the last completed tick.
@@ -27,9 +32,17 @@ from pathlib import Path
 from pinswarm.record import dumps_json
 from pinswarm.scenario import Scenario
 from pinswarm.services.common import shard_ids
+from pinswarm.services.credentials import ZenohCredentials, run_principals
 
 DEPLOY = Path(__file__).resolve().parents[3] / "deploy" / "zenoh"
 PR_SET_PDEATHSIG = 1
+SECRET_ENV = ("PINSWARM_ADMIN_TOKEN", "PINSWARM_OPERATOR_TOKENS", "PINSWARM_TOKEN")
+
+
+def child_env(extra: dict | None = None) -> dict:
+    """The environment of a child process: ours without the gateway's tokens, one BLAS thread."""
+    env = {k: v for k, v in os.environ.items() if k not in SECRET_ENV}
+    return {**env, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", **(extra or {})}
 
 
 def _die_with_parent() -> None:  # runs in the child before exec
@@ -79,18 +92,22 @@ class Launcher:
     died: list[str] = field(default_factory=list)
     stopping: bool = False
     rerun: bool = False  # start the recorder service (OUT/run.rrd)
+    # The router's principals and passwords: the gateway's (shared by its missions), or drawn for this run
+    # when the launcher starts its own routers (None with an existing router: no authentication).
+    credentials: ZenohCredentials | None = None
 
     def __post_init__(self):
         self.out = Path(self.out)
         self.run_id = self.run_id or f"{self.scenario.name}-{uuid.uuid4().hex[:8]}"
         self.work = self.out / ".pinswarm"
         self.ports: list[int] = []
+        self._own_credentials = False
 
     # ------------------------------------------------------------------ processes
     def _spawn(self, name: str, argv: list[str]) -> Child:
         self.work.mkdir(parents=True, exist_ok=True)
         log_path = self.work / f"{name}.log"
-        env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", **self.extra_env}
+        env = child_env(self.extra_env)
         fh = open(log_path, "wb")  # noqa: SIM115 - the child owns it until exit
         proc = subprocess.Popen(
             [sys.executable, "-m", *argv],
@@ -113,6 +130,11 @@ class Launcher:
             self.ports = [int(self.router_endpoint.rsplit(":", 1)[1])]
             return
         n = 2 if self.topology == "two-hosts" else 1
+        if self.credentials is None:
+            n_shards = len(shard_ids(self.scenario.n_agents, self.agents_per_process))
+            principals = run_principals(self.scenario.operators, n_shards, recorder=self.rerun)
+            self.credentials = ZenohCredentials(principals, run=self.run_id)
+            self._own_credentials = True
         self.ports = [self.port or free_port()] + [free_port() for _ in range(n - 1)]
         for i, port in enumerate(self.ports):
             argv = [
@@ -121,6 +143,8 @@ class Launcher:
                 f"tcp/127.0.0.1:{port}",
                 "--zenoh-config",
                 str(DEPLOY / "router.json5"),
+                "--zenoh-identity",
+                str(self.credentials.router_identity()),
             ]
             if i > 0:
                 argv += ["--connect", self.endpoint(0)]
@@ -145,47 +169,25 @@ class Launcher:
         ]
         if (DEPLOY / "client.json5").exists():
             common += ["--zenoh-config", str(DEPLOY / "client.json5")]
-        world = [
-            "pinswarm.services.world",
-            "--connect",
-            control_ep,
-            *common,
-            "--out",
-            str(self.out),
-            "--tick-timeout",
-            str(self.tick_timeout),
-        ]
+
+        def service(name: str, module: str, endpoint: str, *extra: str) -> None:
+            argv = [f"pinswarm.services.{module}", "--connect", endpoint, *common, *extra]
+            if self.credentials is not None:
+                argv += ["--zenoh-identity", str(self.credentials.identity(name))]
+            self.children.append(self._spawn(name, argv))
+
+        world = ["--out", str(self.out), "--tick-timeout", str(self.tick_timeout)]
         if self.pace_factor:
             world += ["--pace-factor", str(self.pace_factor)]
         if self.rerun:
             world += ["--publish-rows"]
-            recorder = [
-                "pinswarm.services.recorder",
-                "--connect",
-                control_ep,
-                *common,
-                "--out",
-                str(self.out),
-            ]
-            self.children.append(self._spawn("recorder", recorder))
-        self.children.append(self._spawn("world", world))
-        self.children.append(
-            self._spawn("monitor", ["pinswarm.services.monitor", "--connect", control_ep, *common])
-        )
+            service("recorder", "recorder", control_ep, "--out", str(self.out))
+        service("world", "world", control_ep, *world)
+        service("monitor", "monitor", control_ep)
         for op in range(self.scenario.operators):
-            self.children.append(
-                self._spawn(
-                    f"operator-{op}",
-                    ["pinswarm.services.operator", "--connect", control_ep, *common, "--op", str(op)],
-                )
-            )
+            service(f"operator-{op}", "operator", control_ep, "--op", str(op))
         for s in shard_ids(self.scenario.n_agents, self.agents_per_process):
-            self.children.append(
-                self._spawn(
-                    f"agent-{s}",
-                    ["pinswarm.services.agent", "--connect", agent_ep, *common, "--shard", str(s)],
-                )
-            )
+            service(f"agent-{s}", "agent", agent_ep, "--shard", str(s))
 
     def child(self, name: str) -> Child:
         return next(c for c in self.children + self.routers if c.name == name)
@@ -253,6 +255,13 @@ class Launcher:
                     with contextlib.suppress(ProcessLookupError):
                         c.proc.kill()
                     c.proc.wait(timeout=5)
+        if self._own_credentials and self.credentials is not None:
+            self.credentials.remove()
+
+    @property
+    def router_died(self) -> list[str]:
+        """The routers among the processes that died (a run without its router is a failed run)."""
+        return [d for d in self.died if d.startswith("router")]
 
     def pids(self) -> dict[str, int]:
         return {c.name: c.proc.pid for c in self.routers + self.children}

@@ -72,7 +72,9 @@ class WorldService:
         self.stop_requested = False
         self.tick_latency: list[float] = []
         self.trace = Trace("world")
-        bus = self.bus = Bus("world", args.run, args.connect, config_file=args.zenoh_config)
+        bus = self.bus = Bus(
+            "world", args.run, args.connect, config_file=args.zenoh_config, identity_file=args.zenoh_identity
+        )
         k = bus.keys
         bus.on("cmd", self._on_cmd)
         bus.on("assign", self._on_assign)

@@ -1,0 +1,222 @@
+"""Zenoh credentials and access control of a run: who may connect to its router and publish on which keys.
+
+Every router a launcher (``pinswarm up``) or the gateway (``pinswarm serve``) starts accepts only sessions
+that authenticate with zenoh's user/password extension (``transport.auth.usrpwd``), and its access
+control list (``access_control``, default deny) lets each principal publish only its own keys of
+protocol v2 (``pinswarm.protocol.keys``):
+
+=============  ================================================================================
+principal      may put / declare liveliness tokens on (``pinswarm/<run>/...``)
+=============  ================================================================================
+world          ``world/state``, ``world/tick``, ``world/row``, ``status/world``, ``alive/world``
+monitor        ``monitor/assign`` (only the monitor publishes assignments), ``alive/monitor``
+operator-<o>   ``operator/<o>/ref``, ``alive/operator-<o>``
+agent-<s>      ``agents/<s>/cmd`` (its own shard's commands only), ``alive/agent-<s>``
+recorder       ``alive/recorder``
+gateway        ``control/**`` (only the gateway sends control)
+router         everything (a linked router forwards the other host's traffic)
+=============  ================================================================================
+
+Every principal may subscribe to (and receive) any ``pinswarm/**`` key; nothing on the bus is secret,
+what matters is who may write. Passwords are drawn from ``secrets`` per run (per gateway for the
+gateway's router, whose ACL names the run segment ``*``), and reach each process as an *identity file*:
+a 0600 JSON file in a 0700 folder, whose path (never its content) is on the command line; the folder is
+removed when the run (or the gateway) ends. docs/threat-model.md says what this protects, and how TLS for
+links between hosts is meant to join the same identity files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import shutil
+import stat
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import zenoh
+
+ROUTER = "router"
+READ_MESSAGES = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"]
+ALL_MESSAGES = [
+    "put",
+    "delete",
+    "declare_subscriber",
+    "query",
+    "reply",
+    "declare_queryable",
+    "liveliness_token",
+    "liveliness_query",
+    "declare_liveliness_subscriber",
+]
+WRITE_MESSAGES = ["put", "delete", "liveliness_token"]
+
+
+class IdentityError(ValueError):
+    """An identity file that is missing, malformed or readable by others."""
+
+
+def writable_keys(principal: str, run: str = "*") -> list[str]:
+    """The key expressions ``principal`` may write (put, delete, liveliness token) for run ``run``."""
+    root = f"pinswarm/{run}"
+    if principal == ROUTER:
+        return ["**"]
+    if principal == "gateway":
+        return [f"{root}/control/**"]
+    if principal == "world":
+        own = ["world/state", "world/tick", "world/row", "status/world"]
+    elif principal == "monitor":
+        own = ["monitor/assign"]
+    elif principal == "recorder":
+        own = []
+    elif principal.startswith("operator-") and principal[9:].isdigit():
+        own = [f"operator/{int(principal[9:])}/ref"]
+    elif principal.startswith("agent-") and principal[6:].isdigit():
+        own = [f"agents/{int(principal[6:])}/cmd"]
+    else:
+        raise ValueError(f"unknown principal {principal!r}")
+    return [f"{root}/{k}" for k in own] + [f"{root}/alive/{principal}"]
+
+
+def access_control(principals: list[str], run: str = "*") -> dict:
+    """zenoh's ``access_control`` section: default deny, reads for all, writes per principal."""
+    rules = [
+        {
+            "id": "read",
+            "messages": READ_MESSAGES,
+            "flows": ["ingress"],
+            "permission": "allow",
+            "key_exprs": ["pinswarm/**"],
+        },
+        {
+            "id": "deliver",
+            "messages": ALL_MESSAGES,
+            "flows": ["egress"],
+            "permission": "allow",
+            "key_exprs": ["**"],
+        },
+    ]
+    subjects, policies = [], []
+    for p in principals:
+        rules.append(
+            {
+                "id": f"write-{p}",
+                "messages": ALL_MESSAGES if p == ROUTER else WRITE_MESSAGES,
+                "flows": ["ingress"],
+                "permission": "allow",
+                "key_exprs": writable_keys(p, run),
+            }
+        )
+        subjects.append({"id": p, "usernames": [p]})
+        policies.append({"rules": ["read", "deliver", f"write-{p}"], "subjects": [p]})
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }
+
+
+def run_principals(n_operators: int, n_shards: int, *, recorder: bool = True, gateway: bool = False) -> list:
+    """Every principal of one run (plus the gateway's, and the linked routers')."""
+    names = ["world", "monitor", *[f"operator-{o}" for o in range(n_operators)]]
+    names += [f"agent-{s}" for s in range(n_shards)]
+    names += ["recorder"] * recorder + ["gateway"] * gateway + [ROUTER]
+    return names
+
+
+def _write_private(path: Path, text: str) -> Path:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.chmod(path, 0o600)
+    return path
+
+
+@dataclass
+class ZenohCredentials:
+    """The passwords of one router's principals, and their identity files in a private folder."""
+
+    principals: list[str]
+    run: str = "*"
+    folder: Path = field(default=None)
+    passwords: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.folder is None:
+            base = os.environ.get("XDG_RUNTIME_DIR")
+            base = base if base and os.path.isdir(base) and os.access(base, os.W_OK) else None
+            self.folder = Path(tempfile.mkdtemp(prefix="pinswarm-zenoh-", dir=base))  # mode 0700
+        self.folder = Path(self.folder)
+        for p in self.principals:
+            self.passwords.setdefault(p, secrets.token_urlsafe(24))
+        self._written: dict[str, Path] = {}
+
+    def identity(self, principal: str) -> Path:
+        """The identity file of a client process (``user``, ``password``), written once, mode 0600."""
+        if principal not in self.passwords:
+            raise ValueError(
+                f"{principal!r} is not a principal of this router (known: {len(self.passwords)})"
+            )
+        path = self._written.get(principal)
+        if path is None:
+            body = {"user": principal, "password": self.passwords[principal]}
+            path = _write_private(self.folder / f"{principal}.json", json.dumps(body))
+            self._written[principal] = path
+        return path
+
+    def router_identity(self) -> Path:
+        """The routers' identity file: the user/password dictionary, the ACL, and the credentials a router
+        presents when it links to another router."""
+        path = self._written.get("@router")
+        if path is None:
+            lines = "".join(f"{u}:{pw}\n" for u, pw in self.passwords.items())
+            dictionary = _write_private(self.folder / "users.txt", lines)
+            body = {
+                "user": ROUTER,
+                "password": self.passwords[ROUTER],
+                "dictionary_file": str(dictionary),
+                "access_control": access_control(self.principals, self.run),
+            }
+            path = _write_private(self.folder / "router.json", json.dumps(body))
+            self._written["@router"] = path
+        return path
+
+    def remove(self) -> None:
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def load_identity(path: str | os.PathLike) -> dict:
+    """Read an identity file; refused if group or others may read it (as ssh refuses a key)."""
+    p = Path(path)
+    try:
+        mode = p.stat().st_mode
+        doc = json.loads(p.read_text())
+    except (OSError, ValueError) as exc:
+        raise IdentityError(f"zenoh identity {p}: {exc}") from None
+    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise IdentityError(
+            f"zenoh identity {p}: readable by others (mode {stat.S_IMODE(mode):o}); chmod 600"
+        )
+    if (
+        not isinstance(doc, dict)
+        or not isinstance(doc.get("user"), str)
+        or not isinstance(doc.get("password"), str)
+    ):
+        raise IdentityError(f"zenoh identity {p}: expected a JSON map with user and password")
+    return doc
+
+
+def apply_identity(cfg: zenoh.Config, path: str | os.PathLike) -> zenoh.Config:
+    """Insert an identity file's credentials (and, for a router, its dictionary and ACL) into ``cfg``."""
+    doc = load_identity(path)
+    usrpwd = {"user": doc["user"], "password": doc["password"]}
+    if "dictionary_file" in doc:
+        usrpwd["dictionary_file"] = str(doc["dictionary_file"])
+    cfg.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
+    if "access_control" in doc:
+        cfg.insert_json5("access_control", json.dumps(doc["access_control"]))
+    return cfg
