@@ -11,9 +11,10 @@
     pinswarm mission pause ID | resume ID | step ID [--ticks N]
     pinswarm mission stop ID
 
-The gateway is ``--url`` (default ``$PINSWARM_URL`` or http://127.0.0.1:8000); the token ``--token``
-(default ``$PINSWARM_TOKEN``, then ``$PINSWARM_ADMIN_TOKEN``). Exit codes: 0 done, 1 the API refused
-(its detail is printed), 2 bad input.
+The gateway is ``--url`` (default ``$PINSWARM_URL`` or http://127.0.0.1:8000); the token is read from
+``--token-file FILE`` (``-`` for stdin), else ``$PINSWARM_TOKEN``, then ``$PINSWARM_ADMIN_TOKEN``;
+``--token`` still works but puts the token where ``ps`` shows it to every user. Exit codes: 0 done, 1 the
+API refused (its detail is printed), 2 bad input.
 """
 
 from __future__ import annotations
@@ -25,6 +26,25 @@ import sys
 from pinswarm.cli.errors import UsageError
 
 
+def read_token(args) -> str | None:
+    """The bearer token: --token-file (``-`` = stdin), --token, $PINSWARM_TOKEN, $PINSWARM_ADMIN_TOKEN."""
+    if args.token_file:
+        try:
+            text = sys.stdin.readline() if args.token_file == "-" else open(args.token_file).readline()
+        except OSError as exc:
+            raise UsageError(f"--token-file: {exc}") from None
+        token = text.strip()
+        if not token:
+            raise UsageError(f"--token-file: {args.token_file} holds no token")
+        return token
+    if args.token:
+        print(
+            "pinswarm: warning: --token is visible to every user in `ps`; use --token-file", file=sys.stderr
+        )
+        return args.token
+    return os.environ.get("PINSWARM_TOKEN") or os.environ.get("PINSWARM_ADMIN_TOKEN")
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "mission",
@@ -33,7 +53,15 @@ def register(sub) -> None:
     )
     p.add_argument("--url", default=None, help="gateway URL (default $PINSWARM_URL or http://127.0.0.1:8000)")
     p.add_argument(
-        "--token", default=None, help="bearer token (default $PINSWARM_TOKEN / $PINSWARM_ADMIN_TOKEN)"
+        "--token-file",
+        default=None,
+        metavar="FILE",
+        help="file holding the bearer token (default: $PINSWARM_TOKEN, then $PINSWARM_ADMIN_TOKEN)",
+    )
+    p.add_argument(
+        "--token",
+        default=None,
+        help="bearer token on the command line: visible to every user in `ps`; prefer --token-file",
     )
     p.add_argument("--json", action="store_true", help="print the API's JSON answer")
     p.add_argument("--timeout", type=float, default=30.0, help="seconds per request (default 30)")
@@ -88,7 +116,7 @@ def _client(args):
     from pinswarm.client import PinswarmClient
 
     url = args.url or os.environ.get("PINSWARM_URL") or "http://127.0.0.1:8000"
-    token = args.token or os.environ.get("PINSWARM_TOKEN") or os.environ.get("PINSWARM_ADMIN_TOKEN")
+    token = read_token(args)
     return PinswarmClient(url, token=token, timeout=args.timeout)
 
 

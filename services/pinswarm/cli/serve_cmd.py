@@ -2,8 +2,10 @@
 
 Missions are then created through the API (``POST /api/v1/missions``, ``pinswarm mission start``, or the
 web page at ``/``). The gateway binds to 127.0.0.1 unless ``--host`` says otherwise; ``--router`` uses a
-running router instead of starting one. Tokens: ``--tokens FILE``, ``PINSWARM_ADMIN_TOKEN``,
-``PINSWARM_OPERATOR_TOKENS``; without an admin token one is generated and printed.
+running router instead of starting one. The router started accepts only the gateway's and its missions'
+authenticated sessions (``pinswarm.services.credentials``; docs/threat-model.md). Tokens: ``--tokens
+FILE``, ``PINSWARM_ADMIN_TOKEN``, ``PINSWARM_OPERATOR_TOKENS``; without an admin token one is generated and
+printed.
 
 Also runnable as ``python -m pinswarm.cli.serve_cmd [options]``.
 """
@@ -37,8 +39,36 @@ def register(sub) -> None:
     p.add_argument(
         "--data-dir", default="runs/missions", help="where mission records go (default runs/missions)"
     )
-    p.add_argument("--max-missions", type=int, default=4, help="live missions at once (default 4)")
-    p.add_argument("--max-processes", type=int, default=64, help="service processes per mission (default 64)")
+    p.add_argument(
+        "--max-missions", type=int, default=None, help="live missions at once (default: 2 per core)"
+    )
+    p.add_argument(
+        "--max-processes",
+        type=int,
+        default=None,
+        help="service processes per mission (default: what fits the memory, at most 64)",
+    )
+    p.add_argument(
+        "--max-total-processes",
+        type=int,
+        default=None,
+        help="service processes of all live missions (default: half the available memory at 100 MB each)",
+    )
+    p.add_argument(
+        "--max-body-bytes", type=int, default=1024 * 1024, help="largest request body (default 1 MiB)"
+    )
+    p.add_argument(
+        "--max-streams", type=int, default=None, help="event streams open at once (default: 32 per core)"
+    )
+    p.add_argument(
+        "--max-streams-per-token", type=int, default=16, help="event streams per token (default 16)"
+    )
+    p.add_argument(
+        "--header-timeout",
+        type=float,
+        default=10.0,
+        help="seconds a client has to send a request's headers (default 10)",
+    )
     p.add_argument(
         "--log-level", default="warning", choices=("critical", "error", "warning", "info", "debug")
     )
@@ -50,13 +80,31 @@ def run(args) -> int:
 
     from pinswarm.gateway.app import create_app
     from pinswarm.gateway.auth import TokenError, TokenStore
+    from pinswarm.gateway.http_server import install_redaction, raise_file_limit, uvicorn_options
+    from pinswarm.gateway.limits import machine_limits
     from pinswarm.gateway.missions import GatewayConfig
-    from pinswarm.services.launcher import DEPLOY, _die_with_parent, free_port, wait_port
+    from pinswarm.services.credentials import ZenohCredentials, run_principals
+    from pinswarm.services.launcher import DEPLOY, _die_with_parent, child_env, free_port, wait_port
 
     if not (0 < args.port < 65536):
         raise UsageError("--port: expected 1-65535")
-    if args.max_missions < 1 or args.max_processes < 4:
-        raise UsageError("--max-missions must be >= 1 and --max-processes >= 4")
+    machine = machine_limits()
+    for name, default in (
+        ("max_missions", machine.missions),
+        ("max_processes", machine.processes_per_mission),
+        ("max_total_processes", machine.processes_total),
+        ("max_streams", machine.streams_total),
+    ):
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+    if args.max_missions < 1 or args.max_processes < 4 or args.max_total_processes < args.max_processes:
+        raise UsageError(
+            "--max-missions must be >= 1, --max-processes >= 4 and --max-total-processes >= --max-processes"
+        )
+    if args.max_body_bytes < 1024 or args.max_streams < 1 or args.max_streams_per_token < 1:
+        raise UsageError("--max-body-bytes must be >= 1024, --max-streams and --max-streams-per-token >= 1")
+    if not (0 < args.header_timeout <= 3600):
+        raise UsageError("--header-timeout: expected seconds in (0, 3600]")
     try:
         tokens = TokenStore.from_sources(args.tokens)
     except TokenError as exc:
@@ -64,21 +112,33 @@ def run(args) -> int:
     data_dir = Path(args.data_dir)
     data_dir.mkdir(parents=True, exist_ok=True)
     router_proc = None
+    credentials = None
     try:
         if args.router:
             endpoint = args.router
+            print(
+                "pinswarm serve: warning: --router: the gateway does not know that router's credentials; "
+                "its sessions and the missions' connect without authentication",
+                flush=True,
+            )
         else:
             port = args.router_port or free_port()
             endpoint = f"tcp/127.0.0.1:{port}"
+            # One principal per service a mission may have: the ACL is fixed when the router starts.
+            credentials = ZenohCredentials(
+                run_principals(args.max_processes, args.max_processes, recorder=True, gateway=True)
+            )
             argv = [sys.executable, "-m", "pinswarm.services.router", "--listen", endpoint]
             if (DEPLOY / "router.json5").exists():
                 argv += ["--zenoh-config", str(DEPLOY / "router.json5")]
+            argv += ["--zenoh-identity", str(credentials.router_identity())]
             with open(data_dir / "router.log", "wb") as fh:
                 router_proc = subprocess.Popen(
                     argv,
                     stdout=fh,
                     stderr=subprocess.STDOUT,
                     stdin=subprocess.DEVNULL,
+                    env=child_env(),
                     preexec_fn=_die_with_parent,
                 )
             wait_port(port)
@@ -89,11 +149,19 @@ def run(args) -> int:
             max_missions=args.max_missions,
             max_processes=args.max_processes,
             router_proc=router_proc,
+            credentials=credentials,
+            max_total_processes=args.max_total_processes,
+            max_body_bytes=args.max_body_bytes,
+            max_streams=args.max_streams,
+            max_streams_per_token=args.max_streams_per_token,
         )
         app = create_app(config)
         url = f"http://{args.host if ':' not in args.host else f'[{args.host}]'}:{args.port}/"
         print(
-            f"pinswarm serve: mission control on {url} (router {endpoint}, records in {data_dir})", flush=True
+            f"pinswarm serve: mission control on {url} (router {endpoint}, records in {data_dir}; "
+            f"at most {args.max_missions} missions, {args.max_processes} processes each, "
+            f"{args.max_total_processes} in all)",
+            flush=True,
         )
         if args.host not in ("127.0.0.1", "localhost", "::1"):
             print(
@@ -105,6 +173,8 @@ def run(args) -> int:
                 f"{tokens.admin}"
             )
             print(f"    {url}?token={tokens.admin}", flush=True)
+        raise_file_limit()
+        install_redaction()
         uvicorn.run(
             app,
             host=args.host,
@@ -112,6 +182,7 @@ def run(args) -> int:
             log_level=args.log_level,
             timeout_graceful_shutdown=3,
             access_log=args.log_level in ("info", "debug"),
+            **uvicorn_options(args.header_timeout, max_connections=args.max_streams + 256),
         )
     finally:
         if router_proc is not None and router_proc.poll() is None:
@@ -121,6 +192,8 @@ def run(args) -> int:
             except subprocess.TimeoutExpired:
                 router_proc.kill()
                 router_proc.wait(timeout=5)
+        if credentials is not None:
+            credentials.remove()
     return 0
 
 

@@ -103,10 +103,14 @@ def run(args) -> int:
         for s, h in previous.items():
             signal.signal(s, h)
     if code != 0:
-        print(
-            f"pinswarm up: run failed (world exit code {code}); died: {', '.join(died) or 'none'}",
-            file=sys.stderr,
-        )
+        if launcher.router_died:
+            reason = f"the zenoh router died ({', '.join(launcher.router_died)})"
+            print(f"pinswarm up: run failed: {reason}; the record ends before it", file=sys.stderr)
+        else:
+            print(
+                f"pinswarm up: run failed (world exit code {code}); died: {', '.join(died) or 'none'}",
+                file=sys.stderr,
+            )
         return 1
     print(
         f"{scenario.name}: {scenario.n_ticks} ticks distributed over {len(launcher.children)} processes in "

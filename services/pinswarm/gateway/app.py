@@ -21,7 +21,7 @@ POST  W     /missions/{id}/groups/{gid}/claim           an external operator tak
 POST  H     /missions/{id}/groups/{gid}/release         hand it back to its RRT operator
 POST  W     /missions/{id}/groups/{gid}/reference       (holder) one reference q_ref -> 202
 POST  W     /missions/{id}/groups/{gid}/waypoints       (holder) waypoints the gateway serves -> 202
-GET         /healthz                                    readiness of the gateway, router, missions
+GET         /healthz                                    health of gateway, router, missions (no address)
 GET         /                                           the web page; /docs the OpenAPI UI
 ==========  ==========================================  ================================================
 
@@ -47,6 +47,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from pinswarm.scenario import list_bundled
 
 from .auth import Identity
+from .limits import BodyLimit, StreamSlots, held_stream
 from .missions import ApiError, GatewayConfig, Mission, MissionManager
 from .models import (
     API_PREFIX,
@@ -88,6 +89,8 @@ _DESCRIPTIONS = {
     409: "conflict: the mission ended or is not paused, the group is not claimed, or a limit is reached",
     422: "invalid input: malformed body, a point outside the bounds or too close to an obstacle",
     503: "the mission's services or the router are down, or no state has arrived yet",
+    413: "the request body is larger than the gateway's limit",
+    429: "too many event streams open (in all, or for this token)",
 }
 
 
@@ -143,6 +146,9 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
         lifespan=lifespan,
     )
     app.state.manager = mgr
+    # -- bounded resources (pinswarm.gateway.limits): bodies before auth and parsing, event streams
+    app.add_middleware(BodyLimit, max_bytes=config.max_body_bytes)
+    streams = app.state.streams = StreamSlots(config.max_streams, config.max_streams_per_token)
 
     # ------------------------------------------------------------------ errors
     @app.exception_handler(ApiError)
@@ -195,7 +201,7 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
         if m.status == "failed" or m.fatal:
             raise ApiError(503, f"mission {m.id}: services died ({', '.join(m.fatal) or m.detail})")
         if m.status in ("starting", "running") and not mgr.router_reachable:
-            raise ApiError(503, f"router {config.router} is not reachable")
+            raise ApiError(503, "the zenoh router is not reachable")
         with m.lock:
             st = m.snapshot.state(m.status, m.paused, dict(m.claims))
         if st is None:
@@ -205,6 +211,13 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
                 )
             raise ApiError(503, f"mission {m.id} is {m.status}: no state has arrived yet; retry shortly")
         return st
+
+    def stream_key(request: Request) -> str:
+        """Whose stream this is: the token's name (header or ``token`` query), else one anonymous pool."""
+        auth = request.headers.get("authorization", "")
+        token = auth[7:].strip() if auth[:7].lower() == "bearer " else request.query_params.get("token")
+        who = config.tokens.identify(token) if token else None
+        return f"token:{who.name}" if who is not None else "anonymous"
 
     # ------------------------------------------------------------------ page
     @app.get("/", include_in_schema=False)
@@ -221,7 +234,6 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
         body = Health(
             status="ok" if ok else "degraded",
             gateway="ok",
-            router=config.router,
             router_reachable=router_ok,
             missions=missions,
         )
@@ -355,7 +367,7 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
         response_class=EventStreamResponse,
         responses={
             200: {"content": {"text/event-stream": {"schema": SSE_EVENT_SCHEMA}}, "description": "SSE"},
-            **_json_errors(404, 422, 503),
+            **_json_errors(404, 422, 429, 503),
         },
         tags=["state"],
     )
@@ -379,7 +391,17 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
                 cache["obj"], cache["json"] = st, m.state_json(st)
             return st.tick, cache["json"]
 
-        gen = state_events(get_state, lambda: m.live, lambda: m.status, rate, limit, request.is_disconnected)
+        key = stream_key(request)
+        if not streams.acquire(key):
+            raise ApiError(
+                429,
+                f"streams: {streams.count()} open; at most {streams.total} in all and "
+                f"{streams.per_key} per token",
+            )
+        gen = held_stream(
+            state_events(get_state, lambda: m.live, lambda: m.status, rate, limit, request.is_disconnected),
+            lambda: streams.release(key),
+        )
         return EventStreamResponse(gen, headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"})
 
     @app.get(

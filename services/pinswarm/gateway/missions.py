@@ -45,6 +45,7 @@ from typing import Any
 import zenoh
 
 from pinswarm.protocol import Keys, encode
+from pinswarm.protocol.control import point_problem
 from pinswarm.record import dumps_json
 from pinswarm.scenario import Scenario, ScenarioError, apply_overrides, bundled_names, load_scenario
 from pinswarm.scenario import parse_scenario as _parse_scenario
@@ -88,7 +89,12 @@ class GatewayConfig:
     goal_latency_s: float = 0.25
     tick_timeout: float = 10.0
     zenoh_config: str | None = None
+    max_total_processes: int | None = None  # service processes of all live missions (None: no bound)
+    max_body_bytes: int = 1024 * 1024
+    max_streams: int = 64
+    max_streams_per_token: int = 16
     router_proc: Any = None  # the router child `pinswarm serve` started (for health), if any
+    credentials: Any = None  # that router's ZenohCredentials: the gateway's identity and its missions'
 
 
 def _now_iso() -> str:
@@ -99,6 +105,14 @@ def _router_port(endpoint: str) -> tuple[str, int]:
     hostport = endpoint.split("/", 1)[-1]
     host, _, port = hostport.rpartition(":")
     return host.strip("[]") or "127.0.0.1", int(port)
+
+
+def _router_lost(out: Path) -> bool:
+    """Whether the world's record says it stopped because its router was gone."""
+    try:
+        return bool(json.loads((out / "run.json").read_text()).get("runtime", {}).get("router_lost"))
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def expected_services(sc: Scenario, apc: int) -> list[str]:
@@ -128,27 +142,11 @@ def map_info(sc: Scenario) -> MapInfo:
 
 
 def check_point(sc: Scenario, x: float, y: float, what: str = "goal") -> None:
-    """422 unless (x, y) is inside the bounds and more than r' from every obstacle."""
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ApiError(422, f"{what}: coordinates must be finite numbers")
-    b = sc.bounds
-    if not b.contains(x, y):
-        raise ApiError(
-            422,
-            f"{what}: ({x:g}, {y:g}) is outside the map bounds x in [{b.xmin:g}, {b.xmax:g}], "
-            f"y in [{b.ymin:g}, {b.ymax:g}]",
-        )
-    if sc.obstacles.n_circles or sc.obstacles.n_walls:
-        clearance = float(sc.obstacles.clearance([[x, y]])[0])
-        r_prime = float(sc.params.r_prime)
-        if clearance <= 0:
-            raise ApiError(422, f"{what}: ({x:g}, {y:g}) is inside an obstacle")
-        if clearance <= r_prime:
-            raise ApiError(
-                422,
-                f"{what}: ({x:g}, {y:g}) is {clearance:.2f} m from an obstacle; keep more than "
-                f"r' = {r_prime:g} m (the planner's safe distance)",
-            )
+    """422 unless (x, y) is inside the bounds and more than r' from every obstacle (the services check
+    the same rule on every control message: ``pinswarm.protocol.control``)."""
+    problem = point_problem(sc, x, y, what)
+    if problem is not None:
+        raise ApiError(422, problem)
 
 
 def build_scenario(req: MissionCreate) -> Scenario:
@@ -335,16 +333,13 @@ class MissionManager:
     def open(self) -> None:
         cfg = self.config
         cfg.data_dir.mkdir(parents=True, exist_ok=True)
-        from pinswarm.services.bus import config_from_file, zenoh_config
+        from pinswarm.services.bus import session_config
 
         client = cfg.zenoh_config or (
             str(DEPLOY / "client.json5") if (DEPLOY / "client.json5").exists() else None
         )
-        zcfg = (
-            config_from_file(client, connect=[cfg.router])
-            if client
-            else zenoh_config("client", connect=[cfg.router])
-        )
+        identity = str(cfg.credentials.identity("gateway")) if cfg.credentials is not None else None
+        zcfg = session_config("client", connect=[cfg.router], config_file=client, identity_file=identity)
         self.session = zenoh.open(zcfg)
         self._check_router(force=True)
         self._load_records()
@@ -438,8 +433,19 @@ class MissionManager:
                 f"agents_per_process: {sc.n_agents} agents at {req.agents_per_process} per process make "
                 f"{procs} processes; this gateway allows {cfg.max_processes}",
             )
+        if cfg.max_total_processes is not None:
+            with self.lock:
+                running = sum(
+                    len(m.expected) for m in self.missions.values() if m.status in (*LIVE, "stopping")
+                )
+            if running + procs > cfg.max_total_processes:
+                raise ApiError(
+                    409,
+                    f"processes: live missions run {running} service processes and this one needs {procs}; "
+                    f"this machine allows {cfg.max_total_processes} in all (--max-total-processes)",
+                )
         if not self._check_router(force=True):
-            raise ApiError(503, f"router {cfg.router} is not reachable")
+            raise ApiError(503, "the zenoh router is not reachable")
         with self.lock:
             live = [m for m in self.missions.values() if m.status in LIVE]
             if len(live) >= cfg.max_missions:
@@ -490,6 +496,7 @@ class MissionManager:
             router_endpoint=self.config.router,
             run_id=m.id,
             tick_timeout=self.config.tick_timeout,
+            credentials=self.config.credentials,
         )
         m.launcher = launcher
         launcher.work.mkdir(parents=True, exist_ok=True)  # start_services writes there before any spawn
@@ -543,6 +550,9 @@ class MissionManager:
                 m.status = "stopped"
             elif code == 0:
                 m.status = "finished"
+            elif _router_lost(m.out):
+                m.status = "failed"
+                m.detail = "the zenoh router died; the record ends before it"
             else:
                 m.status = "failed"
                 m.detail = (
@@ -665,7 +675,7 @@ class MissionManager:
         if m.status not in LIVE or m.stop_requested:
             raise ApiError(409, f"mission {m.id} is {m.status}: it takes no more commands")
         if not self.router_reachable:
-            raise ApiError(503, f"router {self.config.router} is not reachable")
+            raise ApiError(503, "the zenoh router is not reachable")
         if m.snapshot.tick is None:
             raise ApiError(503, f"mission {m.id} is starting: no state has arrived yet; retry shortly")
 

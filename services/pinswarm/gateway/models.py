@@ -334,7 +334,6 @@ class MissionHealth(BaseModel):
 class Health(BaseModel):
     status: Literal["ok", "degraded"]
     gateway: Literal["ok"]
-    router: str
     router_reachable: bool
     missions: list[MissionHealth]
 

@@ -180,6 +180,14 @@ class Bus:
         return True
 
     @property
+    def connected(self) -> bool:
+        """True while the session has a router (a client whose router died has none)."""
+        try:
+            return bool(list(self.session.info.routers_zid()))
+        except Exception:  # a closed session
+            return False
+
+    @property
     def dropped(self) -> int:
         return sum(self.drops.values())
 

@@ -16,8 +16,8 @@ import sys
 
 from pinswarm.components.schedule import MonitorInputs
 from pinswarm.engine import build_monitor
-from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
+from pinswarm.protocol.control import monitor_control
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, run_service
 from pinswarm.services.trace import Trace
@@ -52,26 +52,14 @@ class MonitorService:
         self.states[s.tick] = s
 
     def _on_control(self, msg, key):
-        command, args = pm.control_from(msg)
+        # Checked as the gateway checks them (finite, in the bounds, clear of obstacles): a bad one raises
+        # and is dropped and counted by the bus.
+        command, args = monitor_control(msg, self.sc)
+        at = args["at"] if args["at"] is not None else 0
         if command == "goal":
-            goal = args.get("goal")
-            if not (
-                isinstance(goal, list) and len(goal) == 2 and all(isinstance(v, int | float) for v in goal)
-            ):
-                raise ProtocolError("control.args.goal: expected [x, y]")
-            group = args.get("group")
-            if group is not None and not isinstance(group, int):
-                raise ProtocolError("control.args.group: expected an integer or nil")
-            self.inputs.goal(_at(args), group, (float(goal[0]), float(goal[1])))
+            self.inputs.goal(at, args["group"], args["goal"])
         elif command == "merge":
-            groups = args.get("groups")
-            if not (
-                isinstance(groups, list)
-                and len(groups) == 2
-                and all(isinstance(g, int) and not isinstance(g, bool) for g in groups)
-            ):
-                raise ProtocolError("control.args.groups: expected [a, b], two group ids")
-            self.inputs.merge(_at(args), groups[0], groups[1])
+            self.inputs.merge(at, *args["groups"])
 
     def run(self) -> int:
         keys = self.bus.keys
@@ -101,13 +89,6 @@ class MonitorService:
             self.bus.send(keys.assign, "assign", out.assignment.tick, body)
             self.trace.mark(k, "sent")
         return 0
-
-
-def _at(args: dict) -> int:
-    at = args.get("at")
-    if at is not None and (not isinstance(at, int) or isinstance(at, bool)):
-        raise ProtocolError("control.args.at: expected a tick")
-    return at if at is not None else 0
 
 
 def main(argv=None) -> int:

@@ -12,8 +12,8 @@ import sys
 
 from pinswarm.components import Operator
 from pinswarm.engine import operator_config
-from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
+from pinswarm.protocol.control import operator_control
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, run_service
 
@@ -49,16 +49,13 @@ class OperatorService:
         self.assigns[a.tick] = a
 
     def _on_control(self, msg, key):
-        command, args = pm.control_from(msg)
+        command, args = operator_control(msg, self.sc)  # a bad one raises: dropped and counted by the bus
         if command == "claim":
-            self.op.claim(str(args.get("claimant", "external")))
+            self.op.claim(args["claimant"])
         elif command == "release":
             self.op.release()
         elif command == "reference":
-            q = args.get("q_ref")
-            if not (isinstance(q, list) and len(q) == 2):
-                raise ProtocolError("control.args.q_ref: expected [x, y]")
-            self.op.set_external_reference((float(q[0]), float(q[1])))
+            self.op.set_external_reference(args["q_ref"])
 
     def _serve(self, state, assignment, observed: int, tick: int) -> None:
         ref, events = self.op.step(state, assignment, tick)

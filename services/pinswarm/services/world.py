@@ -11,6 +11,8 @@ of k and the operators' references for k+1 are in. Events are appended in the in
 
 Faults: a shard whose liveliness token disappears, or that misses ``--tick-timeout``, is a failed shard:
 its agents get u = 0 for the tick it missed and are failed from the next tick on.
+A liveliness token that goes because the world's own router is gone is not a dead shard: the run stops
+there, its record says ``runtime.router_lost``, and the world exits 1.
 Control (``control/world``): ``stop`` (save the record so far and exit), ``pause``, ``resume``, ``step``,
 ``pace`` {"factor": f | null}.
 """
@@ -28,8 +30,8 @@ import numpy as np
 
 from pinswarm.components import Command, Event, World, merge_commands
 from pinswarm.engine import Recorder, make_result
-from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
+from pinswarm.protocol.control import world_control
 from pinswarm.record import write_run
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
@@ -70,6 +72,7 @@ class WorldService:
         self.anchor: tuple[float, int] | None = None
         self.stop = Stop()
         self.stop_requested = False
+        self.router_lost = False
         self.tick_latency: list[float] = []
         self.trace = Trace("world")
         bus = self.bus = Bus(
@@ -106,7 +109,7 @@ class WorldService:
         self.ref_bodies.setdefault(msg["tick"], {})[op] = msg["body"]
 
     def _on_control(self, msg, key):
-        command, args = pm.control_from(msg)
+        command, args = world_control(msg)  # a bad command raises: dropped and counted by the bus
         if command == "stop":
             self.stop_requested = True
         elif command == "pause":
@@ -115,16 +118,10 @@ class WorldService:
             self.paused = False
             self.anchor = None
         elif command == "step":
-            ticks = args.get("ticks", 1)
-            if not isinstance(ticks, int) or isinstance(ticks, bool) or not 1 <= ticks <= 1_000_000:
-                raise ProtocolError("control.args.ticks: expected an integer in [1, 1000000]")
-            self.step_budget += ticks
+            self.step_budget += args["ticks"]
             self.anchor = None
         elif command == "pace":
-            f = args.get("factor")
-            if f is not None and (not isinstance(f, int | float) or isinstance(f, bool) or not f > 0):
-                raise ProtocolError("control.args.factor: expected a number > 0 or nil")
-            self.pace = None if f is None else float(f)
+            self.pace = args["factor"]
             self.anchor = None
 
     def _on_liveliness(self, key: str, alive: bool):
@@ -133,6 +130,11 @@ class WorldService:
             self.alive.add(name)
             return
         self.alive.discard(name)
+        if not self.bus.connected:  # every token "left" because our router is gone, not the services
+            if not self.router_lost:
+                log.error("the zenoh router is gone: stopping at tick %d", self.world.tick)
+            self.router_lost = self.stop_requested = True
+            return
         if name.startswith("agent-"):
             shard = int(name.split("-", 1)[1])
             if shard not in self.dead_shards:
@@ -356,6 +358,7 @@ class WorldService:
             "agents_per_process": self.args.agents_per_process,
             "dropped_messages": {"world": self.bus.dropped},
             "process_events": self.runtime_events,
+            "router_lost": self.router_lost,
         }
         write_run(out, result.arrays, doc)
         lat = np.asarray(self.tick_latency)

@@ -26,6 +26,7 @@ for, the tick an assignment or a reference takes effect, a table batch's send ti
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -78,8 +79,12 @@ def _ids(v: np.ndarray, n: int, where: str) -> np.ndarray:
 
 
 def _xy(v: Any, where: str) -> tuple[float, float]:
-    if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, int | float) for x in v)):
-        raise ProtocolError(f"{where}: expected [x, y]")
+    if not (
+        isinstance(v, list)
+        and len(v) == 2
+        and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+    ):
+        raise ProtocolError(f"{where}: expected [x, y], two finite numbers")
     return float(v[0]), float(v[1])
 
 
