@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -86,3 +87,37 @@ def assert_same_record(dir_a: Path, dir_b: Path, names=COMPARED) -> None:
     for name in names:
         assert a[name].shape == b[name].shape, name
         assert np.array_equal(a[name], b[name], equal_nan=True), name
+
+
+@contextlib.contextmanager
+def launched(scenario, out: Path, run_id: str, **kw):
+    """A run launched in this process as `pinswarm up` launches it, with credentials the test holds
+    (every principal of the run, and the gateway's, which may publish control)."""
+    from pinswarm.services.common import shard_ids
+    from pinswarm.services.credentials import ZenohCredentials, run_principals
+    from pinswarm.services.launcher import Launcher
+
+    n_shards = len(shard_ids(scenario.n_agents, kw.get("agents_per_process", 1)))
+    creds = ZenohCredentials(run_principals(scenario.operators, n_shards, gateway=True), run=run_id)
+    launcher = Launcher(scenario, out, run_id=run_id, credentials=creds, **kw)
+    try:
+        launcher.start_routers()
+        launcher.start_services()
+        launcher.write_manifest()
+        yield launcher
+    finally:
+        launcher.shutdown()
+        launcher.merge_exit_reports()
+        creds.remove()
+
+
+def session_as(endpoint: str, user: str | None = None, password: str | None = None):
+    """A zenoh client session on ``endpoint``, with user/password credentials when given."""
+    import zenoh
+
+    from pinswarm.services.bus import zenoh_config
+
+    cfg = zenoh_config("client", connect=[endpoint])
+    if user is not None:
+        cfg.insert_json5("transport/auth/usrpwd", json.dumps({"user": user, "password": password}))
+    return zenoh.open(cfg)

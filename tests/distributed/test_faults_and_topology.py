@@ -7,7 +7,6 @@ import time
 
 import msgpack
 import numpy as np
-import zenoh
 
 from pinswarm.engine import Engine
 from pinswarm.protocol import encode
@@ -19,7 +18,9 @@ from .helpers import (
     cli,
     free_port,
     kill_leftovers,
+    launched,
     manifest,
+    session_as,
     start_up,
     wait_world_running,
 )
@@ -56,33 +57,22 @@ def _garbage(run: str) -> list[tuple[str, bytes]]:
 
 
 def test_garbage_on_the_run_keys_is_dropped_counted_and_changes_nothing(tmp_path):
+    """Garbage from a peer the router lets write everywhere (a linked router's credentials)."""
     ref = _simulate(tmp_path)
     out = tmp_path / "up"
-    port = free_port()
-    proc = start_up(
-        "paper-navigation", "--out", str(out), "--port", str(port), "--run-id", "garbage-test", *SHORT
-    )
-    try:
-        manifest(out)
-        cfg = {
-            "mode": "client",
-            "connect": {"endpoints": [f"tcp/127.0.0.1:{port}"]},
-            "scouting": {"multicast": {"enabled": False}},
-        }
-        session = zenoh.open(zenoh.Config.from_json5(json.dumps(cfg)))
+    sc = load_scenario("paper-navigation", overrides={"world.duration": 8.0})
+    with launched(sc, out, "garbage-test") as launcher:
+        session = session_as(launcher.endpoint(0), "router", launcher.credentials.passwords["router"])
         sent = 0
         deadline = time.monotonic() + 120
-        while proc.poll() is None and time.monotonic() < deadline and sent < 20000:
+        while launcher.running and time.monotonic() < deadline and sent < 20000:
             for key, payload in _garbage("garbage-test"):
                 session.put(key, payload)
                 sent += 1
             time.sleep(0.1)
         session.close()
-        stdout, stderr = proc.communicate(timeout=300)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, stderr[-3000:]
+        code, died = launcher.supervise(timeout=300)
+    assert code == 0 and died == []
     assert sent > 0
     assert_same_record(out, ref)
     _, doc = load_run(out)

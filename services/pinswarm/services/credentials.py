@@ -80,8 +80,13 @@ def writable_keys(principal: str, run: str = "*") -> list[str]:
     return [f"{root}/{k}" for k in own] + [f"{root}/alive/{principal}"]
 
 
-def access_control(principals: list[str], run: str = "*") -> dict:
-    """zenoh's ``access_control`` section: default deny, reads for all, writes per principal."""
+def access_control(principals: list[str], run: str = "*", router_ids: list[str] = ()) -> dict:
+    """zenoh's ``access_control`` section: default deny, reads for all, writes per principal.
+
+    ``router_ids``: the ZIDs of the routers this one dials. A router that *opened* the link to another
+    did not authenticate it (user/password authenticates the opener only), so on that side the link is
+    known by the other router's ZID alone: as trustworthy as the endpoint it dialled (on loopback, this
+    host's). Between hosts, TLS certificate names are to take that place (docs/threat-model.md)."""
     rules = [
         {
             "id": "read",
@@ -111,6 +116,9 @@ def access_control(principals: list[str], run: str = "*") -> dict:
         )
         subjects.append({"id": p, "usernames": [p]})
         policies.append({"rules": ["read", "deliver", f"write-{p}"], "subjects": [p]})
+    if router_ids and ROUTER in principals:
+        subjects.append({"id": "linked-routers", "zids": list(router_ids)})
+        policies.append({"rules": ["read", "deliver", f"write-{ROUTER}"], "subjects": ["linked-routers"]})
     return {
         "enabled": True,
         "default_permission": "deny",
@@ -144,6 +152,7 @@ class ZenohCredentials:
     run: str = "*"
     folder: Path = field(default=None)
     passwords: dict[str, str] = field(default_factory=dict)
+    router_ids: list[str] = field(default_factory=list)
 
     def __post_init__(self):
         if self.folder is None:
@@ -168,21 +177,33 @@ class ZenohCredentials:
             self._written[principal] = path
         return path
 
-    def router_identity(self) -> Path:
-        """The routers' identity file: the user/password dictionary, the ACL, and the credentials a router
-        presents when it links to another router."""
-        path = self._written.get("@router")
+    def router_id(self, index: int) -> str:
+        """The ZID of router ``index`` of this run (32 hex digits, drawn once)."""
+        while len(self.router_ids) <= index:
+            self.router_ids.append(f"{secrets.randbits(127) | (1 << 126):x}")
+        return self.router_ids[index]
+
+    def router_identity(self, index: int = 0, dials: tuple[int, ...] = ()) -> Path:
+        """Router ``index``'s identity file: its ZID, the user/password dictionary, the ACL, and the
+        credentials it presents to the routers it dials (``dials``, indices; only those are trusted by ZID:
+        a client claiming a ZID cannot get a router's rights from a router it does not dial)."""
+        key = f"@router-{index}-{tuple(dials)}"
+        path = self._written.get(key)
         if path is None:
-            lines = "".join(f"{u}:{pw}\n" for u, pw in self.passwords.items())
-            dictionary = _write_private(self.folder / "users.txt", lines)
+            dictionary = self.folder / "users.txt"
+            if not dictionary.exists():
+                _write_private(dictionary, "".join(f"{u}:{pw}\n" for u, pw in self.passwords.items()))
             body = {
+                "id": self.router_id(index),
                 "user": ROUTER,
                 "password": self.passwords[ROUTER],
                 "dictionary_file": str(dictionary),
-                "access_control": access_control(self.principals, self.run),
+                "access_control": access_control(
+                    self.principals, self.run, [self.router_id(i) for i in dials]
+                ),
             }
-            path = _write_private(self.folder / "router.json", json.dumps(body))
-            self._written["@router"] = path
+            path = _write_private(self.folder / f"router-{index}.json", json.dumps(body))
+            self._written[key] = path
         return path
 
     def remove(self) -> None:
@@ -217,6 +238,8 @@ def apply_identity(cfg: zenoh.Config, path: str | os.PathLike) -> zenoh.Config:
     if "dictionary_file" in doc:
         usrpwd["dictionary_file"] = str(doc["dictionary_file"])
     cfg.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
+    if "id" in doc:
+        cfg.insert_json5("id", json.dumps(str(doc["id"])))
     if "access_control" in doc:
         cfg.insert_json5("access_control", json.dumps(doc["access_control"]))
     return cfg

@@ -144,7 +144,7 @@ class Launcher:
                 "--zenoh-config",
                 str(DEPLOY / "router.json5"),
                 "--zenoh-identity",
-                str(self.credentials.router_identity()),
+                str(self.credentials.router_identity(i, dials=(0,) if i > 0 else ())),
             ]
             if i > 0:
                 argv += ["--connect", self.endpoint(0)]
