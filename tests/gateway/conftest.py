@@ -55,6 +55,8 @@ class Gateway:
         env: dict | None = None,
         tokens: bool = True,
         data: Path | None = None,
+        extra: tuple[str, ...] = (),
+        preexec_fn=None,
     ):
         self.root = root
         self.data = data or root / "data"
@@ -71,6 +73,7 @@ class Gateway:
             str(self.data),
             "--max-missions",
             str(max_missions),
+            *extra,
         ]
         if tokens:
             tok = root / "tokens.json"
@@ -84,6 +87,7 @@ class Gateway:
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             env={**clean, **(env or {})},
+            preexec_fn=preexec_fn,
         )
 
     def wait_ready(self, timeout: float = 40.0) -> None:
