@@ -9,7 +9,6 @@ import contextlib
 import json
 import re
 import resource
-import select
 import socket
 import time
 from pathlib import Path
@@ -98,24 +97,31 @@ def test_a_huge_body_without_a_token_is_refused_413_before_it_is_read(guarded):
     )
     assert _answer(s).startswith(b"HTTP/1.1 413")
     s.close()
-    # Streamed (chunked, no length): cut off once past the limit; the client may write 64 MB in vain.
+    # Streamed (chunked, no length), 4 MiB in all: refused once past the limit, the rest thrown away.
+    chunk = b"%x\r\n%s\r\n" % (1 << 16, b"y" * (1 << 16))
+    s = _raw(
+        guarded.port,
+        b"POST /api/v1/missions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: text/plain\r\n"
+        b"Transfer-Encoding: chunked\r\n\r\n" + chunk * 64 + b"0\r\n\r\n",
+    )
+    reply = _answer(s)
+    s.close()
+    assert reply.startswith(b"HTTP/1.1 413") and b"limit" in reply, reply[:200]
+    # A client that streams on and on (64 MiB) is cut off: the gateway does not buffer it.
     s = _raw(
         guarded.port,
         b"POST /api/v1/missions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: text/plain\r\n"
         b"Transfer-Encoding: chunked\r\n\r\n",
     )
-    chunk = b"%x\r\n%s\r\n" % (1 << 16, b"y" * (1 << 16))
-    reply = b""
+    sent = 0
     with contextlib.suppress(OSError):
-        for _ in range(1024):  # up to 64 MB, until the gateway answers
-            if select.select([s], [], [], 0)[0]:
-                break
+        for _ in range(1024):
             s.sendall(chunk)
-        reply = _answer(s)
+            sent += len(chunk)
     s.close()
-    assert reply.startswith(b"HTTP/1.1 413"), reply[:200]
-    assert b"limit" in reply
-    assert _rss_mb(guarded.proc.pid) - before < 40  # nothing near the 64 MB sent was buffered
+    assert sent < 32 << 20  # the connection ended long before 64 MiB went through
+    assert _rss_mb(guarded.proc.pid) - before < 40
+
     # A body under the limit still gets its proper answer: no token -> 401.
     r = httpx.post(f"{guarded.url}/api/v1/missions", content=b"{}", timeout=5)
     assert r.status_code == 401

@@ -2,8 +2,9 @@
 
 * :class:`BodyLimit` (ASGI middleware, outermost but for the server): a request whose ``Content-Length``
   exceeds the limit is answered 413 before a byte of its body is read, and a streamed (chunked) body is
-  counted as it arrives and cut off with 413 as soon as it passes the limit, so nothing past the limit is
-  ever buffered, whatever its content type, before authentication and parsing.
+  counted as it arrives and refused with 413 as soon as it passes the limit (the rest is read and thrown
+  away for at most a second and 8 MiB, so that the answer is not lost in a reset), so nothing past the
+  limit is ever buffered, whatever its content type, before authentication and parsing.
 * :class:`StreamSlots`: Server-Sent Event streams held at once, in all and per token (streams opened
   without a valid token share one "anonymous" budget); one more is 429.
 * :func:`machine_limits`: the default live missions and service processes from this machine's memory
@@ -12,6 +13,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import json
 import os
 import threading
@@ -26,6 +29,8 @@ PROCESS_MB = 100  # resident memory of one service process after a long run (mea
 MEMORY_SHARE = 0.5  # of the memory available at start, the share missions may take
 SSE_PER_CORE = 32
 SSE_PER_TOKEN = 16
+DRAIN_S = 1.0
+DRAIN_BYTES = 8 * 1024 * 1024
 
 
 class _TooLarge(HTTPException):
@@ -44,6 +49,24 @@ def _reject(status: int, detail: str):
         {"type": "http.response.start", "status": status, "headers": headers},
         {"type": "http.response.body", "body": body},
     ]
+
+
+async def _drain(receive, seconds: float = DRAIN_S, max_bytes: int = DRAIN_BYTES) -> None:
+    """Read and discard the rest of a body past the limit, for at most ``seconds`` and ``max_bytes``,
+    before the 413: closing with unread input is a TCP reset, which can destroy the answer before the
+    client reads it. A client that keeps sending past that bound gets the reset."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + seconds
+    read = 0
+    with contextlib.suppress(TimeoutError, asyncio.TimeoutError):
+        while read <= max_bytes:
+            left = deadline - loop.time()
+            if left <= 0:
+                return
+            message = await asyncio.wait_for(receive(), left)
+            if message["type"] != "http.request" or not message.get("more_body", False):
+                return
+            read += len(message.get("body", b""))
 
 
 class BodyLimit:
@@ -66,14 +89,17 @@ class BodyLimit:
                 if declared < 0 or declared > self.max_bytes:
                     return await self._answer(send, 413 if declared >= 0 else 400, detail)
         seen = 0
-        started = False
+        started = over = False  # the answer has begun; the body passed the limit
 
         async def counted_receive():
-            nonlocal seen
+            nonlocal seen, over
             message = await receive()
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > self.max_bytes:
+                    over = True
+                    if message.get("more_body", False):
+                        await _drain(receive)
                     raise _TooLarge(detail)
             return message
 
@@ -86,7 +112,7 @@ class BodyLimit:
         try:
             await self.app(scope, counted_receive, tracked_send)
         except _TooLarge:  # read past the limit outside FastAPI's body parsing
-            if not started:
+            if not started and over:
                 await self._answer(send, 413, detail)
 
     @staticmethod
