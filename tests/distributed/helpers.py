@@ -62,6 +62,23 @@ def wait_world_running(out: Path, timeout: float = 180) -> None:
     raise TimeoutError("the world never started ticking")
 
 
+def up_and_kill(out: Path, victim: str, *args: str) -> tuple[int, str, dict]:
+    """`pinswarm up paper-navigation` into ``out``; 2 s after the world starts ticking, SIGKILL the process
+    named ``victim`` in the manifest. Returns (exit code, stderr, the manifest's pids)."""
+    proc = start_up("paper-navigation", "--out", str(out), "--port", str(free_port()), *args)
+    pids = {}
+    try:
+        pids = manifest(out)["pids"]
+        wait_world_running(out)
+        time.sleep(2.0)
+        os.kill(pids[victim], signal.SIGKILL)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc.returncode, stderr, pids
+
+
 def pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)

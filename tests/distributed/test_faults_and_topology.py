@@ -22,6 +22,7 @@ from .helpers import (
     manifest,
     session_as,
     start_up,
+    up_and_kill,
     wait_world_running,
 )
 
@@ -157,18 +158,8 @@ def test_sigterm_saves_the_record_so_far_and_ends_every_process(tmp_path):
 
 def test_a_dead_monitor_is_reported_by_name_and_the_record_is_kept(tmp_path):
     out = tmp_path / "up"
-    proc = start_up("paper-navigation", "--out", str(out), "--port", str(free_port()))
-    pids = {}
-    try:
-        pids = manifest(out)["pids"]
-        wait_world_running(out)
-        time.sleep(2.0)
-        os.kill(pids["monitor"], signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 1
+    code, stderr, pids = up_and_kill(out, "monitor")
+    assert code == 1
     assert "monitor" in stderr
     arrays, _ = load_run(out)
     assert len(arrays["t"]) > 0

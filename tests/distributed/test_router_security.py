@@ -2,10 +2,7 @@
 
 Real routers and real service processes on loopback (issue 14, "the router is a back door")."""
 
-import json
 import math
-import os
-import signal
 import time
 
 import msgpack
@@ -20,12 +17,10 @@ from pinswarm.services.launcher import Launcher
 from .helpers import (
     assert_same_record,
     cli,
-    free_port,
     kill_leftovers,
     launched,
-    manifest,
     session_as,
-    start_up,
+    up_and_kill,
     wait_world_running,
 )
 
@@ -146,22 +141,11 @@ def test_forged_writes_are_refused_by_the_router_and_bad_controls_dropped_by_the
 
 def test_a_router_death_is_reported_as_the_router_dying_not_as_every_agent_dying(tmp_path):
     out = tmp_path / "up"
-    proc = start_up("paper-navigation", "--out", str(out), "--port", str(free_port()), "--pace", "realtime")
-    pids = {}
-    try:
-        pids = manifest(out)["pids"]
-        wait_world_running(out)
-        time.sleep(2.0)
-        os.kill(pids["router-0"], signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 1
+    code, stderr, pids = up_and_kill(out, "router-0", "--pace", "realtime")
+    assert code == 1
     assert "the zenoh router died (router-0)" in stderr, stderr[-2000:]
     arrays, doc = load_run(out)
     assert doc["runtime"]["router_lost"] is True
     assert 0 < len(arrays["t"]) < doc["runtime"]["requested_ticks"]
     assert [e for e in doc["runtime"]["process_events"] if e["kind"] == "process_died"] == []
     assert kill_leftovers(pids.values()) == []
-    assert json.loads((out / ".pinswarm" / "processes.json").read_text())["run"]

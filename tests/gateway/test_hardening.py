@@ -224,3 +224,22 @@ def test_mission_limits_follow_the_machine():
     tiny = machine_limits(memory_mb=512, cores=1)
     assert tiny.processes_total == 4 and tiny.missions == 1
     assert json.dumps(big.__dict__)
+
+
+def test_the_mission_cli_reads_its_token_from_a_file_or_stdin(guarded, tmp_path, capsys, monkeypatch):
+    import io
+
+    from pinswarm.cli.main import main
+
+    token_file = tmp_path / "admin.token"
+    token_file.write_text(ADMIN + "\n")
+    base = ["mission", "--url", guarded.url]
+    assert main([*base, "--token-file", str(token_file), "pause", "no-such"]) == 1
+    assert "no such mission" in capsys.readouterr().err  # authenticated (an unknown token is 401)
+    monkeypatch.setattr("sys.stdin", io.StringIO(ADMIN + "\n"))
+    assert main([*base, "--token-file", "-", "pause", "no-such"]) == 1
+    assert "no such mission" in capsys.readouterr().err
+    assert main([*base, "--token-file", str(tmp_path / "missing"), "list"]) == 2
+    assert "--token-file" in capsys.readouterr().err
+    assert main([*base, "--token", ADMIN, "pause", "no-such"]) == 1
+    assert "visible to every user" in capsys.readouterr().err

@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from pathlib import Path
 
 from pinswarm.cli.errors import UsageError
 
@@ -30,10 +31,10 @@ def read_token(args) -> str | None:
     """The bearer token: --token-file (``-`` = stdin), --token, $PINSWARM_TOKEN, $PINSWARM_ADMIN_TOKEN."""
     if args.token_file:
         try:
-            text = sys.stdin.readline() if args.token_file == "-" else open(args.token_file).readline()
+            text = sys.stdin.readline() if args.token_file == "-" else Path(args.token_file).read_text()
         except OSError as exc:
             raise UsageError(f"--token-file: {exc}") from None
-        token = text.strip()
+        token = text.strip().split("\n", 1)[0].strip()
         if not token:
             raise UsageError(f"--token-file: {args.token_file} holds no token")
         return token

@@ -39,13 +39,7 @@ class AgentService:
         self.tick = 0
         self.trace = Trace(f"agent-{self.shard}")
         self.stop = Stop()
-        bus = self.bus = Bus(
-            f"agent-{self.shard}",
-            args.run,
-            args.connect,
-            config_file=args.zenoh_config,
-            identity_file=args.zenoh_identity,
-        )
+        bus = self.bus = Bus.for_service(f"agent-{self.shard}", args)
         k = bus.keys
         bus.on("tick", self._on_tick)
         bus.on("status", self._on_status)

@@ -96,6 +96,13 @@ class Bus:
         self._handlers: dict[str, Callable[[dict, str], None]] = {}
         self._token = None
 
+    @classmethod
+    def for_service(cls, service: str, args) -> Bus:
+        """The bus of a service process from its arguments (``pinswarm.services.common.base_parser``)."""
+        return cls(
+            service, args.run, args.connect, config_file=args.zenoh_config, identity_file=args.zenoh_identity
+        )
+
     # -- publishing
     def publisher(self, key: str) -> zenoh.Publisher:
         pub = self._publishers.get(key)

@@ -34,13 +34,7 @@ class MonitorService:
         self.inputs = MonitorInputs()
         self.trace = Trace("monitor")
         self.stop = Stop()
-        bus = self.bus = Bus(
-            "monitor",
-            args.run,
-            args.connect,
-            config_file=args.zenoh_config,
-            identity_file=args.zenoh_identity,
-        )
+        bus = self.bus = Bus.for_service("monitor", args)
         bus.on("state", self._on_state)
         bus.on("control", self._on_control)
         bus.subscribe(bus.keys.state)

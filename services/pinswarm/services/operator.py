@@ -29,9 +29,7 @@ class OperatorService:
         self.assigns: dict[int, object] = {}
         self.stop = Stop()
         name = f"operator-{args.op}"
-        bus = self.bus = Bus(
-            name, args.run, args.connect, config_file=args.zenoh_config, identity_file=args.zenoh_identity
-        )
+        bus = self.bus = Bus.for_service(name, args)
         bus.on("state", self._on_state)
         bus.on("assign", self._on_assign)
         bus.on("control", self._on_control)

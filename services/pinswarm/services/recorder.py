@@ -38,13 +38,7 @@ class RecorderService:
         self.done = False
         self.rows = 0
         self.stop = Stop()
-        bus = self.bus = Bus(
-            "recorder",
-            args.run,
-            args.connect,
-            config_file=args.zenoh_config,
-            identity_file=args.zenoh_identity,
-        )
+        bus = self.bus = Bus.for_service("recorder", args)
         bus.on("row", self._on_row)
         bus.on("status", self._on_status)
         bus.subscribe(bus.keys.row)

@@ -75,9 +75,7 @@ class WorldService:
         self.router_lost = False
         self.tick_latency: list[float] = []
         self.trace = Trace("world")
-        bus = self.bus = Bus(
-            "world", args.run, args.connect, config_file=args.zenoh_config, identity_file=args.zenoh_identity
-        )
+        bus = self.bus = Bus.for_service("world", args)
         k = bus.keys
         bus.on("cmd", self._on_cmd)
         bus.on("assign", self._on_assign)
