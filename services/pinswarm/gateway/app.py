@@ -47,7 +47,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from pinswarm.scenario import list_bundled
 
 from .auth import Identity
-from .limits import BodyLimit, StreamSlots, held_stream
+from .limits import BodyLimit, StreamSlots, held_stream, stream_key
 from .missions import ApiError, GatewayConfig, Mission, MissionManager
 from .models import (
     API_PREFIX,
@@ -211,13 +211,6 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
                 )
             raise ApiError(503, f"mission {m.id} is {m.status}: no state has arrived yet; retry shortly")
         return st
-
-    def stream_key(request: Request) -> str:
-        """Whose stream this is: the token's name (header or ``token`` query), else one anonymous pool."""
-        auth = request.headers.get("authorization", "")
-        token = auth[7:].strip() if auth[:7].lower() == "bearer " else request.query_params.get("token")
-        who = config.tokens.identify(token) if token else None
-        return f"token:{who.name}" if who is not None else "anonymous"
 
     # ------------------------------------------------------------------ page
     @app.get("/", include_in_schema=False)
@@ -391,13 +384,9 @@ def create_app(config: GatewayConfig, manager: MissionManager | None = None) -> 
                 cache["obj"], cache["json"] = st, m.state_json(st)
             return st.tick, cache["json"]
 
-        key = stream_key(request)
+        key = stream_key(request.headers, request.query_params, config.tokens)
         if not streams.acquire(key):
-            raise ApiError(
-                429,
-                f"streams: {streams.count()} open; at most {streams.total} in all and "
-                f"{streams.per_key} per token",
-            )
+            raise ApiError(429, streams.refusal())
         gen = held_stream(
             state_events(get_state, lambda: m.live, lambda: m.status, rate, limit, request.is_disconnected),
             lambda: streams.release(key),

@@ -147,9 +147,21 @@ class StreamSlots:
             else:
                 self._open.pop(key, None)
 
+    def refusal(self) -> str:
+        return f"streams: {self.count()} open; at most {self.total} in all and {self.per_key} per token"
+
     def count(self, key: str | None = None) -> int:
         with self._lock:
             return sum(self._open.values()) if key is None else self._open.get(key, 0)
+
+
+def stream_key(headers, query, tokens) -> str:
+    """Whose stream a request opens: its token's name (bearer header or ``token`` query), else the
+    anonymous pool (an unknown token counts as none)."""
+    auth = headers.get("authorization", "")
+    token = auth[7:].strip() if auth[:7].lower() == "bearer " else query.get("token")
+    who = tokens.identify(token) if token else None
+    return f"token:{who.name}" if who is not None else "anonymous"
 
 
 def held_stream(body: AsyncIterator, release: Callable[[], None]) -> AsyncIterator:
