@@ -7,7 +7,6 @@ import time
 
 import msgpack
 import numpy as np
-import zenoh
 
 from pinswarm.engine import Engine
 from pinswarm.protocol import encode
@@ -19,8 +18,11 @@ from .helpers import (
     cli,
     free_port,
     kill_leftovers,
+    launched,
     manifest,
+    session_as,
     start_up,
+    up_and_kill,
     wait_world_running,
 )
 
@@ -56,33 +58,22 @@ def _garbage(run: str) -> list[tuple[str, bytes]]:
 
 
 def test_garbage_on_the_run_keys_is_dropped_counted_and_changes_nothing(tmp_path):
+    """Garbage from a peer the router lets write everywhere (a linked router's credentials)."""
     ref = _simulate(tmp_path)
     out = tmp_path / "up"
-    port = free_port()
-    proc = start_up(
-        "paper-navigation", "--out", str(out), "--port", str(port), "--run-id", "garbage-test", *SHORT
-    )
-    try:
-        manifest(out)
-        cfg = {
-            "mode": "client",
-            "connect": {"endpoints": [f"tcp/127.0.0.1:{port}"]},
-            "scouting": {"multicast": {"enabled": False}},
-        }
-        session = zenoh.open(zenoh.Config.from_json5(json.dumps(cfg)))
+    sc = load_scenario("paper-navigation", overrides={"world.duration": 8.0})
+    with launched(sc, out, "garbage-test") as launcher:
+        session = session_as(launcher.endpoint(0), "router", launcher.credentials.passwords["router"])
         sent = 0
         deadline = time.monotonic() + 120
-        while proc.poll() is None and time.monotonic() < deadline and sent < 20000:
+        while launcher.running and time.monotonic() < deadline and sent < 20000:
             for key, payload in _garbage("garbage-test"):
                 session.put(key, payload)
                 sent += 1
             time.sleep(0.1)
         session.close()
-        stdout, stderr = proc.communicate(timeout=300)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, stderr[-3000:]
+        code, died = launcher.supervise(timeout=300)
+    assert code == 0 and died == []
     assert sent > 0
     assert_same_record(out, ref)
     _, doc = load_run(out)
@@ -167,18 +158,8 @@ def test_sigterm_saves_the_record_so_far_and_ends_every_process(tmp_path):
 
 def test_a_dead_monitor_is_reported_by_name_and_the_record_is_kept(tmp_path):
     out = tmp_path / "up"
-    proc = start_up("paper-navigation", "--out", str(out), "--port", str(free_port()))
-    pids = {}
-    try:
-        pids = manifest(out)["pids"]
-        wait_world_running(out)
-        time.sleep(2.0)
-        os.kill(pids["monitor"], signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 1
+    code, stderr, pids = up_and_kill(out, "monitor")
+    assert code == 1
     assert "monitor" in stderr
     arrays, _ = load_run(out)
     assert len(arrays["t"]) > 0

@@ -57,6 +57,8 @@ class Gateway:
         tokens: bool = True,
         data: Path | None = None,
         args: list[str] | None = None,
+        extra: tuple[str, ...] = (),
+        preexec_fn=None,
     ):
         self.root = root
         self.data = data or root / "data"
@@ -74,6 +76,7 @@ class Gateway:
             "--max-missions",
             str(max_missions),
             *(args or []),
+            *extra,
         ]
         if tokens:
             tok = root / "tokens.json"
@@ -87,6 +90,7 @@ class Gateway:
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             env={**clean, **(env or {})},
+            preexec_fn=preexec_fn,
         )
 
     def wait_ready(self, timeout: float = 40.0) -> None:

@@ -24,7 +24,7 @@ POST  W     /missions/{id}/groups/{gid}/reference       (holder) one reference q
 POST  W     /missions/{id}/groups/{gid}/waypoints       (holder) waypoints the gateway serves -> 202
 GET         /missions/{id}/history?since=               the sampled past (the page's plots)
 GET         /missions/{id}/history/frame?tick=&trail=   one recorded frame and its trail (replay)
-GET         /healthz                                    readiness of the gateway, router, missions
+GET         /healthz                                    health of gateway, router, missions (no address)
 GET         /                                           the web page; /docs, /redoc the API docs (offline)
 ==========  ==========================================  ================================================
 
@@ -53,6 +53,7 @@ from pinswarm.scenario import list_bundled
 from .auth import Identity
 from .docs_pages import mount_docs
 from .history_api import HistoryRecorder, add_history_routes, recording
+from .limits import BodyLimit, StreamSlots, held_stream, stream_key
 from .missions import ApiError, GatewayConfig, Mission, MissionManager
 from .models import (
     API_PREFIX,
@@ -96,6 +97,8 @@ _DESCRIPTIONS = {
     409: "conflict: the mission ended or is not paused, the group is not claimed, or a limit is reached",
     422: "invalid input: malformed body, a point outside the bounds or too close to an obstacle",
     503: "the mission's services or the router are down, or no state has arrived yet",
+    413: "the request body is larger than the gateway's limit",
+    429: "too many event streams open (in all, or for this token)",
 }
 
 
@@ -164,6 +167,9 @@ def create_app(
         WebSecurityMiddleware, hosts=LOOPBACK_HOSTS if allowed_hosts is None else allowed_hosts
     )
     mount_docs(app)
+    # -- bounded resources (pinswarm.gateway.limits): bodies before auth and parsing, event streams
+    app.add_middleware(BodyLimit, max_bytes=config.max_body_bytes)
+    streams = app.state.streams = StreamSlots(config.max_streams, config.max_streams_per_token)
 
     # ------------------------------------------------------------------ errors
     @app.exception_handler(ApiError)
@@ -216,7 +222,7 @@ def create_app(
         if m.status == "failed" or m.fatal:
             raise ApiError(503, f"mission {m.id}: services died ({', '.join(m.fatal) or m.detail})")
         if m.status in ("starting", "running") and not mgr.router_reachable:
-            raise ApiError(503, f"router {config.router} is not reachable")
+            raise ApiError(503, "the zenoh router is not reachable")
         with m.lock:
             st = m.snapshot.state(m.status, m.paused, dict(m.claims))
         if st is None:
@@ -242,7 +248,6 @@ def create_app(
         body = Health(
             status="ok" if ok else "degraded",
             gateway="ok",
-            router=config.router,
             router_reachable=router_ok,
             missions=missions,
         )
@@ -376,7 +381,7 @@ def create_app(
         response_class=EventStreamResponse,
         responses={
             200: {"content": {"text/event-stream": {"schema": SSE_EVENT_SCHEMA}}, "description": "SSE"},
-            **_json_errors(404, 422, 503),
+            **_json_errors(404, 422, 429, 503),
         },
         tags=["state"],
     )
@@ -400,7 +405,13 @@ def create_app(
                 cache["obj"], cache["json"] = st, m.state_json(st)
             return st.tick, cache["json"]
 
-        gen = state_events(get_state, lambda: m.live, lambda: m.status, rate, limit, request.is_disconnected)
+        key = stream_key(request.headers, request.query_params, config.tokens)
+        if not streams.acquire(key):
+            raise ApiError(429, streams.refusal())
+        gen = held_stream(
+            state_events(get_state, lambda: m.live, lambda: m.status, rate, limit, request.is_disconnected),
+            lambda: streams.release(key),
+        )
         return EventStreamResponse(gen, headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"})
 
     @app.get(

@@ -335,7 +335,6 @@ class MissionHealth(BaseModel):
 class Health(BaseModel):
     status: Literal["ok", "degraded"]
     gateway: Literal["ok"]
-    router: str
     router_reachable: bool
     missions: list[MissionHealth]
 

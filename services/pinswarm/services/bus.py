@@ -48,17 +48,45 @@ def config_from_file(path: str, **endpoints) -> zenoh.Config:
     return cfg
 
 
+def session_config(
+    mode: str,
+    *,
+    listen: list[str] = (),
+    connect: list[str] = (),
+    config_file: str | None = None,
+    identity_file: str | None = None,
+) -> zenoh.Config:
+    """The config of a process's session: a template file or the built-in one, endpoints, and the
+    credentials (and, for a router, the ACL) of its identity file (``pinswarm.services.credentials``)."""
+    cfg = (
+        config_from_file(config_file, listen=list(listen), connect=list(connect))
+        if config_file
+        else zenoh_config(mode, listen=listen, connect=connect)
+    )
+    if identity_file:
+        from pinswarm.services.credentials import apply_identity
+
+        apply_identity(cfg, identity_file)
+    return cfg
+
+
 class Bus:
     """One service's zenoh session with its publishers, subscriptions and validated inbox."""
 
-    def __init__(self, service: str, run: str, connect: str, *, config_file: str | None = None):
+    def __init__(
+        self,
+        service: str,
+        run: str,
+        connect: str,
+        *,
+        config_file: str | None = None,
+        identity_file: str | None = None,
+    ):
         self.service = service
         self.keys = Keys(run)
         self.run = run
-        cfg = (
-            config_from_file(config_file, connect=[connect])
-            if config_file
-            else zenoh_config("client", connect=[connect])
+        cfg = session_config(
+            "client", connect=[connect], config_file=config_file, identity_file=identity_file
         )
         self.session = zenoh.open(cfg)
         self.inbox: queue.Queue = queue.Queue()
@@ -67,6 +95,13 @@ class Bus:
         self._subscribers: list = []
         self._handlers: dict[str, Callable[[dict, str], None]] = {}
         self._token = None
+
+    @classmethod
+    def for_service(cls, service: str, args) -> Bus:
+        """The bus of a service process from its arguments (``pinswarm.services.common.base_parser``)."""
+        return cls(
+            service, args.run, args.connect, config_file=args.zenoh_config, identity_file=args.zenoh_identity
+        )
 
     # -- publishing
     def publisher(self, key: str) -> zenoh.Publisher:
@@ -150,6 +185,14 @@ class Bus:
                 raise TimeoutError(f"{self.service}: timed out after {timeout:.1f} s waiting for {what}")
             self.pump(min(left, 0.2))
         return True
+
+    @property
+    def connected(self) -> bool:
+        """True while the session has a router (a client whose router died has none)."""
+        try:
+            return bool(list(self.session.info.routers_zid()))
+        except Exception:  # a closed session
+            return False
 
     @property
     def dropped(self) -> int:
