@@ -15,6 +15,7 @@ Every request has a timeout (default 10 s); the stream has a read timeout betwee
 from __future__ import annotations
 
 import json
+import re
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -43,12 +44,30 @@ API = "/api/v1"
 
 
 class ApiError(Exception):
-    """A non-2xx answer: ``status`` and the server's ``detail``."""
+    """A non-2xx answer: ``status`` and the server's ``detail`` (and, for a 422, its ``errors``: one
+    ``{"loc": [...], "msg": ..., "type": ...}`` per invalid field). ``status`` 0: no answer at all (the
+    gateway could not be reached; ``detail`` says why)."""
 
-    def __init__(self, status: int, detail: str):
-        super().__init__(f"HTTP {status}: {detail}")
+    def __init__(self, status: int, detail: str, errors: list[dict] | None = None):
+        super().__init__(f"HTTP {status}: {detail}" if status else detail)
         self.status = status
         self.detail = detail
+        self.errors = list(errors or [])
+
+    @property
+    def fields(self) -> list[str]:
+        """The dotted names of the invalid fields of a 422 (``body.scenario``, ``body.x``)."""
+        return [".".join(str(p) for p in e.get("loc", ())) for e in self.errors if e.get("loc")]
+
+
+def _unreachable(base_url: str, exc: httpx.HTTPError) -> ApiError:
+    """``cannot reach the gateway at URL: connection refused`` (status 0)."""
+    if isinstance(exc, httpx.TimeoutException):
+        reason = "no answer in time (timeout)"
+    else:
+        reason = re.sub(r"^\[Errno -?\d+\]\s*", "", str(exc)).strip() or type(exc).__name__
+        reason = reason[:1].lower() + reason[1:]
+    return ApiError(0, f"cannot reach the gateway at {base_url}: {reason}")
 
 
 class PinswarmClient:
@@ -82,22 +101,28 @@ class PinswarmClient:
                 method, API + path if path.startswith("/") else path, json=json_body, params=params
             )
         except httpx.HTTPError as exc:
-            raise ApiError(0, f"cannot reach {self.base_url}: {exc}") from None
+            raise _unreachable(self.base_url, exc) from None
         return self._answer(r, model)
 
     @staticmethod
     def _answer(r: httpx.Response, model):
         if r.status_code >= 400:
+            errors = None
             try:
-                detail = r.json().get("detail", r.text)
+                body = r.json()
+                detail = body.get("detail", r.text)
+                errors = body.get("errors") if isinstance(body.get("errors"), list) else None
             except (ValueError, AttributeError):
                 detail = r.text
-            raise ApiError(r.status_code, str(detail))
+            raise ApiError(r.status_code, str(detail), errors)
         return model.model_validate(r.json()) if model is not None else r.json()
 
     # ------------------------------------------------------------------ missions
     def health(self) -> Health:
-        r = self.http.get("/healthz")
+        try:
+            r = self.http.get("/healthz")
+        except httpx.HTTPError as exc:
+            raise _unreachable(self.base_url, exc) from None
         if r.status_code in (200, 503):
             return Health.model_validate(r.json())
         return self._answer(r, Health)

@@ -10,6 +10,7 @@ import importlib
 import sys
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.parser import CliParser
 
 # Sub-command modules of ``pinswarm.cli``, in help order; each has ``register(subparsers)``.
 COMMANDS = (
@@ -24,19 +25,25 @@ COMMANDS = (
 )
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse's own errors also exit 2, with our format
-        self.print_usage(sys.stderr)
-        print(f"pinswarm: error: {message}", file=sys.stderr)
-        raise SystemExit(2)
+def version() -> str:
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("pinswarm")
+    except PackageNotFoundError:  # pragma: no cover - a source tree without an installed distribution
+        return "unknown"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = CliParser(
         prog="pinswarm",
         description="Swarm navigation among obstacles under pinning control (Cabral, Givigi, Jardine).",
+        epilog="Exit codes: 0 success, 1 a run that failed, 2 bad input (the message names the flag or "
+        "field).",
     )
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser.add_argument("--version", action="version", version=f"pinswarm {version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=CliParser)
     for name in COMMANDS:
         importlib.import_module(f"pinswarm.cli.{name}").register(sub)
     return parser

@@ -1,5 +1,10 @@
 """The closing lines of a run (``simulate`` and ``up``): groups, safety over the whole run, arrival.
 
+A run that does not arrive says so (a warning on stderr and the ``did NOT arrive`` line, with the
+distance its group centres have left), as do goals without a route and stalled groups (summary fields
+``no_route_goals``, ``stalled_groups``, ``distance_left``); it still exits 0, since a run cut short on
+purpose (``--duration``) is not a failed run.
+
 A run whose safety figures say it was unsafe (``summary["unsafe"]``: an agent entered an obstacle or
 crossed a wall, or two agents came closer than d_safe) ends with an ``UNSAFE`` line on stderr and exit
 code 1, so that a script sees it without reading run.json.
@@ -9,11 +14,11 @@ from __future__ import annotations
 
 import sys
 
+from pinswarm.cli.fmt import count, seconds
+from pinswarm.cli.fmt import metres as _m
+from pinswarm.engine.progress_figures import STALL_DISTANCE
+
 EXIT_UNSAFE = 1
-
-
-def _m(value, digits: int = 3) -> str:
-    return "n/a" if value is None else f"{value:.{digits}f} m"
 
 
 def summary_lines(s: dict, operators: int) -> list[str]:
@@ -30,21 +35,34 @@ def summary_lines(s: dict, operators: int) -> list[str]:
         if s.get("min_clearance_obstacle")
         else ""
     )
-    arrival = "not reached" if s.get("arrival_time") is None else f"{s['arrival_time']:.2f} s"
     filtered = s.get("safety_filter_agent_ticks", 0)
     infeasible = s.get("safety_infeasible_agent_ticks", 0)
     return [
         f"  splits {s['splits']}, max groups {s['max_groups']} (operators {operators}), "
-        f"min group size {s['min_group_size']} (N_min {s['n_min']})",
+        f"min group size {s['min_group_size']} agents (N_min {s['n_min']})",
         f"  model {s.get('model')}: min separation {_m(s.get('min_separation'))}{sep_at}, "
         f"{s.get('agent_ticks_below_d_safe', 0)} agent-ticks below d_safe = {_m(s.get('d_safe'), 2)}",
         f"  min obstacle clearance {_m(s.get('min_obstacle_clearance'))}{clear_at}, penetrations "
         f"{s['obstacle_penetrations']} agent-ticks (deepest {_m(s.get('max_penetration_depth'))}), "
         f"wall crossings {s.get('wall_crossings', 0)}",
         f"  safety filter bound {filtered} agent-ticks ({infeasible} infeasible)",
-        f"  max final distance to goal {_m(s.get('max_final_distance_to_goal'))}, arrival "
-        f"(all live agents within {_m(s.get('arrival_radius'), 1)}) {arrival}",
+        "  " + arrival_line(s),
     ]
+
+
+def arrival_line(s: dict) -> str:
+    """``arrived at 58.94 s ...`` or ``did NOT arrive: 18.2 m left ...``."""
+    radius = _m(s.get("arrival_radius"), 1)
+    farthest = _m(s.get("max_final_distance_to_goal"), 2)
+    if s.get("arrival_time") is not None:
+        return (
+            f"arrived at {seconds(s['arrival_time'])}: every live agent within {radius} of the goal "
+            f"(farthest at the end {farthest})"
+        )
+    return (
+        f"did NOT arrive: distance left {_m(s.get('distance_left'), 2)} (group centre to goal), "
+        f"farthest agent {farthest} from it (arrival radius {radius})"
+    )
 
 
 def unsafe_reasons(s: dict) -> list[str]:
@@ -68,22 +86,39 @@ def unsafe_reasons(s: dict) -> list[str]:
     return reasons
 
 
+def _point(p) -> str:
+    return "(" + ", ".join(f"{float(v):.2f}" for v in p) + ") m" if p else "?"
+
+
 def warnings_of(s: dict, events: list[dict]) -> list[str]:
-    """What a user should hear about a run that is safe but did not go well."""
+    """What a user should hear about a run that is safe but did not go well: goals without a route,
+    stalled groups, replanning of stuck groups, and a swarm that did not arrive."""
     out = []
-    no_route = [e for e in events if e.get("kind") == "no_route"]
-    for e in no_route:
+    for e in s.get("no_route_goals", []):
+        why = f": {e['message']}" if e.get("message") else ""
+        out.append(f"no route for group {e.get('group')} to {_point(e.get('goal'))} (tick {e['tick']}){why}")
+    for g in s.get("stalled_groups", []):
         out.append(
-            f"no route for group {e.get('group')} to {e.get('goal')} (tick {e['tick']}): {e.get('message')}"
+            f"group {g['group']} ({count(g['agents'], 'agent')}) stalled: its centre moved less than "
+            f"{STALL_DISTANCE:g} m in the last {seconds(g['stalled_for'], 1)}, "
+            f"{_m(g['distance_left'], 2)} from its goal"
         )
-    stuck = sum(1 for e in events if e.get("kind") == "stuck")
+    stuck = s.get("stuck_events", sum(1 for e in events if e.get("kind") == "stuck"))
     if stuck:
-        out.append(f"{stuck} times a group made no progress along its path and was replanned (event 'stuck')")
-    if s.get("arrival_time") is None:
         out.append(
-            "the swarm did not arrive: the farthest live agent ended "
-            f"{_m(s.get('max_final_distance_to_goal'))} from the goal "
-            f"(arrival radius {_m(s.get('arrival_radius'), 1)})"
+            f"{count(stuck, 'time')} a group made no progress along its path and was replanned "
+            "(event 'stuck')"
+        )
+    if s.get("arrival_time") is None and s.get("ticks"):
+        far = [g for g in s.get("final_groups_detail", []) if not g.get("arrived")]
+        where = "; ".join(
+            f"group {g['group']} ({count(g['agents'], 'agent')}) {_m(g['distance_left'], 2)} from "
+            f"{_point(g['goal'])}"
+            for g in far
+        )
+        out.append(
+            f"the swarm did not arrive: distance left {_m(s.get('distance_left'), 2)} (group centre to goal)"
+            + (f": {where}" if where else "")
         )
     return out
 

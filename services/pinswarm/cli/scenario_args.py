@@ -1,22 +1,42 @@
-"""Shared CLI arguments that select and override a scenario."""
+"""Shared CLI arguments that select and override a scenario.
+
+Errors speak the user's language: a bad flag value is named by its flag and in its own unit
+(``--delay-ticks must be >= 0 (got -1)``, not the scenario field ``world.comm_delay`` in seconds), a
+scenario the schema rejects after an override names the flag too, and a mistyped bundled name gets a
+"did you mean".
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
+from typing import Any
+
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.parser import did_you_mean
 from pinswarm.params import MODELS
-from pinswarm.scenario import Scenario, ScenarioError, load_scenario
+from pinswarm.scenario import Scenario, ScenarioError, bundled_names, load_scenario
+
+# Scenario fields an override flag writes, for naming the flag when the schema rejects the value.
+FLAG_OF_FIELD = {
+    "seed": "--seed",
+    "world.duration": "--duration",
+    "world.comm_delay": "--delay-ticks",
+    "control.pin_selection": "--pin-selection",
+    "params.model": "--model",
+}
 
 
 def add_scenario_arguments(p) -> None:
     p.add_argument("scenario", help="bundled scenario name (see `pinswarm scenarios`) or a TOML file")
-    p.add_argument("--seed", type=int, default=None, help="override the scenario seed")
+    p.add_argument("--seed", type=int, default=None, help="override the scenario seed (integer >= 0)")
     p.add_argument(
         "--pin-selection",
         choices=("gramian", "random", "degree"),
         default=None,
         help="override the pin selection method",
     )
-    p.add_argument("--duration", type=float, default=None, help="override the duration (s)")
+    p.add_argument("--duration", type=float, default=None, help="override the duration (s, > 0)")
     p.add_argument(
         "--delay-ticks",
         type=int,
@@ -31,20 +51,61 @@ def add_scenario_arguments(p) -> None:
     )
 
 
+def check_flag_values(args) -> None:
+    """The override flags' own ranges, in their own units (before the scenario sees them)."""
+    seed = getattr(args, "seed", None)
+    if seed is not None and seed < 0:
+        raise UsageError(f"--seed must be >= 0 (got {seed})")
+    duration = getattr(args, "duration", None)
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise UsageError(f"--duration must be a number of seconds > 0 (got {duration:g})")
+    delay = getattr(args, "delay_ticks", None)
+    if delay is not None and delay < 0:
+        raise UsageError(f"--delay-ticks must be >= 0 (got {delay})")
+
+
+def scenario_error(exc: ScenarioError, name: str, given: Mapping[str, Any] | None = None) -> UsageError:
+    """A :class:`ScenarioError` as the CLI reports it: with the flag that set the field (when a flag did)
+    and a "did you mean" for a mistyped bundled name."""
+    field = getattr(exc, "field", "")
+    text = str(exc)
+    if "no such bundled scenario" in text:
+        return UsageError(text + did_you_mean(str(name), bundled_names()))
+    for prefix, flag in FLAG_OF_FIELD.items():
+        if (field == prefix or field.startswith(prefix + ".")) and (given is None or flag in given):
+            value = (given or {}).get(flag)
+            shown = "" if value is None else f" (you gave {flag} {value})"
+            return UsageError(f"{flag}: {text}{shown}")
+    return UsageError(text)
+
+
+def load_for_cli(name: str, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """``load_scenario`` with the CLI's errors (:func:`scenario_error`)."""
+    try:
+        return load_scenario(name, overrides=overrides)
+    except ScenarioError as exc:
+        raise scenario_error(exc, name) from exc
+
+
 def scenario_from_args(args) -> Scenario:
-    changes = {}
-    if args.seed is not None:
-        changes["seed"] = args.seed
-    if args.pin_selection is not None:
-        changes["pin_selection"] = args.pin_selection
-    if args.duration is not None:
-        changes["duration"] = args.duration
-    if getattr(args, "delay_ticks", None) is not None:
-        changes["delay_ticks"] = args.delay_ticks
+    check_flag_values(args)
+    changes: dict[str, Any] = {}
+    given: dict[str, Any] = {}
+    for attr, key, flag in (
+        ("seed", "seed", "--seed"),
+        ("pin_selection", "pin_selection", "--pin-selection"),
+        ("duration", "duration", "--duration"),
+        ("delay_ticks", "delay_ticks", "--delay-ticks"),
+    ):
+        value = getattr(args, attr, None)
+        if value is not None:
+            changes[key] = value
+            given[flag] = value
     if getattr(args, "model", None) is not None:
         changes["params"] = {"model": args.model}
+        given["--model"] = args.model
+    scenario = load_for_cli(args.scenario)
     try:
-        scenario = load_scenario(args.scenario)
         return scenario.replace(**changes) if changes else scenario
     except ScenarioError as exc:
-        raise UsageError(str(exc)) from exc
+        raise scenario_error(exc, args.scenario, given) from exc

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 import time
 
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.run_report import report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
 from pinswarm.engine import Engine
+from pinswarm.progress import progress_bar
 from pinswarm.record import write_run
 from pinswarm.timeline.sinks import add_rerun_arguments, write_rerun_for_run
 
@@ -22,7 +22,11 @@ def register(sub) -> None:
     )
     add_scenario_arguments(p)
     p.add_argument("--out", default=None, help="output folder (default: runs/<scenario name>)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (one shows on a terminal when the run lasts more than 2 s)",
+    )
     add_rerun_arguments(p)
     p.set_defaults(handler=run)
 
@@ -30,11 +34,7 @@ def register(sub) -> None:
 def run(args) -> int:
     scenario = scenario_from_args(args)
     out = args.out or f"runs/{scenario.name}"
-    progress = None
-    if not args.quiet and scenario.n_ticks * scenario.n_agents > 50_000:
-        from tqdm import tqdm
-
-        progress = tqdm(total=scenario.n_ticks, unit="tick", file=sys.stderr, leave=False)
+    progress = None if args.quiet else progress_bar(scenario.n_ticks, unit="tick", desc=scenario.name)
     started = time.perf_counter()
     try:
         engine = Engine(scenario, on_tick=(lambda _k: progress.update(1)) if progress else None)
@@ -47,7 +47,8 @@ def run(args) -> int:
     write_run(out, result.arrays, result.document())
     s = result.summary
     print(
-        f"{scenario.name}: {scenario.n_agents} agents, {scenario.n_ticks} ticks in {wall:.2f} s "
+        f"{scenario.name}: {scenario.n_agents} agents, {scenario.n_ticks} ticks "
+        f"({scenario.duration:g} s simulated) in {wall:.2f} s wall time "
         f"({scenario.n_agents * scenario.n_ticks / wall:,.0f} agent-steps/s)"
     )
     code = report_run(s, scenario.operators, result.events)

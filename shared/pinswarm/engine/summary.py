@@ -6,6 +6,7 @@ import numpy as np
 
 from pinswarm.arrival import arrival_radius
 from pinswarm.components import WorldState
+from pinswarm.engine.progress_figures import progress_figures
 from pinswarm.engine.safety_figures import safety_figures
 from pinswarm.scenario import Scenario
 
@@ -75,6 +76,8 @@ def summarize(
         else None,
         "arrival_radius": radius,
         "arrival_time": arrival,
+        "arrived": arrival is not None,
+        **progress_figures(arrays["t"], q, group, events, scenario.goal, params.d),
         "max_stranded": int(arrays["stranded"].sum(axis=1).max()) if len(q) else 0,
         "final_min_inter_agent_distance": min_pair,
     }

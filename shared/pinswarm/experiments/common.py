@@ -19,13 +19,13 @@ import math
 import multiprocessing as mp
 import os
 import shlex
-import sys
 import time
 from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pinswarm.progress import progress_bar
 from pinswarm.record import dumps_json
 from pinswarm.seeding import child_seed
 
@@ -116,11 +116,7 @@ def run_tasks(
     """
     tasks = list(tasks)
     results: list[Any] = [None] * len(tasks)
-    from tqdm import tqdm
-
-    bar = tqdm(
-        total=len(tasks), desc=desc, unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True
-    )
+    bar = progress_bar(len(tasks), desc=desc, unit="run", enabled=progress, leave=True)
     try:
         if jobs <= 1 or len(tasks) <= 1:
             for i, task in enumerate(tasks):
@@ -176,11 +172,7 @@ def run_batches(
         size = math.ceil(len(idxs) / count)
         batches += [idxs[j : j + size] for j in range(0, len(idxs), size)]
     results: list[Any] = [None] * len(tasks)
-    from tqdm import tqdm
-
-    bar = tqdm(
-        total=len(tasks), desc=desc, unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True
-    )
+    bar = progress_bar(len(tasks), desc=desc, unit="run", enabled=progress, leave=True)
     items = [(b, func, [tasks[i] for i in b]) for b in batches]
     try:
         if jobs <= 1 or len(items) <= 1:
