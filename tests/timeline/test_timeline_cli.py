@@ -5,7 +5,11 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import signal
 import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -192,3 +196,63 @@ def test_recording_stream_is_deterministic_by_default():
     assert new_recording(other).get_recording_id() != rec.get_recording_id()
     assert new_recording(sc, wiring="inprocess").get_recording_id() == rec.get_recording_id()
     assert new_recording(sc, wiring="services").get_recording_id() == rec.get_recording_id() + "-services"
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        out += [int(c) for c in (task / "children").read_text().split()]
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return False
+    return stat.rsplit(") ", 1)[1][0] != "Z"
+
+
+@needs_proc
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL])
+def test_a_signalled_view_ends_its_rerun_server(short_run, signum):
+    """`pinswarm view --serve` ended by PID (SIGTERM, even SIGKILL) leaves no rerun child listening."""
+    run_dir, _ = short_run
+    port = sinks.free_port()
+    while _connectable(port + 1):
+        port = sinks.free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pinswarm.cli.main", "view", str(run_dir), "--serve", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    children: list[int] = []
+    try:
+        deadline = time.monotonic() + 90
+        lines = []
+        while time.monotonic() < deadline and proc.poll() is None:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "Ctrl-C to stop" in line:
+                break
+        assert proc.poll() is None, "".join(lines)
+        children = _children(proc.pid)
+        assert children and _connectable(port) and _connectable(port + 1)
+        proc.send_signal(signum)
+        proc.wait(timeout=20)
+        if signum == signal.SIGTERM:
+            assert proc.returncode == 0
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and any(_alive(c) for c in children):
+            time.sleep(0.1)
+        assert not any(_alive(c) for c in children)
+        assert not _connectable(port) and not _connectable(port + 1)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+        for c in children:
+            if _alive(c):
+                os.kill(c, signal.SIGKILL)
+        proc.stdout.close()

@@ -118,6 +118,15 @@ def test_positions_and_groups_equal_the_record_at_sampled_ticks(nav_run, nav_rrd
         assert labels == cv.agent_labels(arrays["group"][k], arrays["pin"][k], arrays["stranded"][k])
         pins = np.array(rec.entities[ent.PINS].at(POS, tick)).reshape(-1, 2)
         np.testing.assert_array_equal(pins, arrays["q"][k][arrays["pin"][k]].astype(np.float32))
+        pin_groups = arrays["group"][k][arrays["pin"][k]]
+        assert rec.entities[ent.PINS].at("Points2D:labels", tick) == [f"pin g{g}" for g in pin_groups]
+
+
+def test_agent_labels_are_not_drawn_over_the_swarm(nav_rrd):
+    """Per-agent labels stay in the data (hover) but are off on the map; the pins' labels are on."""
+    _, rec = nav_rrd
+    show = {path: rec.entities[path].static.get("Points2D:show_labels") for path in (ent.AGENTS, ent.PINS)}
+    assert [bool(np.ravel(show[ent.AGENTS])[0]), bool(np.ravel(show[ent.PINS])[0])] == [False, True], show
 
 
 def _pairs_of(segments, q32):

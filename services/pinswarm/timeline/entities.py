@@ -97,9 +97,15 @@ ENTITIES: tuple[Entity, ...] = (
         "Points2D",
         "every recorded tick",
         "positions q; colour = group (grey = failed); labels `i:g<group>` (+ pin / stranded / failed), "
-        "re-sent only when they change; radii static",
+        "re-sent only when they change, not drawn on the map (show_labels off: hover or select an agent); "
+        "radii static",
     ),
-    Entity(PINS, "Points2D", "every recorded tick", "a halo under each pin (g_i = 1), group colour"),
+    Entity(
+        PINS,
+        "Points2D",
+        "every recorded tick",
+        "a halo under each pin (g_i = 1), group colour, label `pin g<group>`",
+    ),
     Entity(
         VIRTUAL_NODES,
         "Points2D",

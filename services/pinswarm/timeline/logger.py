@@ -173,8 +173,16 @@ def log_static(rec: rr.RecordingStream, scenario: Scenario) -> None:
             static=True,
         )
     rec.log(ent.GOALS, rr.Points2D.from_fields(radii=GOAL_RADIUS, colors=cv.GOAL_RGBA), static=True)
-    rec.log(ent.AGENTS, rr.Points2D.from_fields(radii=AGENT_RADIUS, draw_order=30.0), static=True)
-    rec.log(ent.PINS, rr.Points2D.from_fields(radii=PIN_RADIUS, draw_order=25.0), static=True)
+    # Per-agent labels would cover a dense swarm: they stay in the data (hover, selection panel) but are
+    # not drawn on the map; the pins carry their group's label instead.
+    rec.log(
+        ent.AGENTS,
+        rr.Points2D.from_fields(radii=AGENT_RADIUS, draw_order=30.0, show_labels=False),
+        static=True,
+    )
+    rec.log(
+        ent.PINS, rr.Points2D.from_fields(radii=PIN_RADIUS, draw_order=25.0, show_labels=True), static=True
+    )
     rec.log(
         ent.VIRTUAL_NODES, rr.Points2D.from_fields(radii=VIRTUAL_NODE_RADIUS, draw_order=35.0), static=True
     )
@@ -266,7 +274,7 @@ def _log_rows(
             cols["labels"] = [label.format(g=g) for g in gids.tolist()]
         rec.send_columns(path, idx, rr.Points2D.columns(**cols).partition(rag.lengths))
 
-    points(ent.PINS, q, cv.pin_mask(group, pin), None)
+    points(ent.PINS, q, cv.pin_mask(group, pin), "pin g{g}")
     q_vn = np.asarray(rows["q_vn"], dtype=np.float64)
     points(ent.VIRTUAL_NODES, q_vn, cv.virtual_node_mask(group, rows["minimal"], q_vn), None)
     q_ref = np.asarray(rows["q_ref"], dtype=np.float64)

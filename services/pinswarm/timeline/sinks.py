@@ -2,6 +2,10 @@
 
 Every server binds 127.0.0.1 only. Serving uses the ``rerun`` executable shipped with ``rerun-sdk``
 (``--bind 127.0.0.1``): the Python SDK's own web-viewer server binds every interface.
+
+A server never outlives the command that started it: :meth:`Served.wait` stops it on Ctrl-C and on
+SIGTERM / SIGHUP, and on Linux every server child gets ``PR_SET_PDEATHSIG`` so that it ends even when its
+parent is killed outright (SIGKILL). Native viewers (``spawn``) are detached on purpose and stay open.
 """
 
 from __future__ import annotations
@@ -9,6 +13,7 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -156,6 +161,37 @@ def web_url(web_port: int, grpc_port: int) -> str:
     )
 
 
+def _end_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """``preexec_fn`` of a server child: SIGTERM to it when its parent dies (Linux ``prctl``)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _server_popen(cmd: list[str], **kw) -> subprocess.Popen:
+    """A loopback server child that ends with this process (module docstring)."""
+    linux = sys.platform.startswith("linux")
+    return subprocess.Popen(
+        cmd,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        env=_server_env(),
+        preexec_fn=_end_with_parent if linux else None,  # noqa: PLW1509 - no threads hold locks here
+        **kw,
+    )
+
+
+class _Terminated(Exception):
+    """SIGTERM / SIGHUP while a server is being waited for."""
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated(signum)
+
+
 @dataclass
 class Served:
     """A running loopback server (a ``rerun`` process); ``stop()`` ends it (also on ``with`` exit)."""
@@ -176,14 +212,21 @@ class Served:
                 p.wait(timeout)
 
     def wait(self) -> None:
-        """Block until the server ends or Ctrl-C (then stop it)."""
+        """Block until the server ends, Ctrl-C, SIGTERM or SIGHUP; then stop it (its children too)."""
+        import threading
+
+        previous = {}
+        if threading.current_thread() is threading.main_thread():
+            previous = {s: signal.signal(s, _raise_terminated) for s in (signal.SIGTERM, signal.SIGHUP)}
         try:
             while all(p.poll() is None for p in self.processes):
                 time.sleep(0.2)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, _Terminated):
             pass
         finally:
             self.stop()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
     def __enter__(self) -> Served:
         return self
@@ -221,7 +264,7 @@ def serve_rrd(
     else:
         cmd += ["--serve-grpc"]
     cmd.append(str(path))
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, env=_server_env())
+    proc = _server_popen(cmd)
     served = Served([proc], grpc_url(grpc_port), web_url(web_port, grpc_port) if web else None)
     try:
         _wait_listening(grpc_port, proc, timeout)
@@ -309,11 +352,8 @@ def attach_sinks(
     rec.set_sinks(*sinks, default_blueprint=default_blueprint(scenario, tick_latency=tick_latency))
     wurl = None
     if serve_port is not None and web_port is not None:
-        proc = subprocess.Popen(
-            [rerun_executable(), "--bind", LOOPBACK, "--serve-web", "--web-viewer-port", str(web_port), url],
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            env=_server_env(),
+        proc = _server_popen(
+            [rerun_executable(), "--bind", LOOPBACK, "--serve-web", "--web-viewer-port", str(web_port), url]
         )
         procs.append(proc)
         _wait_listening(int(web_port), proc, 20.0)
