@@ -16,6 +16,8 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.fmt import count, metres
+from pinswarm.cli.scenario_args import scenario_error
 
 STUDY_HELP = {
     "pin-selection": "§4.2 / Table 2 / Figs 6-8: Gramian vs random (vs degree) pins from the same random "
@@ -143,6 +145,12 @@ def register(sub) -> None:
         "fragmentation", help=STUDY_HELP["fragmentation"], description=STUDY_HELP["fragmentation"]
     )
     _common(s, runs=50, seed_default=0, seed_help="study seed (default 0)")
+    s.add_argument(
+        "--scenario",
+        default="paper-navigation",
+        help="base scenario: map, start region (agents.region), goal, agents (default paper-navigation); "
+        "the obstacle fields are drawn on it",
+    )
     s.set_defaults(handler=run, study_name="fragmentation")
 
     s = studies.add_parser("delay", help=STUDY_HELP["delay"], description=STUDY_HELP["delay"])
@@ -219,7 +227,7 @@ def _config(args):
     elif study == "fragmentation":
         from pinswarm.experiments import fragmentation as mod
 
-        cfg = mod.Config(runs=args.runs, seed=args.seed, duration=args.duration)
+        cfg = mod.Config(runs=args.runs, seed=args.seed, duration=args.duration, scenario=args.scenario)
     elif study == "missions":
         from pinswarm.experiments import missions as mod
 
@@ -261,7 +269,12 @@ def _check_scenario(args) -> None:
         sc = load_scenario(name or "paper-navigation", overrides=overrides)
     except ScenarioError as exc:
         flag = "--duration" if exc.field.startswith("world.duration") else "--scenario"
-        raise UsageError(f"{flag}: {exc}") from exc
+        raise UsageError(f"{flag}: {scenario_error(exc, name or 'paper-navigation')}") from exc
+    if args.study_name == "fragmentation" and "region" not in sc.spec.get("agents", {}):
+        raise UsageError(
+            f"--scenario: {name} has explicit agents.positions; the fragmentation study draws random "
+            "starts in agents.region"
+        )
     if args.study_name in ("pin-selection", "delay") and sc.explicit_waypoints is None:
         raise UsageError(
             f"--scenario: {name} has no [waypoints] path; the {args.study_name} study tracks one"
@@ -285,7 +298,7 @@ def run(args) -> int:
         return 1
     wall = time.perf_counter() - started
     written = write_output(out, output, wall)
-    print(f"{args.study_name}: {cfg.runs} runs, --jobs {args.jobs}, wall time {wall:.1f} s")
+    print(f"{args.study_name}: {count(cfg.runs, 'run')}, --jobs {args.jobs}, wall time {wall:.1f} s")
     for line in headline(args.study_name, output.results):
         print(f"  {line}")
     print(f"  wrote {', '.join(p.name for p in written)} in {out}")
@@ -314,9 +327,15 @@ def headline(study: str, res: dict) -> list[str]:
         )
     elif study == "navigation":
         r0 = res["run0"]
+        at = ", ".join(f"{t:.2f} s" for t in r0["split_times"])
+        arrival = (
+            f"arrived at {r0['arrival_time']:.2f} s"
+            if r0["arrival_time"] is not None
+            else f"did NOT arrive ({metres(r0.get('distance_left'), 2)} left, group centre to goal)"
+        )
         lines.append(
-            f"run 0: splits {r0['splits']} at {[round(t, 2) for t in r0['split_times']]} s, max groups "
-            f"{r0['max_groups']}, arrival {r0['arrival_time']}, penetrations {r0['obstacle_penetrations']}"
+            f"run 0: {count(r0['splits'], 'split')}{f' at {at}' if at else ''}, max groups "
+            f"{r0['max_groups']}, {arrival}, penetrations {r0['obstacle_penetrations']} agent-ticks"
         )
     elif study == "fragmentation":
         for m in ("proposed", "plain", "informed"):
@@ -345,8 +364,9 @@ def headline(study: str, res: dict) -> list[str]:
         s = res["summary"]["cohesion"]
         for d, e in s.items():
             lines.append(
-                f"c = {d}: rms {fmt(e['rms_error']['mean'], 3)}, spread {fmt(e['spread_mean']['mean'], 3)}, "
-                f"max spread {fmt(e['spread_max']['mean'], 3)}, waypoints "
+                f"c = {d} ticks: rms error {fmt(e['rms_error']['mean'], 3)} m, spread "
+                f"{fmt(e['spread_mean']['mean'], 3)} m, max spread {fmt(e['spread_max']['mean'], 3)} m, "
+                "waypoints "
                 f"{fmt(e['waypoints_reached']['mean'], 2)}, "
                 f"connected {e['always_connected']['k']}/{e['always_connected']['n']}"
             )

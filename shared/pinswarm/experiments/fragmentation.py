@@ -1,10 +1,11 @@
 """Study ``fragmentation``: the paper's central claim — active splitting reduces swarm fragmentation —
 measured over random obstacle fields and random starts.
 
-Run ``i`` draws an obstacle field from ``child_rng(seed, "fragmentation", "field", i)`` (circles between
-the start region and the goal of ``paper-navigation``, kept clear of both, redrawn until the planner
-finds a path) and a random connected start from the scenario seed ``iteration_seed(seed,
-"fragmentation", i)``. The same field and start are run by three methods:
+Run ``i`` draws an obstacle field from ``child_rng(seed, "fragmentation", "field", i)`` (circles between the
+start region and the goal of the base scenario, ``paper-navigation`` unless ``--scenario`` names another,
+kept clear of both, redrawn until the planner finds a path) and a random connected start from the scenario
+seed ``iteration_seed(seed, "fragmentation", i)``.
+The same field and start are run by three methods:
 
 * ``proposed`` — the paper's method: pinning, active splitting (§3.2), new pins and paths per group,
   minimal groups with the virtual node;
@@ -13,10 +14,10 @@ finds a path) and a random connected start from the scenario seed ``iteration_se
   agent gets the navigation term towards the group's current waypoint (Olfati-Saber's flocking with a
   γ-agent for everyone; one operator path).
 
-Measures per run: stranded agents (live agents in a network component that holds no pin, the
-``stranded`` record), network components (proximity graph minus split-broken edges), goal arrival (all
-live agents within 2 m of the goal) and its time, obstacle penetrations (agent-ticks inside an obstacle),
-the operators used (most groups at once) and the agents that receive the reference.
+Measures per run: stranded agents (live agents in a network component that holds no pin, the ``stranded``
+record), network components (proximity graph minus split-broken edges), goal arrival (all live agents within
+the arrival radius of the goal) and its time, obstacle penetrations (agent-ticks inside an obstacle), the
+operators used (most groups at once) and the agents that receive the reference.
 """
 
 from __future__ import annotations
@@ -56,9 +57,12 @@ LABELS = {
     "plain": "plain pinning (no splitting)",
     "informed": "informed flocking (every agent)",
 }
-# Obstacle field: circles with centres in FIELD_X x FIELD_Y, radii in RADIUS, COUNT of them.
+# Obstacle field: circles with centres in FIELD_X x FIELD_Y, radii in RADIUS, COUNT of them. The box is
+# paper-navigation's (between its start region and its goal); on another base scenario (--scenario) the
+# centres range over its map shrunk by FIELD_MARGIN on every side.
 FIELD_X = (8.0, 24.0)
 FIELD_Y = (1.5, 12.5)
+FIELD_MARGIN = 1.5  # m
 RADIUS = (0.7, 2.0)
 COUNT = (4, 7)
 START_MARGIN = 1.0  # m of free space around the start region
@@ -72,12 +76,19 @@ N_EXAMPLES = 2
 class Config:
     runs: int = 100
     seed: int = 0
-    duration: float | None = None  # None: paper-navigation's 80 s
+    duration: float | None = None  # None: the base scenario's (paper-navigation: 80 s)
+    scenario: str = BASE_SCENARIO  # the base scenario: map, start region, goal, agents, parameters
 
     def command(self, out: str | None = None) -> str:
         return render_command(
             STUDY,
-            [("--runs", self.runs), ("--seed", self.seed), ("--duration", self.duration), ("--out", out)],
+            [
+                ("--runs", self.runs),
+                ("--seed", self.seed),
+                ("--duration", self.duration),
+                ("--scenario", None if self.scenario == BASE_SCENARIO else self.scenario),
+                ("--out", out),
+            ],
         )
 
 
@@ -89,28 +100,38 @@ class Task:
     method: str
     duration: float | None
     keep: bool
+    scenario: str = BASE_SCENARIO
 
 
-@functools.lru_cache(maxsize=1)
-def _base():
+@functools.lru_cache(maxsize=4)
+def _base(name: str = BASE_SCENARIO):
     from pinswarm.scenario import load_scenario
 
-    return load_scenario(BASE_SCENARIO)
+    return load_scenario(name)
 
 
-def random_field(study_seed: int, i: int) -> tuple[list[dict], int]:
+def field_box(name: str = BASE_SCENARIO) -> tuple[tuple[float, float], tuple[float, float]]:
+    """(x range, y range) of the circle centres on base scenario ``name`` (see FIELD_X)."""
+    if name == BASE_SCENARIO:
+        return FIELD_X, FIELD_Y
+    b = _base(name).bounds
+    return (b.xmin + FIELD_MARGIN, b.xmax - FIELD_MARGIN), (b.ymin + FIELD_MARGIN, b.ymax - FIELD_MARGIN)
+
+
+def random_field(study_seed: int, i: int, scenario: str = BASE_SCENARIO) -> tuple[list[dict], int]:
     """The circles of field ``i`` and the number of draws it took (deterministic in ``(seed, i)``)."""
-    circles, draws = _random_field(int(study_seed), int(i))
+    circles, draws = _random_field(int(study_seed), int(i), scenario)
     return copy.deepcopy(circles), draws
 
 
 @functools.lru_cache(maxsize=256)
-def _random_field(study_seed: int, i: int) -> tuple[list[dict], int]:
+def _random_field(study_seed: int, i: int, scenario: str = BASE_SCENARIO) -> tuple[list[dict], int]:
     from pinswarm.geometry import Circle, ObstacleSet
     from pinswarm.planning import PlanRequest, plan
     from pinswarm.seeding import child_rng, child_seed
 
-    base = _base()
+    base = _base(scenario)
+    (x0, x1), (y0, y1) = field_box(scenario)
     region = base.spec["agents"]["region"]
     goal = np.asarray(base.goal)
     rng = child_rng(study_seed, "fragmentation", "field", i)
@@ -121,7 +142,7 @@ def _random_field(study_seed: int, i: int) -> tuple[list[dict], int]:
         k = int(rng.integers(COUNT[0], COUNT[1] + 1))
         circles = []
         while len(circles) < k:
-            c = rng.uniform([FIELD_X[0], FIELD_Y[0]], [FIELD_X[1], FIELD_Y[1]])
+            c = rng.uniform([x0, y0], [x1, y1])
             rad = float(rng.uniform(*RADIUS))
             nearest = np.clip(c, lo, hi)  # closest point of the (inflated) start region
             if np.linalg.norm(c - nearest) <= rad or np.linalg.norm(c - goal) <= rad + GOAL_MARGIN:
@@ -148,8 +169,8 @@ def _random_field(study_seed: int, i: int) -> tuple[list[dict], int]:
 def scenario_for(task: Task):
     from pinswarm.scenario import parse_scenario
 
-    base = _base()
-    circles, _ = random_field(*task.field_seed)
+    base = _base(task.scenario)
+    circles, _ = random_field(*task.field_seed, task.scenario)
     spec = {k: v for k, v in base.spec.items() if k not in ("resolved",)}
     spec = {**spec}
     spec["seed"] = task.seed
@@ -251,6 +272,7 @@ def build_tasks(config: Config) -> list[Task]:
             m,
             config.duration,
             keep=i < N_EXAMPLES,
+            scenario=config.scenario,
         )
         for i in range(config.runs)
         for m in METHODS
@@ -301,7 +323,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
                 raise AssertionError(f"run {a['i']}: {m} did not start from the same positions")
     examples = []
     for i in range(min(N_EXAMPLES, n)):
-        circles, _ = random_field(config.seed, i)
+        circles, _ = random_field(config.seed, i, config.scenario)
         runs = []
         for m in METHODS:
             r = by[m][i]
@@ -313,7 +335,9 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
                     f"{'arrived' if r['arrived'] else 'not arrived'}",
                 }
             )
-        examples.append({"obstacles": {"circle": circles}, "goal": list(_base().goal), "runs": runs})
+        examples.append(
+            {"obstacles": {"circle": circles}, "goal": list(_base(config.scenario).goal), "runs": runs}
+        )
     summary: dict = {}
     for mi, m in enumerate(METHODS):
         summary[m] = {
@@ -340,29 +364,37 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
                 _bseed(config.seed, 11, ci, j),
                 against=other,
             )
-    fields = [random_field(config.seed, i) for i in range(n)]
+    from pinswarm.arrival import arrival_radius
+
+    base = _base(config.scenario)
+    fields = [random_field(config.seed, i, config.scenario) for i in range(n)]
+    box_x, box_y = field_box(config.scenario)
     results = {
         "study": STUDY,
         "command": config.command(out),
-        "config": {"runs": n, "seed": config.seed, "duration": config.duration},
+        "config": {"runs": n, "seed": config.seed, "duration": config.duration, "scenario": config.scenario},
         "protocol": {
-            "base_scenario": BASE_SCENARIO,
+            "base_scenario": config.scenario,
             "methods": {m: {"label": LABELS[m], **METHOD_CONTROL[m]} for m in METHODS},
             "field": {
                 "circles": list(COUNT),
                 "radius_m": list(RADIUS),
-                "centre_x": list(FIELD_X),
-                "centre_y": list(FIELD_Y),
+                "centre_x": list(box_x),
+                "centre_y": list(box_y),
                 "start_margin_m": START_MARGIN,
                 "goal_margin_m": GOAL_MARGIN,
                 "feasibility": "redrawn until the scenario's planner finds a path from the start region's "
                 "centre to the goal (inflated by r')",
             },
-            "start": "random-connected in paper-navigation's start region, from the run's scenario seed",
-            "arrival": "every live agent within 2 m of the goal",
+            "start": f"random-connected in {config.scenario}'s start region, from the run's scenario seed",
+            "arrival": "every live agent within the arrival radius of the goal, "
+            f"max(2 m, 0.6 d √N + 0.5 m) = {arrival_radius(base.n_agents, base.params.d):.1f} m",
+            "n_agents": base.n_agents,
+            "operators": base.operators,
+            "n_min": base.n_min,
             "stranded": "live agent in a component of the network graph (proximity minus split-broken edges) "
             "that holds no pin",
-            "duration_s": config.duration if config.duration is not None else _base().duration,
+            "duration_s": config.duration if config.duration is not None else _base(config.scenario).duration,
         },
         "runs": [
             {
@@ -384,8 +416,8 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
     output = StudyOutput(results=results)
     from pinswarm.experiments import plots
 
-    bounds = _base().to_dict()["world"]["bounds"]
-    r_prime = _base().params.r_prime
+    bounds = _base(config.scenario).to_dict()["world"]["bounds"]
+    r_prime = _base(config.scenario).params.r_prime
     output.figures = {
         "fig_fragmentation.png": lambda p: plots.fragmentation_figure(
             p, summary, METHODS, LABELS, f"Fragmentation over {n} random obstacle fields and starts"
@@ -439,17 +471,17 @@ def report(res: dict) -> str:
         f"circles, radius {pr['field']['radius_m'][0]}–{pr['field']['radius_m'][1]} m, centres in x "
         f"{pr['field']['centre_x']}, y {pr['field']['centre_y']}, clear of the start region by "
         f"{pr['field']['start_margin_m']} m and of the goal by {pr['field']['goal_margin_m']} m, redrawn "
-        "until the planner finds a path) and a random connected start of 10 agents in paper-navigation's "
-        f"start region; the goal is paper-navigation's; {fmt(pr['duration_s'], 0)} s; 3 operators (N_min = "
-        "3).",
+        f"until the planner finds a path) and a random connected start of {pr['n_agents']} agents in "
+        f"{pr['base_scenario']}'s start region; the goal is {pr['base_scenario']}'s; "
+        f"{fmt(pr['duration_s'], 0)} s; {pr['operators']} operators (N_min = {pr['n_min']}).",
         "- The three methods run the same field from the same start: "
         + "; ".join(
             f"**{m}** = {v['label']} (split = {v['split']}, informed = {v['informed']})"
             for m, v in pr["methods"].items()
         )
         + ".",
-        f"- Stranded: {pr['stranded']}. Arrival: {pr['arrival']}. A 10-agent lattice at spacing d = 1 "
-        "around a pin parked on the goal can leave its edge agents beyond 2 m, so the looser "
+        f"- Stranded: {pr['stranded']}. Arrival: {pr['arrival']}. A lattice around a pin parked on the "
+        "goal can leave its edge agents beyond the arrival radius, so the looser "
         f"'within {NEAR_GOAL:g} m at the end' rate is given too.",
         "",
         *section("Results", cmd),
@@ -461,7 +493,7 @@ def report(res: dict) -> str:
     rate_names = {
         "stranded_any": "runs with stranded agents (any time)",
         "stranded_final": "runs with stranded agents at the end",
-        "arrived": "goal reached by every agent (all within 2 m at some tick)",
+        "arrived": "goal reached by every agent (all within the arrival radius at some tick)",
         "near_goal_final": f"every agent within {NEAR_GOAL:g} m of the goal at the end",
         "penetrated": "runs with an obstacle penetration",
         "fragmented": "runs where a group fell apart unplanned",

@@ -164,13 +164,44 @@ def sensitivity_figure(path: Path, sensitivity: dict, measures, labels: dict) ->
 
 
 GROUP_COLOURS = plt.get_cmap("tab10").colors
+GOLDEN = 0.618033988749895
 
 
 def _gcol(gid: int):
-    return "0.5" if gid < 0 else GROUP_COLOURS[gid % len(GROUP_COLOURS)]
+    """A group's colour: tab10 for the first ten ids, then hues a golden-ratio step apart (alternating
+    lightness), so that any number of groups get distinct neighbouring colours; grey for failed."""
+    if gid < 0:
+        return "0.5"
+    if gid < len(GROUP_COLOURS):
+        return GROUP_COLOURS[gid]
+    from matplotlib.colors import hsv_to_rgb
+
+    return tuple(hsv_to_rgb(((gid * GOLDEN) % 1.0, 0.8, 0.55 + 0.35 * (gid % 2))))
+
+
+def agent_colours(n: int) -> list:
+    """``n`` distinct colours, one per agent: tab10 up to ten, else a continuous colormap (turbo)."""
+    if n <= len(GROUP_COLOURS):
+        return list(GROUP_COLOURS[:n])
+    return [tuple(c) for c in plt.get_cmap("turbo")(np.linspace(0.0, 1.0, n))]
+
+
+def wall_halo(start, end, pad: float, arc_points: int = 25) -> np.ndarray:
+    """The outline (K, 2) of the points within ``pad`` of the segment start-end (a stadium), as the
+    circles' dotted r' ring is for a circle."""
+    a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    d = b - a
+    angle = float(np.arctan2(d[1], d[0]))
+    half = np.linspace(-np.pi / 2, np.pi / 2, arc_points)
+    around_b = b + pad * np.stack([np.cos(angle + half), np.sin(angle + half)], axis=1)
+    around_a = a + pad * np.stack([np.cos(angle + np.pi + half), np.sin(angle + np.pi + half)], axis=1)
+    ring = np.concatenate([around_b, around_a])
+    return np.concatenate([ring, ring[:1]])
 
 
 def _draw_obstacles(ax, obstacles: dict, inflate: float | None = None) -> None:
+    """Circles (grey) and walls (thick dark lines); with ``inflate`` (r'), the dotted outline of the
+    inflated obstacle around both."""
     for c in obstacles.get("circle", []):
         ax.add_patch(CirclePatch(c["center"], c["radius"], color="0.55", alpha=0.8, lw=0))
         if inflate:
@@ -179,6 +210,18 @@ def _draw_obstacles(ax, obstacles: dict, inflate: float | None = None) -> None:
             )
     for w in obstacles.get("wall", []):
         ax.plot([w["start"][0], w["end"][0]], [w["start"][1], w["end"][1]], color="0.3", lw=3)
+        if inflate:
+            ring = wall_halo(w["start"], w["end"], inflate)
+            ax.plot(ring[:, 0], ring[:, 1], ls=":", color="0.5", lw=0.7)
+
+
+def _map_axes(ax, lo, hi) -> None:
+    """A map panel: the view, equal aspect and the axes in metres."""
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]", fontsize=7)
+    ax.set_ylabel("y [m]", fontsize=7)
 
 
 def _draw_swarm(ax, snap: dict, *, paths: bool = True, labels: bool = True) -> None:
@@ -224,6 +267,7 @@ def _legend_handles():
         Line2D([], [], color="0.25", label="edge (α-neighbours)"),
         Line2D([], [], color="tab:red", ls=":", label="edge broken by a split"),
         Line2D([], [], color="tab:blue", ls="--", marker=".", label="planned path (waypoints)"),
+        Line2D([], [], color="0.5", ls=":", label="obstacle inflated by r' (planning clearance)"),
     ]
 
 
@@ -247,14 +291,12 @@ def snapshots_figure(
         _draw_obstacles(ax, obstacles, inflate)
         _draw_swarm(ax, snap)
         ax.plot(*goal, marker="P", ms=12, color="green", mec="k")
-        ax.set_xlim(bounds["xmin"], bounds["xmax"])
-        ax.set_ylim(bounds["ymin"], bounds["ymax"])
-        ax.set_aspect("equal")
+        _map_axes(ax, (bounds["xmin"], bounds["ymin"]), (bounds["xmax"], bounds["ymax"]))
         ax.set_title(snap["title"], fontsize=10)
         ax.tick_params(labelsize=7)
     for ax in axes.ravel()[k:]:
         ax.axis("off")
-    fig.legend(handles=_legend_handles(), loc="outside lower center", ncol=6, fontsize=8, frameon=False)
+    fig.legend(handles=_legend_handles(), loc="outside lower center", ncol=7, fontsize=8, frameon=False)
     fig.suptitle(title, fontsize=12)
     _save(fig, path)
 
@@ -270,9 +312,17 @@ def metric_figure(
 ) -> None:
     """Fig 4: the connectivity metric (eq 11) of every agent over time, splits marked."""
     fig, ax = plt.subplots(figsize=(12, 5.2), layout="constrained")
-    cmap = plt.get_cmap("tab10")
-    for i in range(metric.shape[1]):
-        ax.plot(t, metric[:, i], lw=0.8, color=cmap(i % 10), label=f"agent {i}")
+    n = metric.shape[1]
+    colours = agent_colours(n)
+    few = n <= 20  # a legend entry per agent up to 20 agents, a colour bar of agent ids beyond
+    for i in range(n):
+        ax.plot(t, metric[:, i], lw=0.8, color=colours[i], label=f"agent {i}" if few else None)
+    if not few:
+        from matplotlib.cm import ScalarMappable
+        from matplotlib.colors import Normalize
+
+        bar = fig.colorbar(ScalarMappable(Normalize(0, n - 1), cmap="turbo"), ax=ax, pad=0.01)
+        bar.set_label("agent id")
     ax.axhline(threshold, color="k", ls="--", lw=1, label=f"threshold {threshold}")
     for s in splits:
         ax.axvline(s["time"], color="tab:red", lw=1.5)
@@ -322,9 +372,7 @@ def minimal_group_figure(path: Path, data: dict | None, obstacles: dict, inflate
     for ax, snap in zip(axes.ravel(), snaps, strict=True):
         _draw_obstacles(ax, obstacles, inflate)
         _draw_swarm(ax, snap, paths=True)
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_aspect("equal")
+        _map_axes(ax, lo, hi)
         ax.set_title(snap["title"], fontsize=9)
         ax.tick_params(labelsize=7)
     fig.legend(handles=_legend_handles(), loc="outside lower center", ncol=6, fontsize=7, frameon=False)
@@ -340,7 +388,7 @@ def fragmentation_figure(path: Path, summary: dict, methods, labels: dict, title
     rate_keys = [
         ("stranded_any", "runs with stranded agents"),
         ("stranded_final", "stranded at the end"),
-        ("arrived", "all within 2 m of\nthe goal (arrival)"),
+        ("arrived", "all within the arrival\nradius of the goal"),
         ("near_goal_final", "all within 4 m of\nthe goal at the end"),
         ("penetrated", "runs with obstacle\npenetration"),
     ]
@@ -395,9 +443,7 @@ def fragmentation_examples(
             _draw_obstacles(ax, ex["obstacles"], inflate)
             _draw_swarm(ax, run["snap"], paths=False, labels=False)
             ax.plot(*ex["goal"], marker="P", ms=10, color="green", mec="k")
-            ax.set_xlim(bounds["xmin"], bounds["xmax"])
-            ax.set_ylim(bounds["ymin"], bounds["ymax"])
-            ax.set_aspect("equal")
+            _map_axes(ax, (bounds["xmin"], bounds["ymin"]), (bounds["xmax"], bounds["ymax"]))
             ax.tick_params(labelsize=6)
             ax.set_title(run["title"], fontsize=8)
     fig.suptitle(title, fontsize=11)
@@ -557,12 +603,10 @@ def mission_grid_figure(path: Path, panels: list[dict], models, labels: dict, ti
                 pts = pts[np.isfinite(pts).all(axis=1)]
                 if len(pts):
                     lo, hi = np.minimum(lo, pts.min(axis=0) - 0.5), np.maximum(hi, pts.max(axis=0) + 0.5)
-            ax.set_xlim(lo[0], hi[0])
-            ax.set_ylim(lo[1], hi[1])
-            ax.set_aspect("equal")
+            _map_axes(ax, lo, hi)
             ax.tick_params(labelsize=6)
             if c == 0:
-                ax.set_ylabel(mp["title"], fontsize=7)
+                ax.set_ylabel(f"{mp['title']}\ny [m]", fontsize=7)
         for c, model in enumerate(models):
             axes[0, c].annotate(
                 labels.get(model, model),
