@@ -161,25 +161,17 @@ def web_url(web_port: int, grpc_port: int) -> str:
     )
 
 
-def _end_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
-    """``preexec_fn`` of a server child: SIGTERM to it when its parent dies (Linux ``prctl``)."""
-    try:
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # 1 = PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
 def _server_popen(cmd: list[str], **kw) -> subprocess.Popen:
     """A loopback server child that ends with this process (module docstring)."""
+    from pinswarm.services.launcher import _die_with_parent  # the launcher's PR_SET_PDEATHSIG hook
+
     linux = sys.platform.startswith("linux")
     return subprocess.Popen(
         cmd,
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
         env=_server_env(),
-        preexec_fn=_end_with_parent if linux else None,  # noqa: PLW1509 - no threads hold locks here
+        preexec_fn=_die_with_parent if linux else None,  # noqa: PLW1509 - no threads hold locks here
         **kw,
     )
 
