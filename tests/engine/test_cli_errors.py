@@ -246,3 +246,20 @@ def test_a_progress_bar_on_a_terminal(tmp_path):
         "simulate", "paper-navigation", "--duration", "0.2", "--out", str(tmp_path / "c")
     )
     assert code == 0 and "/10 " not in text and "paper-navigation: 10 agents" in text
+
+
+def test_up_shows_a_progress_bar_on_a_terminal(tmp_path):
+    """`pinswarm up` (real router and service processes) counts the world's ticks on a terminal."""
+    code, text = _run_on_pty(
+        "up",
+        "paper-pin-selection",
+        "--agents-per-process",
+        "9",
+        "--duration",
+        "4",
+        "--out",
+        str(tmp_path / "up"),
+        env={"PINSWARM_PROGRESS_DELAY": "0"},
+    )
+    assert code == 0, text
+    assert re.search(r"paper-pin-selection: +\d+%\|.*\| \d+/200 ", text), text

@@ -9,6 +9,7 @@ import time
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.run_report import report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
+from pinswarm.progress import progress_bar
 from pinswarm.record import load_run
 from pinswarm.services.pacing import parse_pace
 
@@ -26,6 +27,11 @@ def register(sub) -> None:
     p.add_argument("--pace", default="fast", help="fast | realtime | realtime:FACTOR (default fast)")
     p.add_argument("--port", type=int, default=None, help="router port on 127.0.0.1 (default: a free one)")
     p.add_argument("--rerun", action="store_true", help="record the rerun timeline live to OUT/run.rrd")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (one shows on a terminal when the run lasts more than 2 s)",
+    )
     p.add_argument(
         "--topology",
         choices=("single", "two-hosts"),
@@ -51,7 +57,7 @@ def run(args) -> int:
     from pinswarm.services.launcher import Launcher
 
     if args.agents_per_process < 1:
-        raise UsageError("--agents-per-process: must be >= 1")
+        raise UsageError(f"--agents-per-process must be >= 1 (got {args.agents_per_process})")
     try:
         pace = parse_pace(args.pace)
     except ValueError as exc:
@@ -91,7 +97,14 @@ def run(args) -> int:
             f"{len(launcher.children)} service processes",
             file=sys.stderr,
         )
-        code, died = launcher.supervise()
+        bar = None if args.quiet else progress_bar(scenario.n_ticks, unit="tick", desc=scenario.name)
+        try:
+            code, died = launcher.supervise(
+                on_progress=None if bar is None else (lambda done: bar.update(max(0, done - bar.n)))
+            )
+        finally:
+            if bar is not None:
+                bar.close()
         wall = time.perf_counter() - started
         if args.keep_running and code == 0:
             print("pinswarm up: run done; router kept up (Ctrl-C to stop)", file=sys.stderr)
@@ -116,6 +129,7 @@ def run(args) -> int:
     if died:
         print(f"  processes that died during the run: {', '.join(died)}")
     if sum(drops.values()):
-        print(f"  dropped messages: {drops}")
+        per = ", ".join(f"{name} {n}" for name, n in sorted(drops.items()) if n)
+        print(f"  dropped messages: {sum(drops.values())} ({per})")
     _, doc = load_run(out)
     return report_run(doc["summary"], scenario.operators, doc["events"])

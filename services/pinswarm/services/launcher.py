@@ -218,12 +218,22 @@ class Launcher:
     def running(self) -> bool:
         return self.child("world").proc.poll() is None
 
-    def supervise(self, timeout: float | None = None) -> tuple[int, list[str]]:
-        """Wait for the world to finish; returns (world exit code, names of children that died)."""
+    def progress(self) -> int | None:
+        """The ticks the world has completed, as it last noted them (None before its first note)."""
+        try:
+            return int((self.work / "world.progress").read_text())
+        except (OSError, ValueError):
+            return None
+
+    def supervise(self, timeout: float | None = None, on_progress=None) -> tuple[int, list[str]]:
+        """Wait for the world to finish; returns (world exit code, names of children that died).
+        ``on_progress(ticks)`` is called with the world's completed ticks as they advance."""
         world = self.child("world")
         deadline = None if timeout is None else time.monotonic() + timeout
         while world.proc.poll() is None:
             self.check()
+            if on_progress is not None and (done := self.progress()) is not None:
+                on_progress(done)
             if deadline is not None and time.monotonic() > deadline:
                 self.stop_world()
                 deadline = None

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -36,6 +37,7 @@ from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
 from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.world")
+PROGRESS_EVERY = 0.5  # s between notes of the completed ticks (OUT/.pinswarm/world.progress)
 
 
 def expected_services(n_operators: int, shards) -> list[str]:
@@ -46,6 +48,7 @@ class WorldService:
     def __init__(self, args, scenario):
         self.sc = sc = scenario
         self.args = args
+        self._progress_at = 0.0
         self.n = sc.n_agents
         self.shards = shard_ids(self.n, args.agents_per_process)
         self.world = World(sc.initial_q, sc.initial_p, sc.obstacles, sc.params, sc.dt, faults=sc.faults)
@@ -264,6 +267,7 @@ class WorldService:
                 self._fail_shards(k)
             self.tick_latency.append(time.perf_counter() - t0)
             completed = k + 1
+            self._note_progress(completed)
             self._try_record()
         # Drain: the rows of completed ticks still need their monitor/operator messages.
         try:
@@ -282,6 +286,21 @@ class WorldService:
             {"service": "world", "state": "done", "ticks": completed},
         )
         return 0 if completed == sc.n_ticks else 1
+
+    def _note_progress(self, completed: int) -> None:
+        """At most every PROGRESS_EVERY s: the completed ticks in OUT/.pinswarm/world.progress (the
+        launcher's progress bar; wall-clock only, never part of the record)."""
+        now = time.monotonic()
+        if now - self._progress_at < PROGRESS_EVERY:
+            return
+        self._progress_at = now
+        work = Path(self.args.out) / ".pinswarm"
+        if work.is_dir():
+            try:
+                (work / "world.progress.tmp").write_text(str(completed))
+                os.replace(work / "world.progress.tmp", work / "world.progress")
+            except OSError:
+                pass
 
     def _tick_inputs_in(self, k: int) -> bool:
         return k in self.assign_maps and all(
