@@ -8,6 +8,7 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.progress import progress_bar
 
 ENTRIES = ("engine_scaling", "pin_selection", "planning", "distributed_tick", "experiment_wall")
 
@@ -54,22 +55,33 @@ def run(args) -> int:
     only = set(args.only or ENTRIES)
     quick = args.quick
     results: dict = {"quick": quick}
-    if "engine_scaling" in only:
+
+    def engine_scaling():
         sizes = (10, 100, 1000, 10_000) if quick else (10, 100, 1000, 10_000, 100_000)
-        results["engine_scaling"] = measure.engine_scaling(sizes, repeats=2 if quick else 3)
-    if "pin_selection" in only:
-        results["pin_selection"] = measure.pin_selection(repeats=3 if quick else 5)
-    if "planning" in only:
-        results["planning"] = measure.planning(seeds=range(4) if quick else range(10))
-    if "distributed_tick" in only:
+        return measure.engine_scaling(sizes, repeats=2 if quick else 3)
+
+    def distributed():
         from pinswarm.services.distributed_bench import distributed_tick
 
         sizes = (10,) if quick else (10, 20, 40)
-        results["distributed_tick"] = distributed_tick(
-            sizes, ticks=150 if quick else 300, repeats=2 if quick else 3
-        )
-    if "experiment_wall" in only:
-        results["experiment_wall"] = _experiment_wall(quick)
+        return distributed_tick(sizes, ticks=150 if quick else 300, repeats=2 if quick else 3)
+
+    entries = {
+        "engine_scaling": engine_scaling,
+        "pin_selection": lambda: measure.pin_selection(repeats=3 if quick else 5),
+        "planning": lambda: measure.planning(seeds=range(4) if quick else range(10)),
+        "distributed_tick": distributed,
+        "experiment_wall": lambda: _experiment_wall(quick),
+    }
+    chosen = [name for name in entries if name in only]
+    bar = progress_bar(len(chosen), unit="benchmark", desc="bench")
+    try:
+        for name in chosen:
+            bar.set_postfix_str(name)
+            results[name] = entries[name]()
+            bar.update(1)
+    finally:
+        bar.close()
     print(format_report(results))
     if args.json_out:
         with open(args.json_out, "w") as fh:

@@ -45,7 +45,7 @@ def register(sub) -> None:
         default=None,
         metavar="PORT",
         help=f"serve on 127.0.0.1: gRPC on PORT, the web viewer on PORT+1 (default {DEFAULT_PORT}; the "
-        "default mode without a display); Ctrl-C stops",
+        "default mode without a display); Ctrl-C, SIGTERM or SIGHUP stops it and its rerun server",
     )
     p.set_defaults(handler=run)
 
