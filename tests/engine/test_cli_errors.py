@@ -172,6 +172,10 @@ def test_a_run_that_does_not_arrive_says_so_with_the_distance_left(tmp_path):
     assert "warning: group 0 (4 agents) stalled" in proc.stderr
     assert f"warning: the swarm did not arrive: distance left {left}" in proc.stderr
     assert "None" not in proc.stdout + proc.stderr
+    strict = run_cli(
+        "simulate", str(path), "--model", "paper", "--require-arrival", "--out", str(tmp_path / "s")
+    )
+    assert strict.returncode == 1 and "NOT ARRIVED" in strict.stderr
 
 
 def test_no_progress_frames_when_stderr_is_not_a_terminal(tmp_path):

@@ -3,7 +3,7 @@
 A run that does not arrive says so (a warning on stderr and the ``did NOT arrive`` line, with the
 distance its group centres have left), as do goals without a route and stalled groups (summary fields
 ``no_route_goals``, ``stalled_groups``, ``distance_left``); it still exits 0, since a run cut short on
-purpose (``--duration``) is not a failed run.
+purpose (``--duration``) is not a failed run, unless ``--require-arrival`` asks for one (exit 1).
 
 A run whose safety figures say it was unsafe (``summary["unsafe"]``: an agent entered an obstacle or
 crossed a wall, or two agents came closer than d_safe) ends with an ``UNSAFE`` line on stderr and exit
@@ -19,6 +19,7 @@ from pinswarm.cli.fmt import metres as _m
 from pinswarm.engine.progress_figures import STALL_DISTANCE
 
 EXIT_UNSAFE = 1
+EXIT_NOT_ARRIVED = 1
 
 
 def summary_lines(s: dict, operators: int) -> list[str]:
@@ -123,9 +124,11 @@ def warnings_of(s: dict, events: list[dict]) -> list[str]:
     return out
 
 
-def report_run(summary: dict, operators: int, events: list[dict] | None = None) -> int:
-    """Print the closing lines (warnings on stderr); return the exit code the run deserves (0, or 1 when
-    unsafe)."""
+def report_run(
+    summary: dict, operators: int, events: list[dict] | None = None, *, require_arrival: bool = False
+) -> int:
+    """Print the closing lines (warnings on stderr); return the exit code the run deserves: 1 when
+    unsafe, or with ``require_arrival`` (``--require-arrival``) when the swarm did not arrive; else 0."""
     for line in summary_lines(summary, operators):
         print(line)
     for w in warnings_of(summary, events or []):
@@ -134,4 +137,15 @@ def report_run(summary: dict, operators: int, events: list[dict] | None = None) 
     if reasons:
         print(f"UNSAFE run: {'; '.join(reasons)}", file=sys.stderr)
         return EXIT_UNSAFE
+    if require_arrival and summary.get("arrival_time") is None:
+        print("NOT ARRIVED: --require-arrival makes that a failed run", file=sys.stderr)
+        return EXIT_NOT_ARRIVED
     return 0
+
+
+def add_arrival_argument(p) -> None:
+    p.add_argument(
+        "--require-arrival",
+        action="store_true",
+        help="exit 1 when the swarm does not arrive (default: a warning, exit 0)",
+    )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 from pinswarm.cli.errors import UsageError
-from pinswarm.cli.run_report import report_run
+from pinswarm.cli.run_report import add_arrival_argument, report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
 from pinswarm.engine import Engine
 from pinswarm.progress import progress_bar
@@ -21,6 +21,7 @@ def register(sub) -> None:
         "OUT/run.npz and OUT/run.json.",
     )
     add_scenario_arguments(p)
+    add_arrival_argument(p)
     p.add_argument("--out", default=None, help="output folder (default: runs/<scenario name>)")
     p.add_argument(
         "--quiet",
@@ -51,7 +52,7 @@ def run(args) -> int:
         f"({scenario.duration:g} s simulated) in {wall:.2f} s wall time "
         f"({scenario.n_agents * scenario.n_ticks / wall:,.0f} agent-steps/s)"
     )
-    code = report_run(s, scenario.operators, result.events)
+    code = report_run(s, scenario.operators, result.events, require_arrival=args.require_arrival)
     print(f"  wrote {out}/run.npz and {out}/run.json")
     write_rerun_for_run(out, result.arrays, result.document(), args)
     return code

@@ -7,7 +7,7 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
-from pinswarm.cli.run_report import report_run
+from pinswarm.cli.run_report import add_arrival_argument, report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
 from pinswarm.progress import progress_bar
 from pinswarm.record import load_run
@@ -22,6 +22,7 @@ def register(sub) -> None:
         "in lockstep, write OUT/run.npz and OUT/run.json (as `pinswarm simulate`), then shut down.",
     )
     add_scenario_arguments(p)
+    add_arrival_argument(p)
     p.add_argument("--out", default=None, help="output folder (default: runs/<scenario>-up)")
     p.add_argument("--agents-per-process", type=int, default=1, metavar="K", help="agents per agent process")
     p.add_argument("--pace", default="fast", help="fast | realtime | realtime:FACTOR (default fast)")
@@ -132,4 +133,4 @@ def run(args) -> int:
         per = ", ".join(f"{name} {n}" for name, n in sorted(drops.items()) if n)
         print(f"  dropped messages: {sum(drops.values())} ({per})")
     _, doc = load_run(out)
-    return report_run(doc["summary"], scenario.operators, doc["events"])
+    return report_run(doc["summary"], scenario.operators, doc["events"], require_arrival=args.require_arrival)
