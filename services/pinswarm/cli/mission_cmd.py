@@ -127,19 +127,28 @@ def _client(args):
 
 
 def scenario_argument(text: str):
-    """A bundled name as is, or a scenario file read into the mapping the API takes (checked here first,
-    so that its errors name the file's fields and exit 2 before anything is sent)."""
-    from pinswarm.cli.scenario_args import load_for_cli
-    from pinswarm.scenario import bundled_names
+    """A bundled name as is, or a scenario file (TOML, or JSON of the same structure) read into the mapping
+    the API takes, checked here first so that its errors name the file's fields and exit 2 before anything
+    is sent."""
+    from pinswarm.cli.scenario_args import load_for_cli, scenario_error
+    from pinswarm.scenario import ScenarioError, bundled_names, parse_scenario
 
     path = Path(text)
     if text in bundled_names() and not path.is_file():
         return text
-    load_for_cli(text)  # UsageError (exit 2) naming the field, or a "did you mean" for a bundled name
-    if path.suffix == ".json":
-        mapping = json.loads(path.read_text(encoding="utf-8"))
-    else:
+    if path.suffix != ".json" or not path.is_file():
+        load_for_cli(text)  # UsageError (exit 2) naming the field, or a "did you mean" for a bundled name
         mapping = tomllib.loads(path.read_text(encoding="utf-8"))
+    else:
+        try:
+            mapping = json.loads(path.read_text(encoding="utf-8"))
+            parse_scenario(mapping, source=text)
+        except (ValueError, OSError) as exc:
+            if isinstance(exc, ScenarioError):
+                raise scenario_error(exc, text) from exc
+            raise UsageError(f"{text}: not a JSON scenario ({exc})") from exc
+    if not isinstance(mapping, dict):
+        raise UsageError(f"{text}: a scenario is a table (mapping), not {type(mapping).__name__}")
     mapping.setdefault("scenario", {}).setdefault("name", path.stem)
     return mapping
 
