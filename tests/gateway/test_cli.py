@@ -143,6 +143,12 @@ def test_mission_start_takes_a_scenario_file(gateway, tmp_path, capsys):
     bad.write_text(SMALL_SCENARIO.replace("count = 4", "count = 0"))
     with pytest.raises(UsageError, match="agents.count"):
         mission(gateway, "start", str(bad))
+    import tomllib
+
+    bad_json = tmp_path / "bad.json"
+    bad_json.write_text(json.dumps(tomllib.loads(bad.read_text())))
+    with pytest.raises(UsageError, match="agents.count: must be >= 1"):
+        mission(gateway, "start", str(bad_json))
 
 
 def cli(*argv: str) -> subprocess.CompletedProcess:
