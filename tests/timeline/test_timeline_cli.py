@@ -205,6 +205,25 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+def _listening_pids(port: int) -> set[int]:
+    """PIDs holding a socket that listens on ``port`` (Linux /proc)."""
+    inodes = set()
+    for name in ("tcp", "tcp6"):
+        table = Path("/proc/net") / name
+        for line in table.read_text().splitlines()[1:] if table.exists() else []:
+            parts = line.split()
+            if parts[3] == "0A" and int(parts[1].rsplit(":", 1)[1], 16) == port:
+                inodes.add(f"socket:[{parts[9]}]")
+    pids = set()
+    for fd_dir in Path("/proc").glob("[0-9]*/fd"):
+        try:
+            if any(os.readlink(fd) in inodes for fd in fd_dir.iterdir()):
+                pids.add(int(fd_dir.parent.name))
+        except OSError:
+            continue
+    return pids
+
+
 def _alive(pid: int) -> bool:
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
@@ -239,6 +258,7 @@ def test_a_signalled_view_ends_its_rerun_server(short_run, signum):
         assert proc.poll() is None, "".join(lines)
         children = _children(proc.pid)
         assert children and _connectable(port) and _connectable(port + 1)
+        assert _listening_pids(port) & set(children) and _listening_pids(port + 1) & set(children)
         proc.send_signal(signum)
         proc.wait(timeout=20)
         if signum == signal.SIGTERM:
@@ -247,7 +267,8 @@ def test_a_signalled_view_ends_its_rerun_server(short_run, signum):
         while time.monotonic() < deadline and any(_alive(c) for c in children):
             time.sleep(0.1)
         assert not any(_alive(c) for c in children)
-        assert not _connectable(port) and not _connectable(port + 1)
+        # Nothing of ours listens there any more (another test on this machine may have taken the port).
+        assert not (_listening_pids(port) | _listening_pids(port + 1)) & {proc.pid, *children}
     finally:
         if proc.poll() is None:
             proc.kill()

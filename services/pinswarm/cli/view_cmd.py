@@ -102,11 +102,8 @@ def run(args) -> int:
         return 0
     port = args.serve if args.serve is not None else DEFAULT_PORT
     try:
-        served = sinks.serve_rrd(path, grpc_port=port, web_port=port + 1)
+        sinks.serve_until_stopped(path, grpc_port=port, web_port=port + 1, banner=f"serving {path}")
     except (RuntimeError, TimeoutError, FileNotFoundError) as exc:
         print(f"pinswarm: error: {exc}", file=sys.stderr)
         return 1
-    print(f"serving {path}")
-    sinks.print_served(served)
-    served.wait()
     return 0

@@ -11,6 +11,7 @@ parent is killed outright (SIGKILL). Native viewers (``spawn``) are detached on 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
 import signal
@@ -176,12 +177,24 @@ def _server_popen(cmd: list[str], **kw) -> subprocess.Popen:
     )
 
 
-class _Terminated(Exception):
-    """SIGTERM / SIGHUP while a server is being waited for."""
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
-def _raise_terminated(signum, frame):
-    raise _Terminated(signum)
+@contextlib.contextmanager
+def signals_as_interrupt():
+    """Within: SIGTERM and SIGHUP raise KeyboardInterrupt, as Ctrl-C does (main thread only), so that the
+    ``finally`` blocks that stop a server run for them too."""
+    import threading
+
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 @dataclass
@@ -205,20 +218,14 @@ class Served:
 
     def wait(self) -> None:
         """Block until the server ends, Ctrl-C, SIGTERM or SIGHUP; then stop it (its children too)."""
-        import threading
-
-        previous = {}
-        if threading.current_thread() is threading.main_thread():
-            previous = {s: signal.signal(s, _raise_terminated) for s in (signal.SIGTERM, signal.SIGHUP)}
-        try:
-            while all(p.poll() is None for p in self.processes):
-                time.sleep(0.2)
-        except (KeyboardInterrupt, _Terminated):
-            pass
-        finally:
-            self.stop()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+        with signals_as_interrupt():
+            try:
+                while all(p.poll() is None for p in self.processes):
+                    time.sleep(0.2)
+            except KeyboardInterrupt:
+                pass
+            finally:
+                self.stop()
 
     def __enter__(self) -> Served:
         return self
@@ -266,6 +273,26 @@ def serve_rrd(
         served.stop()
         raise
     return served
+
+
+def serve_until_stopped(
+    path: str | os.PathLike, *, grpc_port: int, web_port: int, banner: str | None = None
+) -> None:
+    """Serve a ``.rrd`` (:func:`serve_rrd`), print ``banner`` and the URLs, and block until the server
+    ends, Ctrl-C, SIGTERM or SIGHUP -- whenever one comes, the server is stopped before this returns.
+    Errors of :func:`serve_rrd` propagate."""
+    with signals_as_interrupt():
+        try:
+            served = serve_rrd(path, grpc_port=grpc_port, web_port=web_port)
+            try:
+                if banner:
+                    print(banner)
+                print_served(served)
+                served.wait()
+            finally:
+                served.stop()
+        except KeyboardInterrupt:
+            pass
 
 
 def spawn_viewer(path: str | os.PathLike) -> subprocess.Popen:
@@ -418,10 +445,8 @@ def write_rerun_for_run(
             )
     if serve is not None:
         try:
-            served = serve_rrd(path, grpc_port=serve, web_port=serve + 1)
+            serve_until_stopped(path, grpc_port=serve, web_port=serve + 1)
         except (RuntimeError, TimeoutError, FileNotFoundError) as exc:
             print(f"pinswarm: error: --rerun-serve: {exc}", file=sys.stderr)
             raise SystemExit(1) from None
-        print_served(served)
-        served.wait()
     return path
