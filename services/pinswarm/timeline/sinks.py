@@ -2,13 +2,19 @@
 
 Every server binds 127.0.0.1 only. Serving uses the ``rerun`` executable shipped with ``rerun-sdk``
 (``--bind 127.0.0.1``): the Python SDK's own web-viewer server binds every interface.
+
+A server never outlives the command that started it: :meth:`Served.wait` stops it on Ctrl-C and on
+SIGTERM / SIGHUP, and on Linux every server child gets ``PR_SET_PDEATHSIG`` so that it ends even when its
+parent is killed outright (SIGKILL). Native viewers (``spawn``) are detached on purpose and stay open.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -156,6 +162,41 @@ def web_url(web_port: int, grpc_port: int) -> str:
     )
 
 
+def _server_popen(cmd: list[str], **kw) -> subprocess.Popen:
+    """A loopback server child that ends with this process (module docstring)."""
+    from pinswarm.services.launcher import _die_with_parent  # the launcher's PR_SET_PDEATHSIG hook
+
+    linux = sys.platform.startswith("linux")
+    return subprocess.Popen(
+        cmd,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        env=_server_env(),
+        preexec_fn=_die_with_parent if linux else None,  # noqa: PLW1509 - no threads hold locks here
+        **kw,
+    )
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+@contextlib.contextmanager
+def signals_as_interrupt():
+    """Within: SIGTERM and SIGHUP raise KeyboardInterrupt, as Ctrl-C does (main thread only), so that the
+    ``finally`` blocks that stop a server run for them too."""
+    import threading
+
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 @dataclass
 class Served:
     """A running loopback server (a ``rerun`` process); ``stop()`` ends it (also on ``with`` exit)."""
@@ -176,14 +217,15 @@ class Served:
                 p.wait(timeout)
 
     def wait(self) -> None:
-        """Block until the server ends or Ctrl-C (then stop it)."""
-        try:
-            while all(p.poll() is None for p in self.processes):
-                time.sleep(0.2)
-        except KeyboardInterrupt:
-            pass
-        finally:
-            self.stop()
+        """Block until the server ends, Ctrl-C, SIGTERM or SIGHUP; then stop it (its children too)."""
+        with signals_as_interrupt():
+            try:
+                while all(p.poll() is None for p in self.processes):
+                    time.sleep(0.2)
+            except KeyboardInterrupt:
+                pass
+            finally:
+                self.stop()
 
     def __enter__(self) -> Served:
         return self
@@ -221,7 +263,7 @@ def serve_rrd(
     else:
         cmd += ["--serve-grpc"]
     cmd.append(str(path))
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, env=_server_env())
+    proc = _server_popen(cmd)
     served = Served([proc], grpc_url(grpc_port), web_url(web_port, grpc_port) if web else None)
     try:
         _wait_listening(grpc_port, proc, timeout)
@@ -231,6 +273,26 @@ def serve_rrd(
         served.stop()
         raise
     return served
+
+
+def serve_until_stopped(
+    path: str | os.PathLike, *, grpc_port: int, web_port: int, banner: str | None = None
+) -> None:
+    """Serve a ``.rrd`` (:func:`serve_rrd`), print ``banner`` and the URLs, and block until the server
+    ends, Ctrl-C, SIGTERM or SIGHUP -- whenever one comes, the server is stopped before this returns.
+    Errors of :func:`serve_rrd` propagate."""
+    with signals_as_interrupt():
+        try:
+            served = serve_rrd(path, grpc_port=grpc_port, web_port=web_port)
+            try:
+                if banner:
+                    print(banner)
+                print_served(served)
+                served.wait()
+            finally:
+                served.stop()
+        except KeyboardInterrupt:
+            pass
 
 
 def spawn_viewer(path: str | os.PathLike) -> subprocess.Popen:
@@ -309,11 +371,8 @@ def attach_sinks(
     rec.set_sinks(*sinks, default_blueprint=default_blueprint(scenario, tick_latency=tick_latency))
     wurl = None
     if serve_port is not None and web_port is not None:
-        proc = subprocess.Popen(
-            [rerun_executable(), "--bind", LOOPBACK, "--serve-web", "--web-viewer-port", str(web_port), url],
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            env=_server_env(),
+        proc = _server_popen(
+            [rerun_executable(), "--bind", LOOPBACK, "--serve-web", "--web-viewer-port", str(web_port), url]
         )
         procs.append(proc)
         _wait_listening(int(web_port), proc, 20.0)
@@ -386,10 +445,8 @@ def write_rerun_for_run(
             )
     if serve is not None:
         try:
-            served = serve_rrd(path, grpc_port=serve, web_port=serve + 1)
+            serve_until_stopped(path, grpc_port=serve, web_port=serve + 1)
         except (RuntimeError, TimeoutError, FileNotFoundError) as exc:
             print(f"pinswarm: error: --rerun-serve: {exc}", file=sys.stderr)
             raise SystemExit(1) from None
-        print_served(served)
-        served.wait()
     return path
