@@ -234,12 +234,14 @@ def test_the_mission_cli_reads_its_token_from_a_file_or_stdin(guarded, tmp_path,
     token_file = tmp_path / "admin.token"
     token_file.write_text(ADMIN + "\n")
     base = ["mission", "--url", guarded.url]
-    assert main([*base, "--token-file", str(token_file), "pause", "no-such"]) == 1
-    assert "no such mission" in capsys.readouterr().err  # authenticated (an unknown token is 401)
+    # An unknown mission is bad input (exit 2, like every 404), and it is "no such mission", not the 401 of
+    # an unknown token: the token was read.
+    assert main([*base, "--token-file", str(token_file), "pause", "no-such"]) == 2
+    assert "no such mission" in capsys.readouterr().err
     monkeypatch.setattr("sys.stdin", io.StringIO(ADMIN + "\n"))
-    assert main([*base, "--token-file", "-", "pause", "no-such"]) == 1
+    assert main([*base, "--token-file", "-", "pause", "no-such"]) == 2
     assert "no such mission" in capsys.readouterr().err
     assert main([*base, "--token-file", str(tmp_path / "missing"), "list"]) == 2
     assert "--token-file" in capsys.readouterr().err
-    assert main([*base, "--token", ADMIN, "pause", "no-such"]) == 1
+    assert main([*base, "--token", ADMIN, "pause", "no-such"]) == 2
     assert "visible to every user" in capsys.readouterr().err
