@@ -15,7 +15,7 @@ from .graph import (
     restrict_edges,
 )
 from .pins import (
-    PIN_METHODS,
+    PIN_SELECTIONS,
     PIN_TIE_RTOL,
     adjacency_matrix,
     gramian_log_traces,
@@ -40,7 +40,7 @@ from .split import (
 __all__ = [
     "DENSE_MAX",
     "EXHAUSTIVE_MAX",
-    "PIN_METHODS",
+    "PIN_SELECTIONS",
     "PIN_TIE_RTOL",
     "TIE_RTOL",
     "WEIGHT_FLOOR",

@@ -11,23 +11,28 @@ For symmetric ``A = V diag(l) V^T`` this is ``sum_k V_jk^2 s_k`` with the geomet
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.special import logsumexp
 
+from pinswarm.registry import Registry
+
 __all__ = [
-    "PIN_METHODS",
+    "PIN_SELECTIONS",
     "PIN_TIE_RTOL",
     "adjacency_matrix",
     "gramian_log_traces",
     "gramian_traces",
     "gramian_traces_exact",
+    "PinMethod",
     "select_pin",
 ]
 
-PIN_METHODS = ("gramian", "random", "degree")
 PIN_TIE_RTOL = 1e-9
 """Gramian traces within this relative tolerance of the maximum are ties (lowest id wins)."""
 
@@ -173,6 +178,77 @@ def _lowest_id(members: NDArray[np.int64], candidates: NDArray[np.intp]) -> int:
     return int(members[candidates].min())
 
 
+@dataclass(frozen=True)
+class PinMethod:
+    """One pin-selection rule (§3.3), registered in :data:`PIN_SELECTIONS`.
+
+    ``dense(A, ids, rng, horizon)`` picks the pin (a global id from ``ids``) from the group's dense 0/1
+    adjacency ``A`` (ordered as ``ids``); it serves groups up to :data:`DENSE_PIN_LIMIT` members.
+    ``large(ids, local_edges, rng, horizon)`` is the rule for bigger groups, from the edge list in local
+    indices (``(E, 2)``, each edge once); without one, a group above the limit is an error (a scenario
+    whose swarm could form one is refused before it runs). ``uses_graph`` False (the random rule) means
+    ``A`` is never built or read.
+    """
+
+    name: str
+    dense: Callable[..., int]
+    large: Callable[..., int] | None = None
+    uses_graph: bool = True
+    description: str = ""
+
+
+PIN_SELECTIONS: Registry[PinMethod] = Registry("pin_selection", "pin selection method")
+
+
+def _gramian_dense(a: FloatArray, ids: NDArray[np.int64], rng, horizon: int | None) -> int:
+    T = ids.size if horizon is None else horizon
+    log_t = gramian_log_traces(a, T)
+    tied = np.flatnonzero(log_t >= log_t.max() + np.log1p(-PIN_TIE_RTOL))
+    return _lowest_id(ids, tied)
+
+
+def _gramian_large(ids: NDArray[np.int64], loc: NDArray[np.int64], rng, horizon: int | None) -> int:
+    """The long-horizon limit of eq 12: argmax of the leading eigenvector's ``|v_j|`` (see
+    :func:`select_pin_in_graph`)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.linalg import eigsh
+
+    s = ids.size
+    a = coo_matrix(
+        (np.ones(2 * len(loc)), (np.r_[loc[:, 0], loc[:, 1]], np.r_[loc[:, 1], loc[:, 0]])), shape=(s, s)
+    ).tocsr()
+    _, vec = eigsh(a, k=1, which="LA", v0=np.ones(s), tol=1e-10)
+    mag = np.abs(vec[:, 0])
+    return _lowest_id(ids, np.flatnonzero(mag >= mag.max() * (1.0 - 1e-9)))
+
+
+def _random_pick(a, ids: NDArray[np.int64], rng, horizon) -> int:
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError("method 'random' needs rng, a numpy.random.Generator")
+    return int(ids[rng.integers(ids.size)])
+
+
+def _degree_dense(a: FloatArray, ids: NDArray[np.int64], rng, horizon) -> int:
+    deg = a.sum(axis=1)
+    return _lowest_id(ids, np.flatnonzero(deg == deg.max()))
+
+
+def _degree_large(ids: NDArray[np.int64], loc: NDArray[np.int64], rng, horizon) -> int:
+    deg = np.bincount(loc.ravel(), minlength=ids.size)
+    return _lowest_id(ids, np.flatnonzero(deg == deg.max()))
+
+
+PIN_SELECTIONS.register(
+    PinMethod("gramian", _gramian_dense, _gramian_large, description="argmax trace W_j (eq 12), the paper's")
+)
+PIN_SELECTIONS.register(
+    PinMethod("random", _random_pick, _random_pick, uses_graph=False, description="uniform over the members")
+)
+PIN_SELECTIONS.register(
+    PinMethod("degree", _degree_dense, _degree_large, description="maximum degree, ties to the lowest id")
+)
+
+
 def select_pin(
     method: str,
     A: ArrayLike,
@@ -185,7 +261,7 @@ def select_pin(
 
     Parameters
     ----------
-    method : {"gramian", "random", "degree"}
+    method : a name in :data:`PIN_SELECTIONS` (built in: "gramian", "random", "degree")
         ``"gramian"``: argmax of ``trace W_j`` (eq 12) over the group, horizon ``T = |S|`` unless
         ``horizon`` is given; traces within ``PIN_TIE_RTOL`` relative of the maximum tie and the lowest
         member id wins. ``"random"``: uniform over the members with ``rng.integers`` (``rng`` required).
@@ -198,25 +274,16 @@ def select_pin(
     ids = np.asarray(members, dtype=np.int64).ravel()
     if ids.size == 0:
         raise ValueError("cannot select a pin in an empty group")
-    if method not in PIN_METHODS:
-        raise ValueError(f"unknown pin selection method {method!r}; expected one of {PIN_METHODS}")
-    if method == "random":
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError("method 'random' needs rng, a numpy.random.Generator")
-        return int(ids[rng.integers(ids.size)])
+    rule = PIN_SELECTIONS.get(method)
+    if not rule.uses_graph:
+        return rule.dense(A, ids, rng, horizon)
     a = _check_square(A)
     if a.shape[0] != ids.size:
         raise ValueError(f"A is {a.shape[0]}x{a.shape[0]} but the group has {ids.size} members")
-    if method == "degree":
-        deg = a.sum(axis=1)
-        return _lowest_id(ids, np.flatnonzero(deg == deg.max()))
-    T = ids.size if horizon is None else horizon
-    log_t = gramian_log_traces(a, T)
-    tied = np.flatnonzero(log_t >= log_t.max() + np.log1p(-PIN_TIE_RTOL))
-    return _lowest_id(ids, tied)
+    return rule.dense(a, ids, rng, horizon)
 
 
-DENSE_PIN_LIMIT = 2000  # above this group size the Gramian rule uses its large-T limit (see below)
+DENSE_PIN_LIMIT = 2000  # above this group size a rule needs its large-group form (see below)
 
 
 def select_pin_in_graph(
@@ -229,34 +296,27 @@ def select_pin_in_graph(
 ) -> int:
     """``select_pin`` for a group given by its members and the graph's edge list, at any group size.
 
-    Up to ``DENSE_PIN_LIMIT`` members it is exactly ``select_pin`` on the dense adjacency. Above, the
-    "degree" and "random" rules work on the edge list, and the "gramian" rule uses the limit of eq 12 for
-    a long horizon: trace W_j = sum_k V_jk^2 sum_{tau<T} lambda_k^(2 tau) is dominated by the leading
-    eigenvalue, so the pin is the argmax of the leading eigenvector's |v_j| (eigenvector centrality),
-    from a sparse eigensolver with a fixed start vector (deterministic). This is exact as T -> inf when
-    lambda_1 is simple and the default T = |S| is then far beyond the point where the ranking settles.
+    Up to ``DENSE_PIN_LIMIT`` members it is exactly ``select_pin`` on the dense adjacency. Above, each
+    rule uses its ``large`` form on the edge list: "degree" and "random" are the same rules, and the
+    "gramian" rule uses the limit of eq 12 for a long horizon: trace W_j = sum_k V_jk^2 sum_{tau<T}
+    lambda_k^(2 tau) is dominated by the leading eigenvalue, so the pin is the argmax of the leading
+    eigenvector's |v_j| (eigenvector centrality), from a sparse eigensolver with a fixed start vector
+    (deterministic). This is exact as T -> inf when lambda_1 is simple and the default T = |S| is then far
+    beyond the point where the ranking settles. A rule with no large form raises ``ValueError``.
     """
     ids = np.asarray(members, dtype=np.int64).ravel()
-    if ids.size <= DENSE_PIN_LIMIT or method == "random":
-        return select_pin(method, adjacency_matrix(ids, edges), ids, rng=rng, horizon=horizon)
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.linalg import eigsh
-
+    rule = PIN_SELECTIONS.get(method)
+    if ids.size <= DENSE_PIN_LIMIT:
+        a = adjacency_matrix(ids, edges) if rule.uses_graph else None
+        return select_pin(method, a, ids, rng=rng, horizon=horizon)
+    if rule.large is None:
+        raise ValueError(
+            f"pin selection method {method!r} has no large-group form; a group of {ids.size} members "
+            f"(above {DENSE_PIN_LIMIT}) needs one"
+        )
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     order = np.argsort(ids, kind="stable")
     sorted_ids = ids[order]
     pos = np.minimum(np.searchsorted(sorted_ids, e), ids.size - 1)
     inside = np.all(sorted_ids[pos] == e, axis=1)
-    loc = order[pos[inside]]
-    s = ids.size
-    if method == "degree":
-        deg = np.bincount(loc.ravel(), minlength=s)
-        return _lowest_id(ids, np.flatnonzero(deg == deg.max()))
-    if method not in PIN_METHODS:
-        raise ValueError(f"unknown pin selection method {method!r}; expected one of {PIN_METHODS}")
-    a = coo_matrix(
-        (np.ones(2 * len(loc)), (np.r_[loc[:, 0], loc[:, 1]], np.r_[loc[:, 1], loc[:, 0]])), shape=(s, s)
-    ).tocsr()
-    _, vec = eigsh(a, k=1, which="LA", v0=np.ones(s), tol=1e-10)
-    mag = np.abs(vec[:, 0])
-    return _lowest_id(ids, np.flatnonzero(mag >= mag.max() * (1.0 - 1e-9)))
+    return rule.large(ids, order[pos[inside]], rng, horizon)

@@ -64,11 +64,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from pinswarm.geometry import Bounds, ObstacleSet
+from pinswarm.registry import Registry
 
 from .collision import CollisionChecker
 from .path import path_length, resample, shortcut, tighten
@@ -80,6 +82,7 @@ __all__ = [
     "DEFAULT_BACKEND",
     "PLANNERS",
     "REFINE",
+    "Planner",
     "STATUSES",
     "PlanRequest",
     "PlanResult",
@@ -87,7 +90,27 @@ __all__ = [
     "refined",
 ]
 
-PLANNERS = ("rrt", "rrtconnect", "rrtstar")
+
+@dataclass(frozen=True)
+class Planner:
+    """One tree search, registered in :data:`PLANNERS`.
+
+    ``search(start, goal, checker, *, seed, step, goal_bias, max_iterations, refine)`` returns a
+    :class:`.rrt.SearchResult`; it must be deterministic in ``seed`` and bounded by ``max_iterations``.
+    ``refine`` is the informed-refinement effort (planners without one ignore it).
+    """
+
+    name: str
+    search: Callable[..., SearchResult]
+    description: str = ""
+
+
+PLANNERS: Registry[Planner] = Registry("planner", "planner")
+PLANNERS.register(Planner("rrt", rrt, "Algorithm 1, the paper's (with optional informed refinement)"))
+PLANNERS.register(
+    Planner("rrtconnect", lambda *a, refine=0.0, **k: rrt_connect(*a, **k), "bidirectional RRT-Connect")
+)
+PLANNERS.register(Planner("rrtstar", lambda *a, refine=0.0, **k: rrt_star(*a, **k), "RRT* (rewiring)"))
 BACKENDS = ("numpy", "ompl")
 DEFAULT_BACKEND = "numpy"
 STATUSES = ("ok", "no_path", "start_invalid", "goal_invalid")
@@ -146,7 +169,7 @@ class PlanRequest:
         if not (math.isfinite(self.inflate) and self.inflate >= 0.0):
             raise ValueError(f"inflate must be finite and >= 0, got {self.inflate!r}")
         if self.planner not in PLANNERS:
-            raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
+            raise ValueError(f"planner must be one of {PLANNERS.names()}, got {self.planner!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
         for name in ("seed", "max_iterations"):
@@ -213,10 +236,7 @@ def _search(request: PlanRequest, start, checker: CollisionChecker) -> SearchRes
         from .ompl_backend import solve_ompl
 
         return solve_ompl(request.planner, start, request.goal, checker, **kwargs)
-    if request.planner == "rrt":
-        return rrt(start, request.goal, checker, refine=request.refine, **kwargs)
-    fn = {"rrtconnect": rrt_connect, "rrtstar": rrt_star}[request.planner]
-    return fn(start, request.goal, checker, **kwargs)
+    return PLANNERS.get(request.planner).search(start, request.goal, checker, refine=request.refine, **kwargs)
 
 
 def refined(request: PlanRequest) -> PlanRequest:

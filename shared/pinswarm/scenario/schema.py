@@ -1,170 +1,88 @@
-"""Scenario format: a TOML (or JSON / dict) description of one run, validated into a frozen :class:`Scenario`.
+"""Scenario validation: a TOML (or JSON / dict) mapping checked into a frozen :class:`Scenario`.
 
-Format (version 1)
-==================
+The format -- every table and key, its type, default and range -- is declared once, in
+:mod:`pinswarm.scenario.model` (and described in ``docs/scenario-format.md``, whose ranges table is
+generated from it). Validation has two passes, and each reports every problem it finds at once:
 
-Units: metres, seconds, radians never appear. A *point* is ``[x, y]``; a *rectangle* is an inline table
-``{xmin = .., xmax = .., ymin = .., ymax = ..}`` with ``xmin < xmax`` and ``ymin < ymax``. Integers are
-accepted wherever a number is; booleans are never numbers. Every key not listed here is an error.
+1. the models: types, ranges, unknown keys (with a "did you mean"), required keys;
+2. the rules that span keys: ``xmin < xmax``; ``n_ticks = round(duration / dt) >= 1``; ``comm_delay`` a
+   whole multiple of ``dt``; exactly one of ``agents.positions`` / ``agents.region``; points inside
+   ``world.bounds`` and outside every obstacle; ``operators <= count``; fault ids below ``count``; the
+   parameter rules of :class:`pinswarm.params.Params`; the start drawn (``start.py``); a recorded
+   ``[resolved]`` table agreeing with what the scenario resolves to.
 
-Top level
-    ``format``      int, default 1 -- the schema version (only 1 exists).
-    ``seed``        int >= 0, default 0 -- the run's seed; every random draw derives from it.
-
-``[scenario]``
-    ``name``        string, default: the file name without ``.toml``.
-    ``description`` string, default ``""``.
-
-``[agents]``
-    ``count``       int >= 1, required.
-    Exactly one of:
-
-    ``positions``   array of ``count`` points -- explicit start. Each must lie within ``world.bounds`` and
-                    outside every obstacle.
-    ``region``      rectangle inside ``world.bounds`` -- generated start, with
-
-        ``start``         ``"random-connected"`` (default): uniform points in the region (points falling
-                          inside an obstacle are redrawn), the whole draw repeated until the proximity
-                          graph (edges between agents closer than ``params.r``) is connected.
-                          ``"lattice"``: a triangular lattice of spacing ``params.d`` (rows along x), the
-                          ``count`` nodes nearest the region centre (an ellipse with the region's aspect
-                          ratio), centred on the region, plus uniform jitter in ``[-jitter, jitter]²``;
-                          the unjittered lattice must fit in the region shrunk by ``jitter`` and clear the
-                          obstacles; the jitter is redrawn until the graph is connected and no agent is
-                          inside an obstacle.
-        ``jitter``        number >= 0 (m), default 0.1; lattice only.
-        ``max_attempts``  int >= 1, default 1000; draws before giving up with an error.
-
-    ``velocity``    a point ``[vx, vy]`` given to every agent, or an array of ``count`` points (one per
-                    agent); default ``[0, 0]``.
-
-    Random starts use only ``numpy.random.default_rng(numpy.random.SeedSequence(seed).spawn(1)[0])`` (a
-    child stream of the seed of its own), so the same seed always gives the same positions and other
-    random consumers do not shift them.
-
-``[[obstacles.circle]]`` (any number)
-    ``center`` point; ``radius`` number > 0.
-``[[obstacles.wall]]`` (any number)
-    ``start`` point; ``end`` point, different from ``start`` (a finite segment).
-
-``[goal]``
-    ``position``    point, the swarm goal; inside ``world.bounds`` and outside every obstacle. Required
-                    unless ``[waypoints]`` is given (then it defaults to the last waypoint).
-
-``[world]``
-    ``bounds``       rectangle, required -- the map.
-    ``dt``           number > 0 (s), default 0.02. <= 0.05 recommended; above 0.06 is an error (explicit
-                     Euler on the alignment term is unstable there).
-    ``duration``     number > 0 (s), required; ``n_ticks = round(duration / dt)`` >= 1.
-    ``comm_delay``   number >= 0 (s), default ``dt`` -- the per-link delay Δt of eq 14. Must be an integer
-                     multiple of ``dt`` (``|comm_delay/dt - round(comm_delay/dt)| <= 1e-9``);
-                     ``delay_ticks = round(comm_delay / dt)``.
-    ``record_every`` int >= 1 (ticks), default 1.
-
-``[control]``
-    ``operators``              int, 1 <= operators <= count, default 1. ``N_min = count // operators``
-                               (§4.1: 10 agents, 3 operators -> N_min = 3).
-    ``pin_selection``          ``"gramian"`` (default), ``"random"`` or ``"degree"``.
-    ``gramian_horizon``        int >= 1; absent (or null in JSON) = the group size.
-    ``split``                  bool, default true -- active splitting (§3.2).
-    ``split_debounce``         number >= 0 (s), default 0.2; ``split_debounce_ticks = round(. / dt)``.
-    ``acceptance_radius``      number > 0 (m), default 0.5 -- a waypoint counts as reached within it.
-    ``waypoint_spacing``       number > 0 (m), default 1.0 -- planned paths are resampled at it.
-    ``planner``                ``"rrt"`` (default, the paper's), ``"rrtconnect"`` or ``"rrtstar"``.
-    ``planner_max_iterations`` int >= 1, default 20000.
-    ``planner_refine``         bool, default false -- plan with the refined setting
-                               (:func:`pinswarm.planning.refined`: shortest, taut routes). Off by
-                               default: taut routes run along the r' band of an obstacle, and the
-                               flank agents of a wide group dip into it (docs/choices.md).
-    ``plan_clearance``         ``"footprint"`` (default) or ``"r_prime"`` -- under the safe model the
-                               operators plan for the group's footprint (r' plus the group's radius
-                               where the map allows it); ``"r_prime"`` keeps the paper's r' (Table 1)
-                               while the rest of the safe model stays on. The paper model always
-                               plans at r'.
-    ``informed``               bool, default false -- true gives every agent the navigation term
-                               (plain-flocking baseline).
-
-``[params]``
-    Any field of :class:`pinswarm.params.Params` (Table 1 and errata); an unknown name or a bad value is
-    an error naming ``params.<name>``.
-
-``[[faults.agent]]`` (any number)
-    ``id`` agent id in ``0..count-1`` (each at most once); ``at`` number >= 0 (s) -- the agent fails at
-    tick ``round(at / dt)`` (a fault after the end never fires).
-
-``[waypoints]`` (optional)
-    ``path``    array of >= 1 points -- the operator follows these waypoints instead of planning (the
-                paper's §4.2 protocol). Each must lie in the bounds and outside every obstacle.
-    ``origin``  ``"absolute"`` (default) or ``"centroid"``: the path is offsets from the centroid of the
-                initial positions (so a random start still gets "waypoints from the start centroid").
-
-``[resolved]`` (optional; written by :meth:`Scenario.to_dict`)
-    Derived values (``n_agents``, ``n_ticks``, ``delay_ticks``, ``split_debounce_ticks``, ``n_min``,
-    ``faults`` as ``[id, tick]`` pairs, informational ``start`` and ``source``). When present they are
-    checked against the values the scenario resolves to, so a recorded scenario cannot silently change
-    meaning.
+Before either pass the input is copied into plain Python types, refusing nesting deeper than
+``MAX_DEPTH`` and more than ``MAX_NODES`` values (so hostile input cannot recurse or balloon), and the
+modules named in ``plugins`` are imported (:mod:`pinswarm.plugins`), so their registered methods are
+valid names.
 
 Errors
 ======
 
-Every problem raises :class:`ScenarioError` whose ``field`` is the dotted path of the culprit and whose
-``str`` is ``"<field>: <message>"``, e.g. ``agents.count: must be >= 1``,
-``obstacles.circle[2].radius: must be > 0, got -1.0``, ``control.operators: 5 operators for 3 agents``,
-``goal.position: inside obstacle obstacles.circle[0]``, ``world.bounds: goal outside bounds``,
-``agents.colour: unknown key``.
+:class:`ScenarioError`: ``field`` is the dotted path of the first culprit as written in the TOML
+(``obstacles.circle[2].radius``), ``errors`` lists every ``(field, message)`` found, and ``str`` is
+``"<field>: <message>"`` joined by ``"; "``, e.g. ``agents.count: must be >= 1, got 0``,
+``control.operators: 5 operators for 3 agents``, ``goal.position: inside obstacle obstacles.circle[0]``,
+``agents.colour: unknown key (did you mean 'count'?)``.
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
+import difflib
 import math
-import numbers
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import PurePath
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
 from pinswarm.geometry import Bounds, Circle, ObstacleSet, Wall, segment_distance
 from pinswarm.params import ParameterError, Params
+from pinswarm.scenario import model as M
 from pinswarm.scenario.start import StartError, lattice_start, random_connected_start, start_rng
 
-FORMAT_VERSION = 1
-DEFAULT_DT = 0.02
-DT_RECOMMENDED = 0.05
-DT_MAX = 0.06
+FORMAT_VERSION = M.FORMAT_VERSION
+DEFAULT_DT = M.DEFAULT_DT
+DT_RECOMMENDED = M.DT_RECOMMENDED
+DT_MAX = M.DT_MAX
 MULTIPLE_TOL = 1e-9
-PIN_SELECTIONS = ("gramian", "random", "degree")
-PLANNERS = ("rrt", "rrtconnect", "rrtstar")
-START_MODES = ("random-connected", "lattice")
-PLAN_CLEARANCES = ("footprint", "r_prime")
-WAYPOINT_ORIGINS = ("absolute", "centroid")
+START_MODES = M.START_MODES
+PLAN_CLEARANCES = M.PLAN_CLEARANCES
+WAYPOINT_ORIGINS = M.WAYPOINT_ORIGINS
+MAX_DEPTH = 16  # nesting of tables and arrays (a scenario needs 4)
+MAX_NODES = (
+    2_000_000  # values in one scenario mapping (100 000 agents with positions and velocities ~ 600 000)
+)
+MAX_OVERRIDE_PARTS = 8
+#: Neighbour pairs within ``params.r`` a start may have (each tick's graph and α terms scale with them).
+MAX_PAIRS = 20_000_000
+#: count x max_attempts budget of a generated start (each attempt draws and tests every agent).
+START_BUDGET = 100_000_000
 
-_TOP_KEYS = (
-    "format seed scenario agents obstacles goal world control params faults waypoints resolved"
-).split()
-_AGENT_KEYS = ("count", "positions", "region", "start", "jitter", "max_attempts", "velocity")
-_WORLD_KEYS = ("bounds", "dt", "duration", "comm_delay", "record_every")
-_CONTROL_KEYS = (
-    "operators pin_selection gramian_horizon split split_debounce acceptance_radius waypoint_spacing "
-    "planner planner_max_iterations planner_refine plan_clearance informed"
-).split()
 _RESOLVED_KEYS = ("n_agents", "n_ticks", "delay_ticks", "split_debounce_ticks", "n_min", "faults")
 _RESOLVED_INFO = ("start", "source")
 
 
 class ScenarioError(ValueError):
-    """A scenario is invalid; ``field`` is the culprit's dotted path (``"obstacles.circle[2].radius"``)."""
+    """A scenario is invalid. ``field`` is the first culprit's dotted path (``"obstacles.circle[2].radius"``),
+    ``message`` its message; ``errors`` is every ``(field, message)`` found, the first included."""
 
-    def __init__(self, field: str, message: str):
-        super().__init__(f"{field}: {message}")
+    def __init__(self, field: str, message: str, errors: list[tuple[str, str]] | None = None):
+        self.errors = list(errors) if errors else [(field, message)]
+        super().__init__("; ".join(f"{f}: {m}" for f, m in self.errors))
         self.field = field
         self.message = message
 
+    @classmethod
+    def of(cls, errors: list[tuple[str, str]]) -> ScenarioError:
+        return cls(errors[0][0], errors[0][1], errors)
+
     def __reduce__(self):
-        return (type(self), (self.field, self.message))
+        return (type(self), (self.field, self.message, self.errors))
 
 
 # ---------------------------------------------------------------------------------------------- helpers
@@ -177,9 +95,9 @@ def _join(path: str, key: str) -> str:
 def _tname(value: Any) -> str:
     if isinstance(value, bool | np.bool_):
         return "boolean"
-    if isinstance(value, numbers.Integral):
+    if isinstance(value, int | np.integer):
         return "integer"
-    if isinstance(value, numbers.Real):
+    if isinstance(value, float | np.floating):
         return "float"
     if isinstance(value, str):
         return "string"
@@ -187,92 +105,200 @@ def _tname(value: Any) -> str:
         return "array"
     if isinstance(value, Mapping):
         return "table"
-    return type(value).__name__
+    return "null" if value is None else type(value).__name__
 
 
-def _table(value: Any, path: str, allowed: tuple[str, ...] | list[str]) -> Mapping:
-    if not isinstance(value, Mapping):
-        raise ScenarioError(path or "<root>", f"must be a table, got {_tname(value)}")
-    for key in value:
-        if key not in allowed:
-            raise ScenarioError(_join(path, str(key)), f"unknown key (allowed: {', '.join(allowed)})")
-    return value
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _required(table: Mapping, key: str, path: str) -> Any:
-    if key not in table:
-        raise ScenarioError(_join(path, key), "required")
-    return table[key]
+def plain(value: Any, path: str = "") -> Any:
+    """A copy of ``value`` in plain Python types (tuples and arrays become lists, numpy scalars Python
+    ones). Refuses nesting deeper than ``MAX_DEPTH``, more than ``MAX_NODES`` values, non-string keys
+    and types no scenario holds; iterative, so no input can exhaust the stack."""
+    budget = [MAX_NODES]
+
+    def scalar(v: Any, where: str) -> Any:
+        if isinstance(v, bool | np.bool_):
+            return bool(v)
+        if isinstance(v, int | np.integer):
+            return int(v)
+        if isinstance(v, float | np.floating):
+            return float(v)
+        if v is None or isinstance(v, str):
+            return v
+        raise ScenarioError(where or "<root>", f"unsupported value of type {type(v).__name__}")
+
+    def container(v: Any) -> bool:
+        return isinstance(v, Mapping | list | tuple | np.ndarray)
+
+    def fresh(v: Any) -> Any:
+        return {} if isinstance(v, Mapping) else []
+
+    if not container(value):
+        return scalar(value, path)
+    root = fresh(value)
+    stack = [(value, root, path, 1)]
+    while stack:
+        src, dst, where, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ScenarioError(where or "<root>", f"nested deeper than {MAX_DEPTH} levels")
+        items = (
+            src.items()
+            if isinstance(src, Mapping)
+            else enumerate(np.asarray(src, dtype=object).tolist() if isinstance(src, np.ndarray) else src)
+        )
+        for key, v in items:
+            budget[0] -= 1
+            if budget[0] < 0:
+                raise ScenarioError(where or "<root>", f"more than {MAX_NODES} values")
+            if isinstance(src, Mapping) and not isinstance(key, str):
+                raise ScenarioError(where or "<root>", f"keys must be strings, got {_tname(key)}")
+            sub = _join(where, key) if isinstance(src, Mapping) else f"{where}[{key}]"
+            if container(v):
+                out = fresh(v)
+                stack.append((v, out, sub, depth + 1))
+            else:
+                out = scalar(v, sub)
+            if isinstance(dst, dict):
+                dst[key] = out
+            else:
+                dst.append(out)
+    return root
 
 
-def _float(value: Any, path: str, *, gt: float | None = None, ge: float | None = None) -> float:
-    if not isinstance(value, numbers.Real) or isinstance(value, bool | np.bool_):
-        raise ScenarioError(path, f"must be a number, got {_tname(value)} {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ScenarioError(path, f"must be finite, got {x!r}")
-    if gt is not None and not x > gt:
-        raise ScenarioError(path, f"must be > {gt:g}, got {x!r}")
-    if ge is not None and not x >= ge:
-        raise ScenarioError(path, f"must be >= {ge:g}, got {x!r}")
-    return x
+def apply_overrides(mapping: Mapping, overrides: Mapping[str, Any] | None) -> dict:
+    """A copy of ``mapping`` (in plain types, see :func:`plain`) with ``overrides`` applied.
+
+    Keys are dotted table paths (``"world.duration"``, ``"params.c1_alpha"``, ``"seed"``); a table value is
+    merged into the existing table, any other value replaces it, and ``None`` deletes the key (e.g.
+    ``{"agents.positions": None, "agents.region": {...}}``). The result is validated like any scenario, so
+    an override obeys the same ranges as the field it sets.
+    """
+    if not isinstance(mapping, Mapping):
+        raise ScenarioError("<root>", f"must be a table, got {_tname(mapping)}")
+    out = plain(mapping)
+    if overrides is None:
+        return out
+    if not isinstance(overrides, Mapping):
+        raise ScenarioError("overrides", f"must be a table of dotted keys, got {_tname(overrides)}")
+
+    def merge(node: dict, key: str, value: Any) -> None:
+        if value is None:
+            node.pop(key, None)
+        elif isinstance(value, dict) and isinstance(node.get(key), dict):
+            for k, v in value.items():
+                merge(node[key], k, v)
+        else:
+            node[key] = value
+
+    for key, value in overrides.items():
+        parts = str(key).split(".")
+        if len(parts) > MAX_OVERRIDE_PARTS or not all(parts):
+            raise ScenarioError(f"overrides.{_short(key, 40)}", "not a dotted key of the scenario")
+        value = plain(value, str(key))
+        node = out
+        for depth, part in enumerate(parts[:-1]):
+            nxt = node.get(part)
+            if nxt is None:
+                nxt = node[part] = {}
+            elif not isinstance(nxt, dict):
+                raise ScenarioError(".".join(parts[: depth + 1]), f"is not a table; cannot override {key}")
+            node = nxt
+        merge(node, parts[-1], value)
+    plain(out)  # the merged result obeys the same depth and size limits
+    return out
 
 
-def _int(value: Any, path: str, *, ge: int | None = None) -> int:
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool | np.bool_):
-        raise ScenarioError(path, f"must be an integer, got {_tname(value)} {value!r}")
-    x = int(value)
-    if ge is not None and x < ge:
-        raise ScenarioError(path, f"must be >= {ge}, got {x}")
-    return x
+# ------------------------------------------------------------------------------- model errors, in words
+def _loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        out = f"{out}[{part}]" if isinstance(part, int) else _join(out, str(part))
+    return out or "<root>"
 
 
-def _bool(value: Any, path: str) -> bool:
-    if not isinstance(value, bool | np.bool_):
-        raise ScenarioError(path, f"must be true or false, got {_tname(value)} {value!r}")
-    return bool(value)
+def _allowed(loc: tuple) -> tuple[str, ...]:
+    key = ".".join(str(p) for p in loc if not isinstance(p, int))
+    # an array of tables is named with "[]" in M.tables(); find the table by its plain dotted name
+    for name, table in M.tables().items():
+        if name.replace("[]", "") == key:
+            return tuple(table.model_fields)
+    return ()
 
 
-def _str(value: Any, path: str, choices: tuple[str, ...] | None = None) -> str:
-    if not isinstance(value, str):
-        raise ScenarioError(path, f"must be a string, got {_tname(value)} {value!r}")
-    if choices is not None and value not in choices:
-        raise ScenarioError(path, f"must be one of {', '.join(map(repr, choices))}; got {value!r}")
-    return value
+def _words(err: dict) -> str:
+    kind, value, ctx = err["type"], err.get("input"), err.get("ctx") or {}
+    got = f"got {_tname(value)} {_short(value)}" if value is not None else "got null"
+    if kind == "missing":
+        return "required"
+    if kind == "extra_forbidden":
+        allowed = _allowed(err["loc"][:-1])
+        close = difflib.get_close_matches(str(err["loc"][-1]), allowed, n=1, cutoff=0.6)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        return f"unknown key ({hint}allowed: {', '.join(allowed)})"
+    if kind.startswith("int_"):
+        return f"must be an integer, {got}"
+    if kind.startswith("float_"):
+        big = isinstance(value, int) and not isinstance(value, bool)
+        return f"must be a {'finite ' if big else ''}number, {got}"
+    if kind == "finite_number":
+        return f"must be finite, got {value!r}"
+    if kind.startswith("bool_"):
+        return f"must be true or false, {got}"
+    if kind.startswith("string_type"):
+        return f"must be a string, {got}"
+    if kind == "string_pattern_mismatch":
+        return f"{_short(value)} is not allowed (must match {ctx.get('pattern')})"
+    if kind == "string_too_long":
+        return f"longer than {ctx.get('max_length')} characters"
+    if kind in ("list_type", "tuple_type"):
+        return f"must be an array, {got}"
+    if kind in ("model_type", "dict_type", "model_attributes_type"):
+        return f"must be a table, got {_tname(value)}"
+    if kind == "literal_error":
+        return f"must be one of {ctx.get('expected')}; got {_short(value)}"
+    bounds = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
+    if kind in bounds:
+        limit = next(iter(ctx.values()))
+        return f"must be {bounds[kind]} {limit:g}, got {value!r}"
+    if kind == "too_short":
+        return f"must have at least {ctx.get('min_length')} item(s), got {ctx.get('actual_length')}"
+    if kind == "too_long":
+        return f"must have at most {ctx.get('max_length')} items, got {ctx.get('actual_length')}"
+    if kind == "value_error":
+        return str(err["msg"]).removeprefix("Value error, ")
+    return str(err["msg"])
 
 
-def _is_seq(value: Any) -> bool:
-    return isinstance(value, list | tuple | np.ndarray)
+_HINTS = {
+    "world.dt": f"explicit Euler is unstable above {M.DT_MAX} s ({M.DT_RECOMMENDED} s or less advised)",
+    "format": f"unsupported version (this build reads {M.FORMAT_VERSION})",
+    "scenario.name": f"names are folder names: {M.NAME_CHARS}",
+}
 
 
-def _point(value: Any, path: str) -> tuple[float, float]:
-    if not _is_seq(value) or len(value) != 2:
-        raise ScenarioError(path, f"must be a point [x, y], got {value!r}")
-    return (_float(value[0], f"{path}[0]"), _float(value[1], f"{path}[1]"))
+def _model_errors(exc: ValidationError) -> list[tuple[str, str]]:
+    out = []
+    for err in exc.errors(include_url=False):
+        where = _loc(err["loc"])
+        message = _words(err)
+        if where in _HINTS and err["type"] in (
+            "less_than_equal",
+            "greater_than_equal",
+            "string_pattern_mismatch",
+        ):
+            message = f"{message}; {_HINTS[where]}"
+        out.append((where, message))
+    return out
 
 
-def _points(value: Any, path: str) -> np.ndarray:
-    if not _is_seq(value) or len(value) == 0:
-        raise ScenarioError(path, f"must be a non-empty array of points [[x, y], ...], got {value!r}")
-    return np.array([_point(v, f"{path}[{i}]") for i, v in enumerate(value)], dtype=float).reshape(-1, 2)
-
-
-def _rect(value: Any, path: str) -> Bounds:
-    keys = ("xmin", "xmax", "ymin", "ymax")
-    table = _table(value, path, keys)
-    v = {k: _float(_required(table, k, path), _join(path, k)) for k in keys}
-    if not v["xmin"] < v["xmax"]:
-        raise ScenarioError(path, f"xmin must be < xmax, got {v['xmin']} >= {v['xmax']}")
-    if not v["ymin"] < v["ymax"]:
-        raise ScenarioError(path, f"ymin must be < ymax, got {v['ymin']} >= {v['ymax']}")
-    return Bounds(**v)
-
-
-def _ticks_exact(seconds: float, dt: float, path: str) -> int:
+def _ticks_exact(seconds: float, dt: float) -> tuple[int, str | None]:
     k = round(seconds / dt)
     if abs(seconds / dt - k) > MULTIPLE_TOL:
-        raise ScenarioError(path, f"{seconds} s is not an integer multiple of world.dt = {dt} s")
-    return k
+        return k, f"{seconds} s is not an integer multiple of world.dt = {dt} s"
+    return k, None
 
 
 def obstacle_containing(points: np.ndarray, obstacles: ObstacleSet) -> list[str | None]:
@@ -291,46 +317,26 @@ def obstacle_containing(points: np.ndarray, obstacles: ObstacleSet) -> list[str 
     return out
 
 
-def _check_placed(points: np.ndarray, path: str, bounds: Bounds, obstacles: ObstacleSet) -> None:
+def _placement_errors(points: np.ndarray, path: str, bounds: Bounds, obstacles: ObstacleSet) -> list:
     """Each point must lie within ``bounds`` and outside every obstacle; ``path[i]`` names point i."""
-    for i, name in enumerate(obstacle_containing(points, obstacles)):
+    errors = []
+    inside = np.ones(len(points), dtype=bool)
+    if len(points) > 256:  # many points: test them in chunks, reporting at most 10
+        names: list[str | None] = []
+        for a in range(0, len(points), 256):
+            names.extend(obstacle_containing(points[a : a + 256], obstacles))
+    else:
+        names = obstacle_containing(points, obstacles)
+    for i, name in enumerate(names):
         x, y = points[i]
-        if not bounds.contains(x, y):
-            raise ScenarioError(f"{path}[{i}]", f"({x:g}, {y:g}) is outside world.bounds")
-        if name is not None:
-            raise ScenarioError(f"{path}[{i}]", f"inside obstacle {name}")
-
-
-def apply_overrides(mapping: Mapping, overrides: Mapping[str, Any] | None) -> dict:
-    """A deep copy of ``mapping`` with ``overrides`` applied.
-
-    Keys are dotted table paths (``"world.duration"``, ``"params.c1_alpha"``, ``"seed"``); a table value is
-    merged into the existing table, any other value replaces it, and ``None`` deletes the key (e.g.
-    ``{"agents.positions": None, "agents.region": {...}}``).
-    """
-    out = copy.deepcopy(dict(mapping))
-
-    def merge(node: dict, key: str, value: Any) -> None:
-        if value is None:
-            node.pop(key, None)
-        elif isinstance(value, Mapping) and isinstance(node.get(key), dict):
-            for k, v in value.items():
-                merge(node[key], k, v)
-        else:
-            node[key] = copy.deepcopy(dict(value) if isinstance(value, Mapping) else value)
-
-    for key, value in (overrides or {}).items():
-        parts = str(key).split(".")
-        node = out
-        for depth, part in enumerate(parts[:-1]):
-            nxt = node.get(part)
-            if nxt is None:
-                nxt = node[part] = {}
-            elif not isinstance(nxt, dict):
-                raise ScenarioError(".".join(parts[: depth + 1]), f"is not a table; cannot override {key}")
-            node = nxt
-        merge(node, parts[-1], value)
-    return out
+        inside[i] = bounds.contains(x, y)
+        if not inside[i]:
+            errors.append((f"{path}[{i}]", f"({x:g}, {y:g}) is outside world.bounds"))
+        elif name is not None:
+            errors.append((f"{path}[{i}]", f"inside obstacle {name}"))
+        if len(errors) >= 10:
+            break
+    return errors
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -387,6 +393,7 @@ class Scenario:
     source: str
     start: str = "explicit"  # how initial_q was made: explicit | random-connected | lattice
     plan_clearance: str = "footprint"
+    plugins: tuple[str, ...] = ()  # modules imported before validation (absolute paths for .py files)
     spec: dict = field(default_factory=dict, repr=False)
 
     # Derived values.
@@ -409,6 +416,7 @@ class Scenario:
         d: dict[str, Any] = {
             "format": FORMAT_VERSION,
             "seed": int(self.seed),
+            **({"plugins": list(self.plugins)} if self.plugins else {}),
             "scenario": {"name": self.name, "description": self.description},
             "agents": {
                 "count": int(self.n_agents),
@@ -437,18 +445,8 @@ class Scenario:
                 "record_every": int(self.record_every),
             },
             "control": {
-                "operators": int(self.operators),
-                "pin_selection": self.pin_selection,
-                "gramian_horizon": None if self.gramian_horizon is None else int(self.gramian_horizon),
-                "split": bool(self.split),
-                "split_debounce": float(self.split_debounce),
-                "acceptance_radius": float(self.acceptance_radius),
-                "waypoint_spacing": float(self.waypoint_spacing),
-                "planner": self.planner,
-                "planner_max_iterations": int(self.planner_max_iterations),
-                "planner_refine": bool(self.planner_refine),
-                "plan_clearance": self.plan_clearance,
-                "informed": bool(self.informed),
+                k: float(self.split_debounce) if k == "split_debounce" else getattr(self, k)
+                for k in M.Control.model_fields
             },
             "params": self.params.to_dict(),
             "faults": {"agent": [{"id": int(a), "at": float(t * self.dt)} for a, t in self.faults]},
@@ -488,11 +486,11 @@ class Scenario:
         ``start`` and ``spec`` cannot be replaced.
         """
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)} | (
-            set(changes) & {"start", "spec"}
+            set(changes) & {"start", "spec", "plugins"}
         )
         if unknown:
             raise TypeError(f"Scenario.replace: cannot replace {', '.join(sorted(unknown))}")
-        spec = copy.deepcopy(self.spec)
+        spec = plain(self.spec)
         spec.pop("resolved", None)
         dt = float(changes.get("dt", self.dt))
         source = changes.pop("source", self.source)
@@ -553,8 +551,9 @@ _SIMPLE_PATHS = {
     "dt": "world.dt",
     "duration": "world.duration",
     "record_every": "world.record_every",
-    **{k: f"control.{k}" for k in _CONTROL_KEYS if k != "split_debounce"},
+    **{k: f"control.{k}" for k in M.Control.model_fields if k != "split_debounce"},
 }
+_CONTROL_FIELDS = tuple(k for k in M.Control.model_fields if k != "split_debounce")
 
 
 def _obstacles_mapping(obstacles: ObstacleSet) -> dict:
@@ -571,188 +570,273 @@ def _obstacles_mapping(obstacles: ObstacleSet) -> dict:
 # ---------------------------------------------------------------------------------------------- parsing
 
 
+def safe_name(text: str) -> str:
+    """``text`` made into a name of :data:`pinswarm.scenario.model.NAME_PATTERN` (a safe folder name):
+    other characters become ``-``, leading ``. , + = @ -`` are dropped, at most 128 characters."""
+    name = re.sub(r"[^A-Za-z0-9_.,+=@-]", "-", text)
+    name = re.sub(r"^[.,+=@-]+", "", name)[:128]
+    return name or "inline"
+
+
 def _default_name(source: str) -> str:
-    stem = PurePath(source.removeprefix("bundled:")).stem.strip("<>")
-    return stem or "inline"
+    return safe_name(PurePath(source.removeprefix("bundled:")).stem.strip("<>"))
 
 
-def _params(value: Any) -> Params:
-    table = _table(value, "params", [f.name for f in dataclasses.fields(Params)])
-    defaults = Params()
-    coerced = {}
-    for key, v in table.items():
-        default = getattr(defaults, key)
-        if (
-            isinstance(default, float)
-            and isinstance(v, numbers.Integral)
-            and not isinstance(v, bool | np.bool_)
-        ):
-            v = float(v)
-        coerced[key] = v
+class _Problems:
+    """The errors of the second pass, in the order found."""
+
+    def __init__(self) -> None:
+        self.items: list[tuple[str, str]] = []
+
+    def add(self, where: str, message: str) -> None:
+        self.items.append((where, message))
+
+    def extend(self, items) -> None:
+        self.items.extend(items)
+
+    def __bool__(self) -> bool:
+        return bool(self.items)
+
+
+def _rect(r: M.Rect, path: str, errs: _Problems) -> Bounds | None:
+    ok = True
+    if not r.xmin < r.xmax:
+        errs.add(path, f"xmin must be < xmax, got {r.xmin} >= {r.xmax}")
+        ok = False
+    if not r.ymin < r.ymax:
+        errs.add(path, f"ymin must be < ymax, got {r.ymin} >= {r.ymax}")
+        ok = False
+    return Bounds(r.xmin, r.xmax, r.ymin, r.ymax) if ok else None
+
+
+def _params(table, errs: _Problems) -> Params | None:
     try:
-        return Params.from_overrides(coerced)
+        return Params.from_overrides(table.model_dump(exclude_unset=True))
     except ParameterError as exc:
-        message = str(exc).removeprefix(f"{exc.field}: ")
-        raise ScenarioError(f"params.{exc.field}", message) from None
+        errs.add(f"params.{exc.field}", str(exc).removeprefix(f"{exc.field}: "))
+        return None
 
 
-def _obstacles(value: Any) -> ObstacleSet:
-    table = _table(value, "obstacles", ("circle", "wall"))
-    circles, walls = [], []
-    for kind, keys in (("circle", ("center", "radius")), ("wall", ("start", "end"))):
-        entries = table.get(kind, [])
-        if not _is_seq(entries):
-            raise ScenarioError(f"obstacles.{kind}", f"must be an array of tables ([[obstacles.{kind}]])")
-        for i, entry in enumerate(entries):
-            path = f"obstacles.{kind}[{i}]"
-            t = _table(entry, path, keys)
-            if kind == "circle":
-                center = _point(_required(t, "center", path), f"{path}.center")
-                radius = _float(_required(t, "radius", path), f"{path}.radius", gt=0.0)
-                circles.append(Circle(center=center, radius=radius))
-            else:
-                start = _point(_required(t, "start", path), f"{path}.start")
-                end = _point(_required(t, "end", path), f"{path}.end")
-                if math.dist(start, end) <= 1e-9:
-                    raise ScenarioError(f"{path}.end", "equals start (degenerate wall)")
-                walls.append(Wall(start=start, end=end))
-    return ObstacleSet(circles=tuple(circles), walls=tuple(walls))
+def _obstacles(table: M.Obstacles, errs: _Problems) -> ObstacleSet:
+    circles = tuple(Circle(center=tuple(c.center), radius=c.radius) for c in table.circle)
+    walls = []
+    for i, w in enumerate(table.wall):
+        if math.dist(w.start, w.end) <= 1e-9:
+            errs.add(f"obstacles.wall[{i}].end", "equals start (degenerate wall)")
+        else:
+            walls.append(Wall(start=tuple(w.start), end=tuple(w.end)))
+    return ObstacleSet(circles=circles, walls=tuple(walls))
 
 
-def _agents(value: Any, seed: int, bounds: Bounds, obstacles: ObstacleSet, params: Params):
-    agents = _table(value, "agents", _AGENT_KEYS)
-    n = _int(_required(agents, "count", "agents"), "agents.count", ge=1)
-    has_positions, has_region = "positions" in agents, "region" in agents
-    if has_positions == has_region:
-        raise ScenarioError("agents", "give exactly one of positions = [[x, y], ...] or region = {...}")
-    if has_positions:
+def _pairs_estimate(n: int, area: float, r: float) -> float:
+    """Expected neighbour pairs within ``r`` of ``n`` uniform points in ``area`` (capped at all pairs)."""
+    return min(n * (n - 1) / 2.0, n * n * math.pi * r * r / (2.0 * max(area, 1e-300)))
+
+
+def _velocity(value: Any, n: int, errs: _Problems) -> np.ndarray | None:
+    if value is None:
+        return np.zeros((n, 2))
+    point = M.Point
+
+    from pydantic import TypeAdapter
+
+    try:
+        if isinstance(value, list) and value and all(isinstance(v, list) for v in value):
+            p = np.array(TypeAdapter(list[point]).validate_python(value), dtype=float).reshape(-1, 2)
+            if len(p) != n:
+                errs.add("agents.velocity", f"{len(p)} velocities for count = {n}")
+                return None
+            return p
+        return np.tile(np.array(TypeAdapter(point).validate_python(value), dtype=float), (n, 1))
+    except ValidationError as exc:
+        errs.extend(
+            (_loc(("agents", "velocity", *e["loc"])), _words(e)) for e in exc.errors(include_url=False)
+        )
+        return None
+
+
+def _speed_errors(p: np.ndarray, errs: _Problems) -> None:
+    bad = np.flatnonzero(np.abs(p).max(axis=1) > M.SPEED_MAX) if len(p) else []
+    if len(bad):
+        errs.add("agents.velocity", f"components must lie in [-{M.SPEED_MAX:g}, {M.SPEED_MAX:g}] m/s")
+
+
+def _agents(a: M.Agents, seed: int, bounds, obstacles: ObstacleSet, params, errs: _Problems):
+    """(q, p, start) of the agents, or None where the errors so far make it impossible."""
+    n = a.count
+    given = a.model_fields_set
+    if (a.positions is None) == (a.region is None):
+        errs.add("agents", "give exactly one of positions = [[x, y], ...] or region = {...}")
+        return None
+    n_obstacles = obstacles.n_circles + obstacles.n_walls
+    if n * n_obstacles > M.MAX_AGENTS * 200:
+        errs.add(
+            "agents.count", f"{n} agents x {n_obstacles} obstacles is above {M.MAX_AGENTS * 200:.0e} pairs"
+        )
+        return None
+    if a.positions is not None:
         for key in ("start", "jitter", "max_attempts"):
-            if key in agents:
-                raise ScenarioError(f"agents.{key}", "only used with region (a generated start)")
-        q = _points(agents["positions"], "agents.positions")
+            if key in given:
+                errs.add(f"agents.{key}", "only used with region (a generated start)")
+        q = np.array(a.positions, dtype=float).reshape(-1, 2)
         if len(q) != n:
-            raise ScenarioError("agents.positions", f"{len(q)} positions for count = {n}")
-        _check_placed(q, "agents.positions", bounds, obstacles)
+            errs.add("agents.positions", f"{len(q)} positions for count = {n}")
+            return None
+        if bounds is not None:
+            errs.extend(_placement_errors(q, "agents.positions", bounds, obstacles))
         start = "explicit"
     else:
-        region = _rect(agents["region"], "agents.region")
+        region = _rect(a.region, "agents.region", errs)
+        if region is None or bounds is None:
+            return None
         if not (bounds.contains(region.xmin, region.ymin) and bounds.contains(region.xmax, region.ymax)):
-            raise ScenarioError("agents.region", "extends outside world.bounds")
-        start = _str(agents.get("start", "random-connected"), "agents.start", START_MODES)
-        if "jitter" in agents and start != "lattice":
-            raise ScenarioError("agents.jitter", "only used with start = 'lattice'")
-        jitter = _float(agents.get("jitter", 0.1), "agents.jitter", ge=0.0)
-        attempts = _int(agents.get("max_attempts", 1000), "agents.max_attempts", ge=1)
+            errs.add("agents.region", "extends outside world.bounds")
+        if "jitter" in given and a.start != "lattice":
+            errs.add("agents.jitter", "only used with start = 'lattice'")
+        if n * a.max_attempts > START_BUDGET and n > 1:
+            errs.add(
+                "agents.max_attempts",
+                f"count x max_attempts = {n * a.max_attempts:.3g} is above {START_BUDGET:.0e}; lower it",
+            )
+        if params is not None:
+            area = (region.xmax - region.xmin) * (region.ymax - region.ymin)
+            pairs = _pairs_estimate(n, area, params.r)
+            if pairs > MAX_PAIRS:
+                errs.add(
+                    "agents.region",
+                    f"{n} agents in {area:.3g} m² would have ~{pairs:.3g} neighbour pairs within r = "
+                    f"{params.r} m (limit {MAX_PAIRS:.0e}); use a larger region",
+                )
+        if errs or params is None:
+            return None
         rng = start_rng(seed)
         try:
-            if start == "lattice":
-                q = lattice_start(rng, n, region, params.d, jitter, params.r, obstacles, attempts)
+            if a.start == "lattice":
+                q = lattice_start(rng, n, region, params.d, a.jitter, params.r, obstacles, a.max_attempts)
             else:
-                q = random_connected_start(rng, n, region, params.r, obstacles, attempts)
+                q = random_connected_start(rng, n, region, params.r, obstacles, a.max_attempts)
         except StartError as exc:
-            raise ScenarioError(f"agents.{exc.key}", str(exc)) from None
-    velocity = agents.get("velocity", [0.0, 0.0])
-    if _is_seq(velocity) and len(velocity) > 0 and all(_is_seq(v) for v in velocity):
-        p = _points(velocity, "agents.velocity")
-        if len(p) != n:
-            raise ScenarioError("agents.velocity", f"{len(p)} velocities for count = {n}")
-    else:
-        p = np.tile(np.array(_point(velocity, "agents.velocity")), (n, 1))
-    return n, q, p, start
+            errs.add(f"agents.{exc.key}", str(exc))
+            return None
+        start = a.start
+    p = _velocity(a.velocity, n, errs)
+    if p is None:
+        return None
+    _speed_errors(p, errs)
+    return q, p, start
+
+
+def _load_plugins(spec: dict, source: str, allow: bool) -> list[str]:
+    value = spec.get("plugins")
+    if not isinstance(value, list) or not value:
+        return []
+    if not allow:
+        from pinswarm.plugins import loaded
+
+        missing = [v for v in value if not loaded(v)]
+        if missing:
+            raise ScenarioError(
+                "plugins", f"importing modules is not allowed here: {', '.join(map(str, missing))}"
+            )
+        return [str(v) for v in value]
+    from pinswarm.plugins import PluginError, load_plugins
+
+    try:
+        return load_plugins(value, source)
+    except PluginError as exc:
+        raise ScenarioError(exc.field, exc.message) from None
 
 
 def parse_scenario(
-    mapping: Mapping[str, Any], source: str = "<inline>", *, overrides: Mapping[str, Any] | None = None
+    mapping: Mapping[str, Any],
+    source: str = "<inline>",
+    *,
+    overrides: Mapping[str, Any] | None = None,
+    allow_plugins: bool = True,
 ) -> Scenario:
     """Validate a scenario mapping (parsed TOML, JSON or a dict) into a :class:`Scenario`.
 
     ``source`` names where it came from (a path, ``"bundled:NAME"``, ``"<inline>"``); ``overrides`` are
     applied first (see :func:`apply_overrides`; they also drop a recorded ``[resolved]`` table).
-    Raises :class:`ScenarioError`.
+    ``allow_plugins`` False (the gateway) refuses ``plugins`` that are not already imported.
+    Raises :class:`ScenarioError` listing every problem found.
     """
-    if not isinstance(mapping, Mapping):
-        raise ScenarioError("<root>", f"must be a table, got {_tname(mapping)}")
     spec = apply_overrides(mapping, overrides)
     if overrides:
         spec.pop("resolved", None)  # overrides change the meaning on purpose
-    root = _table(spec, "", _TOP_KEYS)
-    fmt = _int(root.get("format", FORMAT_VERSION), "format")
-    if fmt != FORMAT_VERSION:
-        raise ScenarioError("format", f"unsupported version {fmt} (this build reads {FORMAT_VERSION})")
-    seed = _int(root.get("seed", 0), "seed", ge=0)
+    plugins = _load_plugins(spec, source, allow_plugins)
+    try:
+        doc = M.ScenarioFile.model_validate(spec)
+    except ValidationError as exc:
+        raise ScenarioError.of(_model_errors(exc)) from None
+    if plugins:
+        spec["plugins"] = plugins
+    errs = _Problems()
+    seed = doc.seed
+    name = doc.scenario.name if doc.scenario.name is not None else _default_name(source)
 
-    meta = _table(root.get("scenario", {}), "scenario", ("name", "description"))
-    name = _str(meta.get("name", _default_name(source)), "scenario.name")
-    description = _str(meta.get("description", ""), "scenario.description")
-
-    world = _table(_required(root, "world", ""), "world", _WORLD_KEYS)
-    bounds = _rect(_required(world, "bounds", "world"), "world.bounds")
-    dt = _float(world.get("dt", DEFAULT_DT), "world.dt", gt=0.0)
-    if dt > DT_MAX:
-        raise ScenarioError(
-            "world.dt",
-            f"{dt} s is above {DT_MAX} s, where explicit Euler is unstable "
-            f"({DT_RECOMMENDED} s or less advised)",
-        )
-    duration = _float(_required(world, "duration", "world"), "world.duration", gt=0.0)
-    n_ticks = round(duration / dt)
+    world = doc.world
+    bounds = _rect(world.bounds, "world.bounds", errs)
+    dt = world.dt
+    if dt < M.DT_MIN:  # the tick counts below would be meaningless (or overflow)
+        errs.add("world.dt", f"must be >= {M.DT_MIN:g} s, got {dt!r}")
+        dt = M.DT_MIN
+    n_ticks = round(world.duration / dt)
     if n_ticks < 1:
-        raise ScenarioError("world.duration", f"{duration} s is shorter than one step of {dt} s")
-    comm_delay = _float(world.get("comm_delay", dt), "world.comm_delay", ge=0.0)
-    delay_ticks = _ticks_exact(comm_delay, dt, "world.comm_delay")
-    record_every = _int(world.get("record_every", 1), "world.record_every", ge=1)
+        errs.add("world.duration", f"{world.duration} s is shorter than one step of {dt} s")
+    delay_ticks, problem = _ticks_exact(dt if world.comm_delay is None else world.comm_delay, dt)
+    if problem:
+        errs.add("world.comm_delay", problem)
 
-    params = _params(root.get("params", {}))
-    obstacles = _obstacles(root.get("obstacles", {}))
-    n, q, p, start = _agents(_required(root, "agents", ""), seed, bounds, obstacles, params)
+    params = _params(doc.params, errs)
+    obstacles = _obstacles(doc.obstacles, errs)
+    n = doc.agents.count
+    placed = _agents(doc.agents, seed, bounds, obstacles, params, errs)
 
     waypoints = None
-    if "waypoints" in root:
-        wp = _table(root["waypoints"], "waypoints", ("path", "origin"))
-        path = _points(_required(wp, "path", "waypoints"), "waypoints.path")
-        if _str(wp.get("origin", "absolute"), "waypoints.origin", WAYPOINT_ORIGINS) == "centroid":
-            path = path + q.mean(axis=0)
-        _check_placed(path, "waypoints.path", bounds, obstacles)
+    if doc.waypoints is not None:
+        path = np.array(doc.waypoints.path, dtype=float).reshape(-1, 2)
+        if doc.waypoints.origin == "centroid" and placed is not None:
+            path = path + placed[0].mean(axis=0)
+        if bounds is not None and (placed is not None or doc.waypoints.origin == "absolute"):
+            errs.extend(_placement_errors(path, "waypoints.path", bounds, obstacles))
         waypoints = path
 
-    goal_table = _table(root.get("goal", {}), "goal", ("position",))
-    if "position" in goal_table:
-        goal = _point(goal_table["position"], "goal.position")
+    if doc.goal.position is not None:
+        goal = (doc.goal.position[0], doc.goal.position[1])
     elif waypoints is not None:
         goal = (float(waypoints[-1, 0]), float(waypoints[-1, 1]))
     else:
-        raise ScenarioError("goal.position", "required (or give [waypoints].path)")
-    if not bounds.contains(*goal):
-        raise ScenarioError("world.bounds", f"goal ({goal[0]:g}, {goal[1]:g}) outside bounds")
-    hit = obstacle_containing(np.array([goal]), obstacles)[0]
-    if hit is not None:
-        raise ScenarioError("goal.position", f"inside obstacle {hit}")
+        goal = None
+        errs.add("goal.position", "required (or give [waypoints].path)")
+    if goal is not None and bounds is not None:
+        if not bounds.contains(*goal):
+            errs.add("world.bounds", f"goal ({goal[0]:g}, {goal[1]:g}) outside bounds")
+        else:
+            hit = obstacle_containing(np.array([goal]), obstacles)[0]
+            if hit is not None:
+                errs.add("goal.position", f"inside obstacle {hit}")
 
-    control = _table(root.get("control", {}), "control", _CONTROL_KEYS)
-    operators = _int(control.get("operators", 1), "control.operators", ge=1)
-    if operators > n:
-        raise ScenarioError("control.operators", f"{operators} operators for {n} agents")
-    horizon = control.get("gramian_horizon")
-    split_debounce = _float(control.get("split_debounce", 0.2), "control.split_debounce", ge=0.0)
+    control = doc.control
+    if control.operators > n:
+        errs.add("control.operators", f"{control.operators} operators for {n} agents")
+    _large_group_check(control.pin_selection, n, errs)
 
-    fault_table = _table(root.get("faults", {}), "faults", ("agent",))
-    entries = fault_table.get("agent", [])
-    if not _is_seq(entries):
-        raise ScenarioError("faults.agent", "must be an array of tables ([[faults.agent]])")
     faults: dict[int, int] = {}
-    for i, entry in enumerate(entries):
-        path = f"faults.agent[{i}]"
-        t = _table(entry, path, ("id", "at"))
-        agent = _int(_required(t, "id", path), f"{path}.id", ge=0)
-        if agent >= n:
-            raise ScenarioError(f"{path}.id", f"no agent {agent} (ids are 0..{n - 1})")
-        if agent in faults:
-            raise ScenarioError(f"{path}.id", f"agent {agent} already has a fault")
-        faults[agent] = round(_float(_required(t, "at", path), f"{path}.at", ge=0.0) / dt)
+    for i, entry in enumerate(doc.faults.agent):
+        if entry.id >= n:
+            errs.add(f"faults.agent[{i}].id", f"no agent {entry.id} (ids are 0..{n - 1})")
+        elif entry.id in faults:
+            errs.add(f"faults.agent[{i}].id", f"agent {entry.id} already has a fault")
+        else:
+            faults[entry.id] = round(entry.at / dt)
+    if errs:
+        raise ScenarioError.of(errs.items)
+    q, p, start = placed
 
     scenario = Scenario(
         name=name,
-        description=description,
+        description=doc.scenario.description,
         seed=seed,
         n_agents=n,
         initial_q=_frozen(q),
@@ -761,47 +845,42 @@ def parse_scenario(
         bounds=bounds,
         goal=goal,
         dt=dt,
-        duration=duration,
+        duration=world.duration,
         delay_ticks=delay_ticks,
         n_ticks=n_ticks,
-        record_every=record_every,
-        operators=operators,
-        pin_selection=_str(control.get("pin_selection", "gramian"), "control.pin_selection", PIN_SELECTIONS),
-        gramian_horizon=None if horizon is None else _int(horizon, "control.gramian_horizon", ge=1),
-        split=_bool(control.get("split", True), "control.split"),
-        split_debounce_ticks=round(split_debounce / dt),
-        acceptance_radius=_float(control.get("acceptance_radius", 0.5), "control.acceptance_radius", gt=0.0),
-        waypoint_spacing=_float(control.get("waypoint_spacing", 1.0), "control.waypoint_spacing", gt=0.0),
-        planner=_str(control.get("planner", "rrt"), "control.planner", PLANNERS),
-        planner_max_iterations=_int(
-            control.get("planner_max_iterations", 20000), "control.planner_max_iterations", ge=1
-        ),
-        planner_refine=_bool(control.get("planner_refine", False), "control.planner_refine"),
-        informed=_bool(control.get("informed", False), "control.informed"),
-        plan_clearance=_str(
-            control.get("plan_clearance", "footprint"), "control.plan_clearance", PLAN_CLEARANCES
-        ),
+        record_every=world.record_every,
+        **{k: getattr(control, k) for k in _CONTROL_FIELDS},
+        split_debounce_ticks=round(control.split_debounce / dt),
         params=params,
         faults=tuple(sorted(((a, t) for a, t in faults.items()), key=lambda at: (at[1], at[0]))),
         explicit_waypoints=None if waypoints is None else _frozen(waypoints),
         source=source,
         start=start,
+        plugins=tuple(plugins),
         spec=spec,
     )
 
-    if "resolved" in root:
-        recorded = _table(root["resolved"], "resolved", _RESOLVED_KEYS + _RESOLVED_INFO)
+    if doc.resolved is not None:
         actual = scenario.to_dict()["resolved"]
+        recorded = doc.resolved.model_dump(exclude_unset=True)
         for key in _RESOLVED_KEYS:
-            if key in recorded and _plain(recorded[key]) != actual[key]:
-                raise ScenarioError(
+            if key in recorded and recorded[key] != actual[key]:
+                errs.add(
                     f"resolved.{key}",
-                    f"recorded {recorded[key]!r} but the scenario resolves to {actual[key]!r}",
+                    f"recorded {_short(recorded[key])} but the scenario resolves to {_short(actual[key])}",
                 )
+        if errs:
+            raise ScenarioError.of(errs.items)
     return scenario
 
 
-def _plain(value: Any) -> Any:
-    if _is_seq(value):
-        return [_plain(v) for v in value]
-    return value
+def _large_group_check(method: str, n: int, errs: _Problems) -> None:
+    """A swarm that could form a group above the dense limit needs a method with a large-group form."""
+    from pinswarm.network.pins import DENSE_PIN_LIMIT, PIN_SELECTIONS
+
+    if n > DENSE_PIN_LIMIT and method in PIN_SELECTIONS and PIN_SELECTIONS.get(method).large is None:
+        errs.add(
+            "control.pin_selection",
+            f"{method!r} has no large-group form, and {n} agents can form a group above "
+            f"{DENSE_PIN_LIMIT} members",
+        )
