@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.network import PIN_SELECTIONS
 from pinswarm.params import MODELS
 from pinswarm.scenario import Scenario, ScenarioError, load_scenario
+from pinswarm.scenario.estimate import check_resources
 
 
 def add_scenario_arguments(p) -> None:
@@ -12,9 +14,10 @@ def add_scenario_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=None, help="override the scenario seed")
     p.add_argument(
         "--pin-selection",
-        choices=("gramian", "random", "degree"),
         default=None,
-        help="override the pin selection method",
+        metavar="METHOD",
+        help=f"override the pin selection method ({', '.join(PIN_SELECTIONS)}, or one a plug-in of the "
+        "scenario registers)",
     )
     p.add_argument("--duration", type=float, default=None, help="override the duration (s)")
     p.add_argument(
@@ -32,6 +35,8 @@ def add_scenario_arguments(p) -> None:
 
 
 def scenario_from_args(args) -> Scenario:
+    """The scenario with the command line's overrides, validated and within the resource estimate
+    (:func:`pinswarm.scenario.estimate.check_resources`); bad input raises UsageError (exit 2)."""
     changes = {}
     if args.seed is not None:
         changes["seed"] = args.seed
@@ -45,6 +50,23 @@ def scenario_from_args(args) -> Scenario:
         changes["params"] = {"model": args.model}
     try:
         scenario = load_scenario(args.scenario)
-        return scenario.replace(**changes) if changes else scenario
+        scenario = scenario.replace(**changes) if changes else scenario
+        check_resources(scenario)
+        return scenario
     except ScenarioError as exc:
-        raise UsageError(str(exc)) from exc
+        flags = [
+            f
+            for f, (dest, field) in _FLAG_FIELDS.items()
+            if getattr(args, dest, None) is not None and any(where == field for where, _ in exc.errors)
+        ]
+        raise UsageError(str(exc) + (f" (set by {', '.join(flags)})" if flags else "")) from exc
+
+
+# Command-line flags and the scenario field each one sets (so an error names both).
+_FLAG_FIELDS = {
+    "--seed": ("seed", "seed"),
+    "--pin-selection": ("pin_selection", "control.pin_selection"),
+    "--duration": ("duration", "world.duration"),
+    "--delay-ticks": ("delay_ticks", "world.comm_delay"),
+    "--model": ("model", "params.model"),
+}

@@ -1,18 +1,123 @@
-"""``pinswarm scenarios``: list the bundled scenarios."""
+"""``pinswarm scenarios``: list the bundled scenarios; ``show`` one as a template, ``check`` a file,
+print the format's JSON Schema or its ranges table.
+
+* ``pinswarm scenarios`` (or ``scenarios list``): name and description of every bundled scenario.
+* ``pinswarm scenarios show NAME``: the bundled file, then every key it leaves at its default, commented
+  out with its default and range: a template to copy and edit.
+* ``pinswarm scenarios check FILE``: validate only (every error at once) and print the run's estimate
+  (:mod:`pinswarm.scenario.estimate`); exit 0 when it would run, 2 when not.
+* ``pinswarm scenarios schema``: the JSON Schema of the format, for editors (``--markdown``: the ranges
+  table of ``docs/scenario-format.md``).
+"""
 
 from __future__ import annotations
 
-from pinswarm.scenario import list_bundled
+import json
+import tomllib
+from importlib import resources
+
+from pydantic_core import PydanticUndefined
+
+from pinswarm.cli.errors import UsageError
+from pinswarm.scenario import ScenarioError, bundled_names, list_bundled, load_scenario
+from pinswarm.scenario import model as M
+from pinswarm.scenario.estimate import check_resources
 
 
 def register(sub) -> None:
-    p = sub.add_parser("scenarios", help="list the bundled scenarios")
-    p.set_defaults(handler=run)
+    p = sub.add_parser(
+        "scenarios",
+        help="list, show, check the scenarios; the format's JSON Schema",
+        description="Without an action: list the bundled scenarios.",
+    )
+    p.set_defaults(handler=run_list)
+    actions = p.add_subparsers(dest="action")
+    actions.add_parser("list", help="list the bundled scenarios").set_defaults(handler=run_list)
+    show = actions.add_parser("show", help="print a bundled scenario as a TOML template")
+    show.add_argument("name", help="bundled scenario name")
+    show.set_defaults(handler=run_show)
+    check = actions.add_parser(
+        "check", help="validate a scenario file and print its estimate (exit 0 ok, 2 bad input)"
+    )
+    check.add_argument("scenario", help="a TOML file or a bundled name")
+    check.set_defaults(handler=run_check)
+    schema = actions.add_parser("schema", help="print the JSON Schema of the scenario format")
+    schema.add_argument("--markdown", action="store_true", help="print the ranges table (Markdown) instead")
+    schema.set_defaults(handler=run_schema)
 
 
-def run(args) -> int:
+def run_list(args) -> int:
     rows = list_bundled()
     width = max(len(name) for name, _ in rows)
     for name, description in rows:
         print(f"{name:<{width}}  {description}")
+    return 0
+
+
+def _toml(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return repr(value)
+
+
+def template_defaults(given: dict) -> list[str]:
+    """Commented-out lines for every key of a plain table that ``given`` leaves at its default."""
+    lines = []
+    for prefix, table in M.tables().items():
+        if "[]" in prefix or prefix == "resolved":
+            continue  # arrays of tables have no defaults to show; [resolved] is written by the runs
+        node = given
+        for part in prefix.split(".") if prefix else []:
+            node = node.get(part, {}) if isinstance(node, dict) else {}
+        rows = []
+        for key, info in table.model_fields.items():
+            if M._table_type(info.annotation)[0] is not None or key in node:
+                continue
+            default = "required" if info.default is PydanticUndefined else info.default
+            value = "..." if default in (None, "required") else _toml(default)
+            note = M.field_range(info)
+            rows.append(f"# {key} = {value}" + (f"  # {note}" if note else ""))
+        if rows:
+            lines.append(f"# [{prefix}]" if prefix else "# (top level)")
+            lines.extend(rows)
+    return lines
+
+
+def run_show(args) -> int:
+    if args.name not in bundled_names():
+        raise UsageError(
+            f"scenario: no bundled scenario {args.name!r} (bundled: {', '.join(bundled_names())})"
+        )
+    text = resources.files("pinswarm.scenario").joinpath("bundled", f"{args.name}.toml").read_text("utf-8")
+    print(text.rstrip())
+    print("\n# ---- every other key, at its default (uncomment to change; range after the value) ----")
+    print("\n".join(template_defaults(tomllib.loads(text))))
+    return 0
+
+
+def run_check(args) -> int:
+    try:
+        scenario = load_scenario(args.scenario)
+        est = check_resources(scenario)
+    except ScenarioError as exc:
+        for field, message in exc.errors:
+            print(f"{args.scenario}: {field}: {message}")
+        return 2
+    print(
+        f"{args.scenario}: ok: {scenario.name!r}, {scenario.n_agents} agents, {scenario.operators} "
+        f"operator(s), {scenario.obstacles.n_circles} circles, {scenario.obstacles.n_walls} walls"
+    )
+    print(f"  estimate: {est.summary()}")
+    return 0
+
+
+def run_schema(args) -> int:
+    if args.markdown:
+        print(M.ranges_table(), end="")
+    else:
+        print(json.dumps(M.json_schema(), indent=2))
     return 0

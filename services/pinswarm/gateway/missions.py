@@ -48,6 +48,7 @@ from pinswarm.protocol import Keys, encode
 from pinswarm.record import dumps_json
 from pinswarm.scenario import Scenario, ScenarioError, apply_overrides, bundled_names, load_scenario
 from pinswarm.scenario import parse_scenario as _parse_scenario
+from pinswarm.scenario.estimate import checked as check_resources
 
 from .auth import TokenStore
 from .models import (
@@ -172,8 +173,8 @@ def build_scenario(req: MissionCreate) -> Scenario:
                 raise ApiError(
                     422, f"scenario: unknown bundled scenario {req.scenario!r} (known: {', '.join(names)})"
                 )
-            return load_scenario(req.scenario, overrides=overrides or None)
-        return _parse_scenario(mapping, "<inline>")
+            return check_resources(load_scenario(req.scenario, overrides=overrides or None))
+        return check_resources(_parse_scenario(mapping, "<inline>", allow_plugins=False))
     except ScenarioError as exc:
         raise ApiError(422, f"scenario: {exc}") from None
     except (

@@ -19,6 +19,7 @@ from pinswarm.scenario.schema import Scenario, ScenarioError, parse_scenario
 __all__ = ["BUNDLED_PREFIX", "bundled_names", "list_bundled", "load_scenario", "parse_scenario"]
 
 BUNDLED_PREFIX = "bundled:"
+MAX_FILE_BYTES = 64 * 1024 * 1024  # a scenario of 100 000 explicit agents is ~6 MB
 
 
 def _bundled_dir():
@@ -35,6 +36,8 @@ def _parse_toml(text: str, label: str) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:  # the message carries "(at line L, column C)"
         raise ScenarioError(label, f"TOML syntax error: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(label, "TOML nested too deeply") from None
 
 
 def _read(name_or_path: str | os.PathLike) -> tuple[str, str]:
@@ -44,15 +47,19 @@ def _read(name_or_path: str | os.PathLike) -> tuple[str, str]:
     if not is_path and raw in bundled_names():
         return _bundled_dir().joinpath(f"{raw}.toml").read_text(encoding="utf-8"), BUNDLED_PREFIX + raw
     path = Path(raw)
-    if not path.is_file():
-        hint = "" if is_path else f" (bundled: {', '.join(bundled_names())})"
-        raise ScenarioError(raw, f"no such bundled scenario or file{hint}")
     try:
+        if not path.is_file():
+            hint = "" if is_path else f" (bundled: {', '.join(bundled_names())})"
+            raise ScenarioError(raw, f"no such bundled scenario or file{hint}")
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise ScenarioError(raw, f"larger than {MAX_FILE_BYTES // 2**20} MiB")
         return path.read_text(encoding="utf-8"), raw
     except UnicodeDecodeError as exc:
         raise ScenarioError(raw, f"not UTF-8 text ({exc})") from None
     except OSError as exc:
         raise ScenarioError(raw, f"cannot read ({exc.strerror})") from None
+    except ValueError as exc:  # e.g. an embedded NUL in the path
+        raise ScenarioError("scenario", f"bad path {raw!r} ({exc})") from None
 
 
 def load_scenario(name_or_path: str | os.PathLike, *, overrides: Mapping[str, Any] | None = None) -> Scenario:

@@ -396,6 +396,18 @@ def field_range(info) -> str:
         return f"{c.get('min_length', 0)} .. {_fmt(c.get('max_length', 'any'))} items"
     if "pattern" in c:
         return f"pattern {c['pattern']}"
+    import typing
+
+    args = typing.get_args(info.annotation)
+    if typing.get_origin(info.annotation) is Literal:
+        return "one of " + ", ".join(map(str, args))
+    extra = info.json_schema_extra
+    if callable(extra):  # a registry's names
+        schema: dict = {}
+        extra(schema)
+        return "one of " + ", ".join(schema.get("enum", ())) + " (registry)"
+    if info.annotation is bool or bool in args:
+        return "true / false"
     return ""
 
 
@@ -410,8 +422,7 @@ def ranges_table() -> str:
                 continue
             key = f"{prefix}.{name}".lstrip(".")
             default = "required" if info.default is PydanticUndefined else repr(info.default)
-            if default == "None":
-                default = "absent"
+            default = {"None": "absent", "True": "true", "False": "false"}.get(default, default)
             rng = field_range(info)
             extra = getattr(info, "json_schema_extra", None)
             if isinstance(extra, dict) and "minimum" in extra:
