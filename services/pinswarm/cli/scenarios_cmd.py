@@ -39,7 +39,7 @@ def register(sub) -> None:
     check = actions.add_parser(
         "check", help="validate a scenario file and print its estimate (exit 0 ok, 2 bad input)"
     )
-    check.add_argument("scenario", help="a TOML file or a bundled name")
+    check.add_argument("scenario", nargs="+", help="TOML files or bundled names")
     check.set_defaults(handler=run_check)
     schema = actions.add_parser("schema", help="print the JSON Schema of the scenario format")
     schema.add_argument("--markdown", action="store_true", help="print the ranges table (Markdown) instead")
@@ -100,19 +100,24 @@ def run_show(args) -> int:
 
 
 def run_check(args) -> int:
-    try:
-        scenario = load_scenario(args.scenario)
-        est = check_resources(scenario)
-    except ScenarioError as exc:
-        for field, message in exc.errors:
-            print(f"{args.scenario}: {field}: {message}")
-        return 2
-    print(
-        f"{args.scenario}: ok: {scenario.name!r}, {scenario.n_agents} agents, {scenario.operators} "
-        f"operator(s), {scenario.obstacles.n_circles} circles, {scenario.obstacles.n_walls} walls"
-    )
-    print(f"  estimate: {est.summary()}")
-    return 0
+    """Each file's verdict: ``FILE: ok: ...`` and its estimate, or one ``FILE: field: message`` line per
+    error. Exit 2 when any file is bad."""
+    code = 0
+    for name in args.scenario:
+        try:
+            scenario = load_scenario(name)
+            est = check_resources(scenario)
+        except ScenarioError as exc:
+            for field, message in exc.errors:
+                print(f"{name}: {field}: {message}")
+            code = 2
+            continue
+        print(
+            f"{name}: ok: {scenario.name!r}, {scenario.n_agents} agents, {scenario.operators} "
+            f"operator(s), {scenario.obstacles.n_circles} circles, {scenario.obstacles.n_walls} walls"
+        )
+        print(f"  estimate: {est.summary()}")
+    return code
 
 
 def run_schema(args) -> int:

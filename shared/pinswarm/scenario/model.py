@@ -177,14 +177,23 @@ class Goal(Table):
     position: Point | None = Field(default=None, description="the swarm goal; default: the last waypoint")
 
 
+def _dt_floor(dt: float) -> float:
+    if dt < DT_MIN:
+        raise ValueError(f"must be >= {DT_MIN:g} s, got {dt!r}")
+    return dt
+
+
 class World(Table):
     bounds: Rect = Field(description="the map")
-    dt: Num(
-        gt=0.0,
-        le=DT_MAX,
-        description=f"time step (s); >= {DT_MIN:g}, <= {DT_RECOMMENDED} advised",
-        json_schema_extra={"minimum": DT_MIN},
-    ) = DEFAULT_DT
+    dt: Annotated[
+        Num(
+            gt=0.0,
+            le=DT_MAX,
+            description=f"time step (s); >= {DT_MIN:g}, <= {DT_RECOMMENDED} advised",
+            json_schema_extra={"minimum": DT_MIN},
+        ),
+        AfterValidator(_dt_floor),
+    ] = DEFAULT_DT
     duration: Num(gt=0.0, le=DURATION_MAX, description="simulated time (s)")
     comm_delay: (
         Num(ge=0.0, le=DELAY_MAX, description="per-link delay Δt of eq 14 (s), a multiple of dt") | None

@@ -778,9 +778,6 @@ def parse_scenario(
     world = doc.world
     bounds = _rect(world.bounds, "world.bounds", errs)
     dt = world.dt
-    if dt < M.DT_MIN:  # the tick counts below would be meaningless (or overflow)
-        errs.add("world.dt", f"must be >= {M.DT_MIN:g} s, got {dt!r}")
-        dt = M.DT_MIN
     n_ticks = round(world.duration / dt)
     if n_ticks < 1:
         errs.add("world.duration", f"{world.duration} s is shorter than one step of {dt} s")
