@@ -13,8 +13,9 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema, model_validator
 
+from pinswarm.scenario.model import inline_json_schema
 from pinswarm.services.pacing import parse_pace  # noqa: F401  (re-exported for the gateway and client)
 
 API_PREFIX = "/api/v1"
@@ -92,8 +93,9 @@ class PaceRequest(_Model):
 class MissionCreate(_Model):
     """Start a mission: a bundled scenario by name, or an inline scenario (the TOML schema as JSON)."""
 
-    scenario: str | dict[str, Any] = Field(
-        description="a bundled scenario name (GET /api/v1/scenarios) or an inline scenario mapping"
+    scenario: str | Annotated[dict[str, Any], WithJsonSchema(inline_json_schema())] = Field(
+        description="a bundled scenario name (GET /api/v1/scenarios) or an inline scenario mapping "
+        "(the scenario format, docs/scenario-format.md; validated with every error at once, 422)"
     )
     overrides: dict[str, Any] = Field(
         default_factory=dict, description='dotted-key overrides, e.g. {"world.duration": 30}'

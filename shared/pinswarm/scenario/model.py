@@ -320,6 +320,29 @@ def json_schema() -> dict[str, Any]:
     return schema
 
 
+def inline_json_schema() -> dict[str, Any]:
+    """:func:`json_schema` with every ``$ref`` replaced by its definition (no ``$defs``), so it can sit
+    inside another schema, e.g. the gateway's OpenAPI (``MissionCreate.scenario``)."""
+    schema = ScenarioFile.model_json_schema()
+    defs = schema.pop("$defs", {})
+
+    def resolve(node: Any) -> Any:
+        if isinstance(node, dict):
+            if "$ref" in node:
+                return resolve(
+                    {
+                        **defs[node["$ref"].rsplit("/", 1)[-1]],
+                        **{k: v for k, v in node.items() if k != "$ref"},
+                    }
+                )
+            return {k: resolve(v) for k, v in node.items()}
+        if isinstance(node, list):
+            return [resolve(v) for v in node]
+        return node
+
+    return resolve(schema)
+
+
 def tables() -> dict[str, type[Table]]:
     """Every table of the format by its dotted TOML name (arrays of tables end in ``[]``)."""
     out: dict[str, type[Table]] = {}

@@ -61,7 +61,7 @@ MAX_OVERRIDE_PARTS = 8
 #: Neighbour pairs within ``params.r`` a start may have (each tick's graph and α terms scale with them).
 MAX_PAIRS = 20_000_000
 #: count x max_attempts budget of a generated start (each attempt draws and tests every agent).
-START_BUDGET = 100_000_000
+START_BUDGET = 20_000_000
 
 _RESOLVED_KEYS = ("n_agents", "n_ticks", "delay_ticks", "split_debounce_ticks", "n_min", "faults")
 _RESOLVED_INFO = ("start", "source")
