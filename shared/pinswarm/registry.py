@@ -18,7 +18,7 @@ The built-in entries live beside their code (:mod:`pinswarm.network.pins`, :mod:
 from __future__ import annotations
 
 import importlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Generic, TypeVar
 
 T = TypeVar("T")
@@ -35,8 +35,8 @@ class RegistryError(ValueError):
     """An unknown name, or a second, different entry under a name already taken."""
 
 
-class Registry(Generic[T]):
-    """Named entries of one kind, in registration order. Iterating yields the names (like a tuple)."""
+class Registry(Sequence, Generic[T]):
+    """Named entries of one kind, in registration order. As a sequence it is the tuple of the names."""
 
     def __init__(self, name: str, kind: str):
         self.name = name
@@ -72,6 +72,10 @@ class Registry(Generic[T]):
 
     def __iter__(self) -> Iterator[str]:
         return iter(tuple(self._entries))
+
+    def __getitem__(self, key: int | str):
+        """An int indexes the names (so a registry reads as a tuple of names); a string gets the entry."""
+        return self.get(key) if isinstance(key, str) else self.names()[key]
 
     def __len__(self) -> int:
         return len(self._entries)
