@@ -70,7 +70,11 @@ def assert_422(r: httpx.Response, expected) -> None:
 
 @pytest.mark.parametrize("case", sorted(INLINE))
 def test_inline_scenario_refused_naming_the_field(gateway, case):
-    assert_422(post(gateway, {"scenario": inline(INLINE[case]), "pace": "fast"}), CASES[case][1])
+    expected = CASES[case][1]
+    count = INLINE[case].get("agents.count")
+    if isinstance(count, int) and not isinstance(count, bool) and count > 1000:
+        expected = {expected, "agents.count"}  # the gateway's own cap on agents per mission may come first
+    assert_422(post(gateway, {"scenario": inline(INLINE[case]), "pace": "fast"}), expected)
 
 
 @pytest.mark.parametrize("case", sorted(OVERRIDES))

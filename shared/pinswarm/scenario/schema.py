@@ -196,7 +196,7 @@ def apply_overrides(mapping: Mapping, overrides: Mapping[str, Any] | None) -> di
     for key, value in overrides.items():
         parts = str(key).split(".")
         if len(parts) > MAX_OVERRIDE_PARTS or not all(parts):
-            raise ScenarioError(f"overrides.{_short(key, 40)}", "not a dotted key of the scenario")
+            raise ScenarioError(f"overrides.{str(key)[:60]}", "not a dotted key of the scenario")
         value = plain(value, str(key))
         node = out
         for depth, part in enumerate(parts[:-1]):
@@ -733,11 +733,13 @@ def _load_plugins(spec: dict, source: str, allow: bool) -> list[str]:
     if not allow:
         from pinswarm.plugins import loaded
 
-        missing = [v for v in value if not loaded(v)]
-        if missing:
-            raise ScenarioError(
-                "plugins", f"importing modules is not allowed here: {', '.join(map(str, missing))}"
-            )
+        refused = [
+            (f"plugins[{i}]", f"{_short(v)} is not imported here, and importing modules is not allowed")
+            for i, v in enumerate(value)
+            if not loaded(v)
+        ]
+        if refused:
+            raise ScenarioError.of(refused)
         return [str(v) for v in value]
     from pinswarm.plugins import PluginError, load_plugins
 
