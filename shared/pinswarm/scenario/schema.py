@@ -29,7 +29,6 @@ Errors
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import re
 from collections.abc import Mapping
@@ -43,6 +42,8 @@ from pydantic import ValidationError
 from pinswarm.geometry import Bounds, Circle, ObstacleSet, Wall, segment_distance
 from pinswarm.params import ParameterError, Params
 from pinswarm.scenario import model as M
+from pinswarm.scenario.errors import ScenarioError, _loc, _model_errors, _short, _words
+from pinswarm.scenario.mapping import MAX_DEPTH, MAX_NODES, apply_overrides, plain  # noqa: F401
 from pinswarm.scenario.start import StartError, lattice_start, random_connected_start, start_rng
 
 FORMAT_VERSION = M.FORMAT_VERSION
@@ -53,11 +54,6 @@ MULTIPLE_TOL = 1e-9
 START_MODES = M.START_MODES
 PLAN_CLEARANCES = M.PLAN_CLEARANCES
 WAYPOINT_ORIGINS = M.WAYPOINT_ORIGINS
-MAX_DEPTH = 16  # nesting of tables and arrays (a scenario needs 4)
-MAX_NODES = (
-    2_000_000  # values in one scenario mapping (100 000 agents with positions and velocities ~ 600 000)
-)
-MAX_OVERRIDE_PARTS = 8
 #: Neighbour pairs within ``params.r`` a start may have (each tick's graph and α terms scale with them).
 MAX_PAIRS = 20_000_000
 #: count x max_attempts budget of a generated start (each attempt draws and tests every agent).
@@ -65,233 +61,6 @@ START_BUDGET = 20_000_000
 
 _RESOLVED_KEYS = ("n_agents", "n_ticks", "delay_ticks", "split_debounce_ticks", "n_min", "faults")
 _RESOLVED_INFO = ("start", "source")
-
-
-class ScenarioError(ValueError):
-    """A scenario is invalid. ``field`` is the first culprit's dotted path (``"obstacles.circle[2].radius"``),
-    ``message`` its message; ``errors`` is every ``(field, message)`` found, the first included."""
-
-    def __init__(self, field: str, message: str, errors: list[tuple[str, str]] | None = None):
-        self.errors = list(errors) if errors else [(field, message)]
-        super().__init__("; ".join(f"{f}: {m}" for f, m in self.errors))
-        self.field = field
-        self.message = message
-
-    @classmethod
-    def of(cls, errors: list[tuple[str, str]]) -> ScenarioError:
-        return cls(errors[0][0], errors[0][1], errors)
-
-    def __reduce__(self):
-        return (type(self), (self.field, self.message, self.errors))
-
-
-# ---------------------------------------------------------------------------------------------- helpers
-
-
-def _join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
-
-
-def _tname(value: Any) -> str:
-    if isinstance(value, bool | np.bool_):
-        return "boolean"
-    if isinstance(value, int | np.integer):
-        return "integer"
-    if isinstance(value, float | np.floating):
-        return "float"
-    if isinstance(value, str):
-        return "string"
-    if isinstance(value, list | tuple | np.ndarray):
-        return "array"
-    if isinstance(value, Mapping):
-        return "table"
-    return "null" if value is None else type(value).__name__
-
-
-def _short(value: Any, limit: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def plain(value: Any, path: str = "") -> Any:
-    """A copy of ``value`` in plain Python types (tuples and arrays become lists, numpy scalars Python
-    ones). Refuses nesting deeper than ``MAX_DEPTH``, more than ``MAX_NODES`` values, non-string keys
-    and types no scenario holds; iterative, so no input can exhaust the stack."""
-    budget = [MAX_NODES]
-
-    def scalar(v: Any, where: str) -> Any:
-        if isinstance(v, bool | np.bool_):
-            return bool(v)
-        if isinstance(v, int | np.integer):
-            return int(v)
-        if isinstance(v, float | np.floating):
-            return float(v)
-        if v is None or isinstance(v, str):
-            return v
-        raise ScenarioError(where or "<root>", f"unsupported value of type {type(v).__name__}")
-
-    def container(v: Any) -> bool:
-        return isinstance(v, Mapping | list | tuple | np.ndarray)
-
-    def fresh(v: Any) -> Any:
-        return {} if isinstance(v, Mapping) else []
-
-    if not container(value):
-        return scalar(value, path)
-    root = fresh(value)
-    stack = [(value, root, path, 1)]
-    while stack:
-        src, dst, where, depth = stack.pop()
-        if depth > MAX_DEPTH:
-            raise ScenarioError(where or "<root>", f"nested deeper than {MAX_DEPTH} levels")
-        items = (
-            src.items()
-            if isinstance(src, Mapping)
-            else enumerate(np.asarray(src, dtype=object).tolist() if isinstance(src, np.ndarray) else src)
-        )
-        for key, v in items:
-            budget[0] -= 1
-            if budget[0] < 0:
-                raise ScenarioError(where or "<root>", f"more than {MAX_NODES} values")
-            if isinstance(src, Mapping) and not isinstance(key, str):
-                raise ScenarioError(where or "<root>", f"keys must be strings, got {_tname(key)}")
-            sub = _join(where, key) if isinstance(src, Mapping) else f"{where}[{key}]"
-            if container(v):
-                out = fresh(v)
-                stack.append((v, out, sub, depth + 1))
-            else:
-                out = scalar(v, sub)
-            if isinstance(dst, dict):
-                dst[key] = out
-            else:
-                dst.append(out)
-    return root
-
-
-def apply_overrides(mapping: Mapping, overrides: Mapping[str, Any] | None) -> dict:
-    """A copy of ``mapping`` (in plain types, see :func:`plain`) with ``overrides`` applied.
-
-    Keys are dotted table paths (``"world.duration"``, ``"params.c1_alpha"``, ``"seed"``); a table value is
-    merged into the existing table, any other value replaces it, and ``None`` deletes the key (e.g.
-    ``{"agents.positions": None, "agents.region": {...}}``). The result is validated like any scenario, so
-    an override obeys the same ranges as the field it sets.
-    """
-    if not isinstance(mapping, Mapping):
-        raise ScenarioError("<root>", f"must be a table, got {_tname(mapping)}")
-    out = plain(mapping)
-    if overrides is None:
-        return out
-    if not isinstance(overrides, Mapping):
-        raise ScenarioError("overrides", f"must be a table of dotted keys, got {_tname(overrides)}")
-
-    def merge(node: dict, key: str, value: Any) -> None:
-        if value is None:
-            node.pop(key, None)
-        elif isinstance(value, dict) and isinstance(node.get(key), dict):
-            for k, v in value.items():
-                merge(node[key], k, v)
-        else:
-            node[key] = value
-
-    for key, value in overrides.items():
-        parts = str(key).split(".")
-        if len(parts) > MAX_OVERRIDE_PARTS or not all(parts):
-            raise ScenarioError(f"overrides.{str(key)[:60]}", "not a dotted key of the scenario")
-        value = plain(value, str(key))
-        node = out
-        for depth, part in enumerate(parts[:-1]):
-            nxt = node.get(part)
-            if nxt is None:
-                nxt = node[part] = {}
-            elif not isinstance(nxt, dict):
-                raise ScenarioError(".".join(parts[: depth + 1]), f"is not a table; cannot override {key}")
-            node = nxt
-        merge(node, parts[-1], value)
-    plain(out)  # the merged result obeys the same depth and size limits
-    return out
-
-
-# ------------------------------------------------------------------------------- model errors, in words
-def _loc(loc: tuple) -> str:
-    out = ""
-    for part in loc:
-        out = f"{out}[{part}]" if isinstance(part, int) else _join(out, str(part))
-    return out or "<root>"
-
-
-def _allowed(loc: tuple) -> tuple[str, ...]:
-    key = ".".join(str(p) for p in loc if not isinstance(p, int))
-    # an array of tables is named with "[]" in M.tables(); find the table by its plain dotted name
-    for name, table in M.tables().items():
-        if name.replace("[]", "") == key:
-            return tuple(table.model_fields)
-    return ()
-
-
-def _words(err: dict) -> str:
-    kind, value, ctx = err["type"], err.get("input"), err.get("ctx") or {}
-    got = f"got {_tname(value)} {_short(value)}" if value is not None else "got null"
-    if kind == "missing":
-        return "required"
-    if kind == "extra_forbidden":
-        allowed = _allowed(err["loc"][:-1])
-        close = difflib.get_close_matches(str(err["loc"][-1]), allowed, n=1, cutoff=0.6)
-        hint = f"did you mean {close[0]!r}? " if close else ""
-        return f"unknown key ({hint}allowed: {', '.join(allowed)})"
-    if kind.startswith("int_"):
-        return f"must be an integer, {got}"
-    if kind.startswith("float_"):
-        big = isinstance(value, int) and not isinstance(value, bool)
-        return f"must be a {'finite ' if big else ''}number, {got}"
-    if kind == "finite_number":
-        return f"must be finite, got {value!r}"
-    if kind.startswith("bool_"):
-        return f"must be true or false, {got}"
-    if kind.startswith("string_type"):
-        return f"must be a string, {got}"
-    if kind == "string_pattern_mismatch":
-        return f"{_short(value)} is not allowed (must match {ctx.get('pattern')})"
-    if kind == "string_too_long":
-        return f"longer than {ctx.get('max_length')} characters"
-    if kind in ("list_type", "tuple_type"):
-        return f"must be an array, {got}"
-    if kind in ("model_type", "dict_type", "model_attributes_type"):
-        return f"must be a table, got {_tname(value)}"
-    if kind == "literal_error":
-        return f"must be one of {ctx.get('expected')}; got {_short(value)}"
-    bounds = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
-    if kind in bounds:
-        limit = next(iter(ctx.values()))
-        return f"must be {bounds[kind]} {limit:g}, got {value!r}"
-    if kind == "too_short":
-        return f"must have at least {ctx.get('min_length')} item(s), got {ctx.get('actual_length')}"
-    if kind == "too_long":
-        return f"must have at most {ctx.get('max_length')} items, got {ctx.get('actual_length')}"
-    if kind == "value_error":
-        return str(err["msg"]).removeprefix("Value error, ")
-    return str(err["msg"])
-
-
-_HINTS = {
-    "world.dt": f"explicit Euler is unstable above {M.DT_MAX} s ({M.DT_RECOMMENDED} s or less advised)",
-    "format": f"unsupported version (this build reads {M.FORMAT_VERSION})",
-    "scenario.name": f"names are folder names: {M.NAME_CHARS}",
-}
-
-
-def _model_errors(exc: ValidationError) -> list[tuple[str, str]]:
-    out = []
-    for err in exc.errors(include_url=False):
-        where = _loc(err["loc"])
-        message = _words(err)
-        if where in _HINTS and err["type"] in (
-            "less_than_equal",
-            "greater_than_equal",
-            "string_pattern_mismatch",
-        ):
-            message = f"{message}; {_HINTS[where]}"
-        out.append((where, message))
-    return out
 
 
 def _ticks_exact(seconds: float, dt: float) -> tuple[int, str | None]:
