@@ -210,6 +210,7 @@ CASES: dict[str, tuple[dict | str, str | set | None]] = {
             "agents.count": 30_000,
             "agents.start": "lattice",
             "agents.jitter": 0.0,
+            "agents.max_attempts": 100,
             "agents.region": {"xmin": -190.0, "xmax": 190.0, "ymin": -190.0, "ymax": 190.0},
             "world.bounds": {"xmin": -200.0, "xmax": 220.0, "ymin": -200.0, "ymax": 200.0},
             "goal.position": [210.0, 0.0],
