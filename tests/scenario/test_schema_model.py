@@ -130,3 +130,17 @@ def test_method_without_a_large_form_raises_above_the_limit():
     with pytest.raises(ScenarioError) as info:
         parse_scenario(m)
     assert info.value.field == "control.pin_selection" and "large-group form" in info.value.message
+
+
+def test_show_prints_a_template_that_checks(tmp_path, capsys):
+    from pinswarm.cli.main import main
+
+    assert main(["scenarios", "show", "paper-navigation"]) == 0
+    template = capsys.readouterr().out
+    assert "# planner_max_iterations = 20000  # [1, 200 000]" in template
+    path = tmp_path / "mine.toml"
+    path.write_text(template)
+    assert load_scenario(str(path)) == load_scenario("paper-navigation")
+    assert main(["scenarios", "check", str(path)]) == 0
+    assert "estimate:" in capsys.readouterr().out
+    assert main(["scenarios", "show", "../etc/passwd"]) == 2
