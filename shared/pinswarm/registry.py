@@ -1,4 +1,4 @@
-"""Registries: the one list of each kind of pluggable method (pin selection, planner).
+"""Registries: the one list of each kind of pluggable method (pin selection, planner, controller term).
 
 A method is one module that registers itself::
 
@@ -11,7 +11,8 @@ CLI's help and the docs table list it, and the monitor calls it. A scenario load
 with ``plugins = ["my_package.toy_pin", "toy_pin.py"]`` (see :mod:`pinswarm.plugins`), so every process
 of a run, in-process or distributed, has the same registry before it validates the scenario.
 
-The built-in entries live beside their code (:mod:`pinswarm.network.pins`, :mod:`pinswarm.planning.planner`);
+The built-in entries live beside their code (:mod:`pinswarm.network.pins`, :mod:`pinswarm.planning.planner`,
+:mod:`pinswarm.components.terms`);
 :func:`registry` imports that module on first use.
 """
 
@@ -27,6 +28,7 @@ T = TypeVar("T")
 _HOMES = {
     "pin_selection": "pinswarm.network.pins",
     "planner": "pinswarm.planning.planner",
+    "controller_term": "pinswarm.components.terms",
 }
 _REGISTRIES: dict[str, Registry] = {}
 
@@ -86,13 +88,18 @@ class Registry(Sequence, Generic[T]):
 
 def _identity(entry: object) -> str:
     """Where an entry was defined: equal for the same code imported twice (e.g. by path and by name)."""
-    fn = getattr(entry, "dense", None) or getattr(entry, "search", None) or entry
+    fn = (
+        getattr(entry, "dense", None)
+        or getattr(entry, "search", None)
+        or getattr(entry, "term", None)
+        or entry
+    )
     code = getattr(fn, "__code__", None)
     return f"{code.co_filename}:{code.co_firstlineno}" if code is not None else repr(fn)
 
 
 def registry(name: str) -> Registry:
-    """The registry called ``name`` (``"pin_selection"`` or ``"planner"``)."""
+    """The registry called ``name`` (``"pin_selection"``, ``"planner"`` or ``"controller_term"``)."""
     if name not in _REGISTRIES:
         if name not in _HOMES:
             raise RegistryError(f"no registry {name!r}; known: {', '.join(_HOMES)}")

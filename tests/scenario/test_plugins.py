@@ -1,5 +1,6 @@
-"""A pin-selection method added from a test module alone (tests/plugins/toy_pin.py), run through
-``pinswarm simulate`` and ``pinswarm up``: the registry, the schema and every process see it."""
+"""A pin-selection method and a controller term, each added from a test module alone
+(tests/plugins/toy_pin.py, tests/plugins/toy_term.py), run through ``pinswarm simulate`` and
+``pinswarm up``: the registry, the schema and every process see them."""
 
 import json
 import subprocess
@@ -12,6 +13,7 @@ import pytest
 from pinswarm.record import load_run
 
 PLUGIN = Path(__file__).resolve().parents[1] / "plugins" / "toy_pin.py"
+TERM = Path(__file__).resolve().parents[1] / "plugins" / "toy_term.py"
 
 SCENARIO = """
 plugins = ["{plugin}"]
@@ -80,3 +82,41 @@ def test_up_uses_the_plugin_in_every_process_bit_for_bit(scenario_file, tmp_path
     assert (np.flatnonzero(pins(up)[0]) == [5]).all()
     pids = json.loads((up / ".pinswarm" / "processes.json").read_text())["pids"].values()
     assert kill_leftovers(pids) == []
+
+
+def test_controller_term_through_simulate_and_up(tmp_path):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from distributed.helpers import assert_same_record, free_port, kill_leftovers
+
+    plain = SCENARIO.format(plugin=PLUGIN)
+    with_term = plain.replace(f'plugins = ["{PLUGIN}"]', f'plugins = ["{PLUGIN}", "{TERM}"]').replace(
+        'pin_selection = "toy_highest"', 'pin_selection = "toy_highest"\nterms = ["toy_drag"]'
+    )
+    (tmp_path / "plain.toml").write_text(plain)
+    (tmp_path / "term.toml").write_text(with_term)
+    outs = {}
+    for name in ("plain", "term"):
+        outs[name] = tmp_path / f"sim-{name}"
+        proc = cli("simulate", str(tmp_path / f"{name}.toml"), "--out", str(outs[name]), "--quiet")
+        assert proc.returncode == 0, proc.stderr[-2000:]
+    a, _ = load_run(outs["plain"])
+    b, doc = load_run(outs["term"])
+    assert doc["scenario"]["control"]["terms"] == ["toy_drag"]
+    # the drag is in the nominal input: none at tick 0 (the agents start at rest), then the runs differ
+    np.testing.assert_array_equal(a["u_nominal"][0], b["u_nominal"][0])
+    assert not np.array_equal(a["u_nominal"][1:], b["u_nominal"][1:]) and not np.array_equal(a["q"], b["q"])
+    up = tmp_path / "up"
+    proc = cli("up", str(tmp_path / "term.toml"), "--out", str(up), "--port", str(free_port()), timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert_same_record(up, outs["term"])
+    pids = json.loads((up / ".pinswarm" / "processes.json").read_text())["pids"].values()
+    assert kill_leftovers(pids) == []
+
+
+def test_unknown_controller_term_is_refused(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(
+        SCENARIO.format(plugin=PLUGIN).replace('pin_selection = "toy_highest"', 'terms = ["nope"]')
+    )
+    proc = cli("scenarios", "check", str(path))
+    assert proc.returncode == 2 and "control.terms[0]: " in proc.stdout

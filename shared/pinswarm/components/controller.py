@@ -25,6 +25,7 @@ import numpy as np
 
 from pinswarm.components.messages import Assignment, Command, Reference, SenseFrame, TableBatch, WorldState
 from pinswarm.components.state_table import StateTables
+from pinswarm.components.terms import extra_input
 from pinswarm.model import (
     alpha_pairs,
     alpha_repulsion_pairs,
@@ -183,9 +184,11 @@ class AgentController:
         informed: bool = False,
         block: int | None = None,
         dt: float | None = None,
+        terms: tuple[str, ...] = (),
     ):
         """``block``: agents come in independent swarms of ``block`` (the batched engine; default one).
-        ``dt``: the world's step, which the safety filter needs (required under the safe model)."""
+        ``dt``: the world's step, which the safety filter needs (required under the safe model).
+        ``terms``: registered controller terms added to eq 17 (:mod:`pinswarm.components.terms`)."""
         if params.safe and dt is None:
             raise ValueError("the safe model's filter needs the world's dt")
         self.dt = None if dt is None else float(dt)
@@ -195,6 +198,7 @@ class AgentController:
         self.delay_ticks = int(delay_ticks)
         self.informed = bool(informed)
         self.block = int(block or n_total)
+        self.terms = tuple(terms)
         self.tables = StateTables(self.n_total, self.block)
         self.last_terms: ControlTerms | None = None
 
@@ -285,6 +289,9 @@ class AgentController:
         terms = compute_terms(sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total)
         self.last_terms = terms
         u_nominal = terms.total
+        extra = extra_input(self.terms, sense, assignment, self.params)
+        if extra is not None:
+            u_nominal = u_nominal + extra
         if self.params.safe:
             filtered = safety_filter(sense, u_nominal, self.params, self.dt)
             u, safety = filtered.u, filtered.mode

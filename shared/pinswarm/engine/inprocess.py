@@ -87,6 +87,7 @@ def build_controller(scenario: Scenario, ids, *, batch: int = 1) -> AgentControl
         informed=scenario.informed,
         block=n if batch > 1 else None,
         dt=scenario.dt,
+        terms=scenario.terms,
     )
 
 

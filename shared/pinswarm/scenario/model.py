@@ -222,6 +222,17 @@ class Control(Table):
     planner_refine: Bool = False
     plan_clearance: Literal[PLAN_CLEARANCES] = "footprint"
     informed: Bool = False
+    terms: Annotated[
+        list[
+            Annotated[
+                str,
+                Strict(),
+                _registered("controller_term"),
+                Field(json_schema_extra=_enum_of("controller_term")),
+            ]
+        ],
+        Field(max_length=MAX_PLUGINS, description="extra controller terms added to eq 17 (plug-ins)"),
+    ] = []
 
 
 # Params (Table 1 and errata): the names, types and defaults are Params' own; the ranges are declared

@@ -163,6 +163,7 @@ class Scenario:
     start: str = "explicit"  # how initial_q was made: explicit | random-connected | lattice
     plan_clearance: str = "footprint"
     plugins: tuple[str, ...] = ()  # modules imported before validation (absolute paths for .py files)
+    terms: tuple[str, ...] = ()  # extra controller terms (pinswarm.components.terms), in order
     spec: dict = field(default_factory=dict, repr=False)
 
     # Derived values.
@@ -216,7 +217,9 @@ class Scenario:
             "control": {
                 k: float(self.split_debounce) if k == "split_debounce" else getattr(self, k)
                 for k in M.Control.model_fields
-            },
+                if k != "terms"
+            }
+            | ({"terms": list(self.terms)} if self.terms else {}),
             "params": self.params.to_dict(),
             "faults": {"agent": [{"id": int(a), "at": float(t * self.dt)} for a, t in self.faults]},
         }
@@ -617,7 +620,8 @@ def parse_scenario(
         delay_ticks=delay_ticks,
         n_ticks=n_ticks,
         record_every=world.record_every,
-        **{k: getattr(control, k) for k in _CONTROL_FIELDS},
+        **{k: getattr(control, k) for k in _CONTROL_FIELDS if k != "terms"},
+        terms=tuple(control.terms),
         split_debounce_ticks=round(control.split_debounce / dt),
         params=params,
         faults=tuple(sorted(((a, t) for a, t in faults.items()), key=lambda at: (at[1], at[0]))),
