@@ -112,7 +112,9 @@ def _enum_of(registry_name: str):
     def extra(schema: dict) -> None:
         from pinswarm.registry import registry
 
-        schema["enum"] = list(registry(registry_name).names())
+        names = list(registry(registry_name).names())
+        if names:  # an empty enum would admit nothing (no plug-in registered yet)
+            schema["enum"] = names
 
     return extra
 
