@@ -14,8 +14,10 @@ from typing import Any
 
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.parser import did_you_mean
+from pinswarm.network import PIN_SELECTIONS
 from pinswarm.params import MODELS
 from pinswarm.scenario import Scenario, ScenarioError, bundled_names, load_scenario
+from pinswarm.scenario.estimate import check_resources
 
 # Scenario fields an override flag writes, for naming the flag when the schema rejects the value.
 FLAG_OF_FIELD = {
@@ -32,9 +34,10 @@ def add_scenario_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=None, help="override the scenario seed (integer >= 0)")
     p.add_argument(
         "--pin-selection",
-        choices=("gramian", "random", "degree"),
         default=None,
-        help="override the pin selection method",
+        metavar="METHOD",
+        help=f"override the pin selection method ({', '.join(PIN_SELECTIONS)}, or one a plug-in of the "
+        "scenario registers)",
     )
     p.add_argument("--duration", type=float, default=None, help="override the duration (s, > 0)")
     p.add_argument(
@@ -88,6 +91,8 @@ def load_for_cli(name: str, overrides: Mapping[str, Any] | None = None) -> Scena
 
 
 def scenario_from_args(args) -> Scenario:
+    """The scenario with the command line's overrides, validated and within the resource estimate
+    (:func:`pinswarm.scenario.estimate.check_resources`); bad input raises UsageError (exit 2)."""
     check_flag_values(args)
     changes: dict[str, Any] = {}
     given: dict[str, Any] = {}
@@ -106,6 +111,8 @@ def scenario_from_args(args) -> Scenario:
         given["--model"] = args.model
     scenario = load_for_cli(args.scenario)
     try:
-        return scenario.replace(**changes) if changes else scenario
+        scenario = scenario.replace(**changes) if changes else scenario
+        check_resources(scenario)
+        return scenario
     except ScenarioError as exc:
         raise scenario_error(exc, args.scenario, given) from exc

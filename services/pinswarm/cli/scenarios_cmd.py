@@ -1,15 +1,31 @@
-"""``pinswarm scenarios``: the bundled scenarios, their figures read from the files themselves.
+"""``pinswarm scenarios``: list the bundled scenarios (their figures read from the files themselves);
+``show`` one as a template, ``check`` a file, print the format's JSON Schema or its ranges table.
 
-``--markdown`` prints the table of docs/scenario-format.md ("Bundled scenarios"), so that the numbers the
-docs quote are the files' own (a test compares the two).
+* ``pinswarm scenarios`` (or ``scenarios list``): a table of every bundled scenario (size, map, obstacles,
+  start, duration, seed) and its description; ``--markdown`` prints the table of docs/scenario-format.md
+  ("Bundled scenarios"), so that the numbers the docs quote are the files' own (a test compares the two).
+* ``pinswarm scenarios show NAME``: the bundled file, then every key it leaves at its default, commented
+  out with its default and range: a template to copy and edit.
+* ``pinswarm scenarios check FILE``: validate only (every error at once) and print the run's estimate
+  (:mod:`pinswarm.scenario.estimate`); exit 0 when it would run, 2 when not.
+* ``pinswarm scenarios schema``: the JSON Schema of the format, for editors (``--markdown``: the ranges
+  table of ``docs/scenario-format.md``).
 """
 
 from __future__ import annotations
 
+import json
 import textwrap
+import tomllib
+from importlib import resources
 
+from pydantic_core import PydanticUndefined
+
+from pinswarm.cli.errors import UsageError
 from pinswarm.cli.fmt import count, table
-from pinswarm.scenario import list_bundled, load_scenario
+from pinswarm.scenario import ScenarioError, bundled_names, list_bundled, load_scenario
+from pinswarm.scenario import model as M
+from pinswarm.scenario.estimate import check_resources
 
 HEADERS = ["name", "agents", "operators (N_min)", "map [m]", "obstacles", "start", "duration [s]", "seed"]
 
@@ -17,13 +33,31 @@ HEADERS = ["name", "agents", "operators (N_min)", "map [m]", "obstacles", "start
 def register(sub) -> None:
     p = sub.add_parser(
         "scenarios",
-        help="list the bundled scenarios",
-        description="List the bundled scenarios with their size, map, obstacles, duration and seed.",
+        help="list, show, check the scenarios; the format's JSON Schema",
+        description="Without an action: list the bundled scenarios with their size, map, obstacles, "
+        "duration and seed.",
     )
     p.add_argument(
         "--markdown", action="store_true", help="print the table of docs/scenario-format.md instead"
     )
-    p.set_defaults(handler=run)
+    p.set_defaults(handler=run_list)
+    actions = p.add_subparsers(dest="action")
+    listing = actions.add_parser("list", help="list the bundled scenarios")
+    listing.add_argument(
+        "--markdown", action="store_true", help="print the table of docs/scenario-format.md instead"
+    )
+    listing.set_defaults(handler=run_list)
+    show = actions.add_parser("show", help="print a bundled scenario as a TOML template")
+    show.add_argument("name", help="bundled scenario name")
+    show.set_defaults(handler=run_show)
+    check = actions.add_parser(
+        "check", help="validate a scenario file and print its estimate (exit 0 ok, 2 bad input)"
+    )
+    check.add_argument("scenario", nargs="+", help="TOML files or bundled names")
+    check.set_defaults(handler=run_check)
+    schema = actions.add_parser("schema", help="print the JSON Schema of the scenario format")
+    schema.add_argument("--markdown", action="store_true", help="print the ranges table (Markdown) instead")
+    schema.set_defaults(handler=run_schema)
 
 
 def _num(v: float) -> str:
@@ -59,7 +93,7 @@ def markdown_table() -> str:
     return "\n".join(lines)
 
 
-def run(args) -> int:
+def run_list(args) -> int:
     if args.markdown:
         print(markdown_table())
         return 0
@@ -68,4 +102,78 @@ def run(args) -> int:
     for name, description in bundled:
         print(f"\n{name}:")
         print(textwrap.fill(" ".join(description.split()), 100, initial_indent="  ", subsequent_indent="  "))
+    return 0
+
+
+def _toml(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return repr(value)
+
+
+def template_defaults(given: dict) -> list[str]:
+    """Commented-out lines for every key of a plain table that ``given`` leaves at its default."""
+    lines = []
+    for prefix, model_table in M.tables().items():
+        if "[]" in prefix or prefix == "resolved":
+            continue  # arrays of tables have no defaults to show; [resolved] is written by the runs
+        node = given
+        for part in prefix.split(".") if prefix else []:
+            node = node.get(part, {}) if isinstance(node, dict) else {}
+        rows = []
+        for key, info in model_table.model_fields.items():
+            if M._table_type(info.annotation)[0] is not None or key in node:
+                continue
+            default = "required" if info.default is PydanticUndefined else info.default
+            value = "..." if default in (None, "required") else _toml(default)
+            note = M.field_range(info)
+            rows.append(f"# {key} = {value}" + (f"  # {note}" if note else ""))
+        if rows:
+            lines.append(f"# [{prefix}]" if prefix else "# (top level)")
+            lines.extend(rows)
+    return lines
+
+
+def run_show(args) -> int:
+    if args.name not in bundled_names():
+        raise UsageError(
+            f"scenario: no bundled scenario {args.name!r} (bundled: {', '.join(bundled_names())})"
+        )
+    text = resources.files("pinswarm.scenario").joinpath("bundled", f"{args.name}.toml").read_text("utf-8")
+    print(text.rstrip())
+    print("\n# ---- every other key, at its default (uncomment to change; range after the value) ----")
+    print("\n".join(template_defaults(tomllib.loads(text))))
+    return 0
+
+
+def run_check(args) -> int:
+    """Each file's verdict: ``FILE: ok: ...`` and its estimate, or one ``FILE: field: message`` line per
+    error. Exit 2 when any file is bad."""
+    code = 0
+    for name in args.scenario:
+        try:
+            scenario = load_scenario(name)
+            est = check_resources(scenario)
+        except ScenarioError as exc:
+            for field, message in exc.errors:
+                print(f"{name}: {field}: {message}")
+            code = 2
+            continue
+        print(
+            f"{name}: ok: {scenario.name!r}, {scenario.n_agents} agents, {scenario.operators} "
+            f"operator(s), {scenario.obstacles.n_circles} circles, {scenario.obstacles.n_walls} walls"
+        )
+        print(f"  estimate: {est.summary()}")
+    return code
+
+
+def run_schema(args) -> int:
+    if args.markdown:
+        print(M.ranges_table(), end="")
+    else:
+        print(json.dumps(M.json_schema(), indent=2))
     return 0
