@@ -1,4 +1,9 @@
-"""``pinswarm up SCENARIO``: run a scenario with every component as its own process over zenoh."""
+"""``pinswarm up SCENARIO``: run a scenario with every component as its own process over zenoh.
+
+The world streams the record to OUT/chunks/ as the run goes, so a killed world keeps it up to the last
+flushed tick. SIGTERM / SIGINT stop the world, which writes the record so far (flagged ``interrupted``);
+the exit code is then 128 + the signal's number.
+"""
 
 from __future__ import annotations
 
@@ -7,9 +12,11 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.interrupt import Interrupt
+from pinswarm.cli.run_folder import add_out_arguments, claim
 from pinswarm.cli.run_report import report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
-from pinswarm.record import load_run
+from pinswarm.record import RecordError, load_run
 from pinswarm.services.pacing import parse_pace
 
 
@@ -21,7 +28,7 @@ def register(sub) -> None:
         "in lockstep, write OUT/run.npz and OUT/run.json (as `pinswarm simulate`), then shut down.",
     )
     add_scenario_arguments(p)
-    p.add_argument("--out", default=None, help="output folder (default: runs/<scenario>-up)")
+    add_out_arguments(p, "runs/<scenario>-up")
     p.add_argument("--agents-per-process", type=int, default=1, metavar="K", help="agents per agent process")
     p.add_argument("--pace", default="fast", help="fast | realtime | realtime:FACTOR (default fast)")
     p.add_argument("--port", type=int, default=None, help="router port on 127.0.0.1 (default: a free one)")
@@ -48,8 +55,6 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from pinswarm.services.launcher import Launcher
-
     if args.agents_per_process < 1:
         raise UsageError("--agents-per-process: must be >= 1")
     try:
@@ -65,6 +70,25 @@ def run(args) -> int:
             raise UsageError(f"--run-id: {exc}") from exc
     scenario = scenario_from_args(args)
     out = args.out or f"runs/{scenario.name}-up"
+    with claim(out, args.force):
+        return _run(args, scenario, out, pace)
+
+
+def _record_state(out: str) -> tuple[str, dict | None]:
+    """What the folder holds after a run: a phrase for the closing line, and run.json's document."""
+    try:
+        _, doc = load_run(out)
+    except (RecordError, OSError) as exc:
+        return f"no record was kept ({exc})", None
+    if doc.get("partial"):
+        return f"the record is kept up to tick {doc.get('last_tick')} (partial, in {out}/chunks/)", doc
+    done = doc.get("runtime", {}).get("completed_ticks")
+    return f"the record of {done} ticks is in {out}", doc
+
+
+def _run(args, scenario, out: str, pace) -> int:
+    from pinswarm.services.launcher import Launcher
+
     launcher = Launcher(
         scenario,
         out,
@@ -76,35 +100,37 @@ def run(args) -> int:
         rerun=args.rerun,
         tick_timeout=args.tick_timeout,
     )
-
-    def on_signal(signum, frame):
-        launcher.stop_world()
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     started = time.perf_counter()
-    try:
-        launcher.start_routers()
-        launcher.start_services()
-        launcher.write_manifest()
-        print(
-            f"pinswarm up: run {launcher.run_id} on {launcher.endpoint(0)} with "
-            f"{len(launcher.children)} service processes",
-            file=sys.stderr,
-        )
-        code, died = launcher.supervise()
-        wall = time.perf_counter() - started
-        if args.keep_running and code == 0:
-            print("pinswarm up: run done; router kept up (Ctrl-C to stop)", file=sys.stderr)
-            while launcher.routers[0].proc.poll() is None:
-                time.sleep(0.2)
-    finally:
-        launcher.shutdown()
-        drops = launcher.merge_exit_reports()
-        for s, h in previous.items():
-            signal.signal(s, h)
+    code, died = 1, []
+    with Interrupt(launcher.stop_world) as interrupt:
+        try:
+            launcher.start_routers()
+            launcher.start_services()
+            launcher.write_manifest()
+            print(
+                f"pinswarm up: run {launcher.run_id} on {launcher.endpoint(0)} with "
+                f"{len(launcher.children)} service processes",
+                file=sys.stderr,
+            )
+            code, died = launcher.supervise()
+            wall = time.perf_counter() - started
+            if args.keep_running and code == 0 and not interrupt.caught:
+                print("pinswarm up: run done; router kept up (Ctrl-C to stop)", file=sys.stderr)
+                while launcher.routers[0].proc.poll() is None and not interrupt.caught:
+                    time.sleep(0.2)
+        finally:
+            launcher.shutdown()
+            drops = launcher.merge_exit_reports()
+    if interrupt.caught and not (args.keep_running and code == 0):
+        state, _ = _record_state(out)
+        print(f"pinswarm up: interrupted by {interrupt.name}; {state} (flagged interrupted)", file=sys.stderr)
+        return interrupt.exit_code
     if code != 0:
+        if code is not None and code < 0:
+            died = [f"world (killed by {signal.Signals(-code).name})", *died]
+        state, _ = _record_state(out)
         print(
-            f"pinswarm up: run failed (world exit code {code}); died: {', '.join(died) or 'none'}",
+            f"pinswarm up: run failed (world exit code {code}); died: {', '.join(died) or 'none'}; {state}",
             file=sys.stderr,
         )
         return 1

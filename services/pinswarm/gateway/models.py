@@ -15,10 +15,11 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from pinswarm.protocol.keys import RUN_ID_PATTERN
 from pinswarm.services.pacing import parse_pace  # noqa: F401  (re-exported for the gateway and client)
 
 API_PREFIX = "/api/v1"
-MISSION_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
+MISSION_ID_PATTERN = RUN_ID_PATTERN  # a mission id is its run id: 1-64 of [A-Za-z0-9_.-], no leading "-"
 PACE_PATTERN = r"^(fast|realtime(:[0-9]{0,6}(\.[0-9]{0,6})?)?)$"
 MissionStatus = Literal["starting", "running", "stopping", "finished", "stopped", "failed"]
 

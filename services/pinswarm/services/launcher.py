@@ -24,7 +24,7 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pinswarm.record import dumps_json
+from pinswarm.record import atomic_write_text, dumps_json
 from pinswarm.scenario import Scenario
 from pinswarm.services.common import shard_ids
 
@@ -234,7 +234,7 @@ class Launcher:
     def stop_world(self) -> None:
         """Ask the world to save the record so far and exit (SIGTERM is its clean stop)."""
         self.stopping = True
-        with contextlib.suppress(ProcessLookupError):
+        with contextlib.suppress(ProcessLookupError, StopIteration):  # StopIteration: not started yet
             self.child("world").proc.send_signal(signal.SIGTERM)
 
     def shutdown(self, grace: float = 5.0) -> None:
@@ -266,8 +266,9 @@ class Launcher:
         run_json = self.out / "run.json"
         if run_json.exists():
             doc = json.loads(run_json.read_text())
-            doc.setdefault("runtime", {})["dropped_messages"] = drops
-            run_json.write_text(dumps_json(doc))
+            if doc.get("run_id", self.run_id) == self.run_id:  # not an earlier run's record (--force)
+                doc.setdefault("runtime", {})["dropped_messages"] = drops
+                atomic_write_text(run_json, dumps_json(doc))
         return drops
 
     def write_manifest(self) -> None:

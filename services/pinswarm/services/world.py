@@ -22,15 +22,15 @@ import logging
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
 from pinswarm.components import Command, Event, World, merge_commands
-from pinswarm.engine import Recorder, make_result
+from pinswarm.engine import make_result
+from pinswarm.engine.inprocess import disk_recorder
 from pinswarm.protocol import ProtocolError
 from pinswarm.protocol import messages as pm
-from pinswarm.record import write_run
+from pinswarm.record import atomic_write_text
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
 from pinswarm.services.trace import Trace
@@ -49,8 +49,9 @@ class WorldService:
         self.n = sc.n_agents
         self.shards = shard_ids(self.n, args.agents_per_process)
         self.world = World(sc.initial_q, sc.initial_p, sc.obstacles, sc.params, sc.dt, faults=sc.faults)
-        self.recorder = Recorder(self.n, sc.record_every)
         self.events: list[Event] = []
+        # The record streams to OUT/chunks/ as the run goes (kept up to the last flushed tick if killed).
+        self.recorder, self.summary = disk_recorder(sc, args.out, args.run, "zenoh", lambda: self.events)
         self.cmds: dict[int, dict[int, tuple]] = {}  # tick -> shard -> (Command, raw tables body or None)
         self.relay: dict[int, list[dict]] = {}  # tick k -> the tables bodies sent at k - 1, for tick(k)
         self.assigns: dict[int, tuple] = {}
@@ -181,7 +182,16 @@ class WorldService:
             for op in ops:
                 self._add_events(self.refs[k + 1][op][1])
             self._fault_events(k + 1)
-            self.recorder.add(self.sc.dt, state, cmd, a_k, SimpleNamespace(metric=metric, stranded=stranded))
+            self.recorder.add(
+                self.sc.dt,
+                state,
+                cmd,
+                group=a_k.group,
+                pin=a_k.pin,
+                minimal=a_k.minimal,
+                metric=metric,
+                stranded=stranded,
+            )
             if self.args.publish_rows and k % self.sc.record_every == 0:
                 self._publish_row(k, self.events[first_event:])
             self.pending.pop(0)
@@ -190,7 +200,7 @@ class WorldService:
 
     def _publish_row(self, k: int, events: list[Event]) -> None:
         """The recorded row k with its events, for the rerun recorder service (kind ``row``)."""
-        row = {name: values[-1] for name, values in self.recorder.rows.items()}
+        row = self.recorder.sink.last
         body = {
             "row": {name: np.asarray(v) for name, v in row.items()},
             "events": [e.to_dict() for e in events],
@@ -345,26 +355,32 @@ class WorldService:
 
     def _write(self, completed: int) -> None:
         out = Path(self.args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        result = make_result(self.sc, self.recorder, self.events, self.world.state(), wiring="zenoh")
+        result = make_result(
+            self.sc, self.recorder, self.events, self.world.state(), wiring="zenoh", summary=self.summary
+        )
         doc = result.document()
+        stopped = "signal" if self.stop.requested else "stop request" if self.stop_requested else None
         doc["runtime"] = {
             "completed_ticks": completed,
             "requested_ticks": self.sc.n_ticks,
             "agents_per_process": self.args.agents_per_process,
             "dropped_messages": {"world": self.bus.dropped},
             "process_events": self.runtime_events,
+            "stopped_by": stopped,
         }
-        write_run(out, result.arrays, doc)
+        if stopped and completed < self.sc.n_ticks:
+            doc["interrupted"] = {"by": stopped, "completed_ticks": completed}
+        self.recorder.sink.finish(doc)
         lat = np.asarray(self.tick_latency)
-        (out / "runtime.json").write_text(
+        atomic_write_text(
+            out / "runtime.json",
             json.dumps(
                 {
                     "ticks": completed,
                     "tick_latency_s": lat.tolist(),
                     "median_tick_latency_s": float(np.median(lat)) if len(lat) else None,
                 }
-            )
+            ),
         )
 
 

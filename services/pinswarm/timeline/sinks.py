@@ -361,6 +361,15 @@ def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def rerun_requested(args: argparse.Namespace) -> bool:
+    """Whether any rerun option (``--rerun``, ``--rerun-serve``, ``--rerun-spawn``) was given."""
+    return bool(
+        getattr(args, "rerun", False)
+        or getattr(args, "rerun_serve", None) is not None
+        or getattr(args, "rerun_spawn", False)
+    )
+
+
 def write_rerun_for_run(
     out_dir: str | os.PathLike,
     arrays: Mapping[str, np.ndarray],
@@ -371,7 +380,7 @@ def write_rerun_for_run(
     until Ctrl-C). Returns the ``.rrd`` path (None when no rerun option was given)."""
     serve = getattr(args, "rerun_serve", None)
     spawn = bool(getattr(args, "rerun_spawn", False))
-    if not (getattr(args, "rerun", False) or serve is not None or spawn):
+    if not rerun_requested(args):
         return None
     path = write_rrd(rrd_path_for(out_dir), arrays, doc, arrows=bool(getattr(args, "rerun_arrows", False)))
     print(f"  wrote {path} (open it with: pinswarm view {out_dir})", flush=True)

@@ -40,7 +40,7 @@ from pinswarm.engine.inprocess import (
     make_result,
     serve_references,
 )
-from pinswarm.record import ARRAY_DTYPES
+from pinswarm.record import MemoryRows, Recorder
 from pinswarm.scenario import Scenario
 
 GID_STRIDE = 1 << 20  # group ids of run b become b * GID_STRIDE + gid inside the controller
@@ -58,21 +58,11 @@ def check_batchable(scenarios: list[Scenario]) -> None:
                 raise ValueError(f"scenario {b} differs from scenario 0 in {name}: a batch shares it")
 
 
-class _Rows:
-    """Recorded rows of the whole batch (every ``every`` ticks); split into runs at the end."""
-
-    def __init__(self, every: int):
-        self.every = every
-        self.rows: dict[str, list] = {}
-
-    def add(self, name: str, value) -> None:
-        self.rows.setdefault(name, []).append(value)
-
-
-class _RunRecord:
-    """The per-run arrays of a batch, in the shape ``make_result`` expects of a recorder."""
+class _RunArrays(MemoryRows):
+    """One run's rows cut out of the batch's record, as the sink ``make_result`` reads."""
 
     def __init__(self, arrays: dict[str, np.ndarray]):
+        super().__init__()
         self._arrays = arrays
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -107,7 +97,7 @@ class BatchedEngine:
         self.monitors = [build_monitor(sc) for sc in self.scenarios]
         self.operators = [build_operators(sc) for sc in self.scenarios]
         self.events: list[list[Event]] = [[] for _ in self.scenarios]
-        self._rows = _Rows(first.record_every)
+        self.recorder = Recorder(self.b * n, first.record_every)  # one row over the whole batch
         states = self._run_states(self.world.state())
         self.assignments: list[Assignment] = []
         self.references: list[dict[int, Reference]] = []
@@ -178,8 +168,17 @@ class BatchedEngine:
             new_refs, ev = serve_references(self.operators[b], run_state, self.assignments[b])
             self.events[b].extend(ev)
             outputs.append((mon, new_refs))
-        if self.record and k % self._rows.every == 0:
-            self._record(state, cmd, outputs)
+        if self.record and self.recorder.due(k):
+            self.recorder.add(
+                first.dt,
+                state,
+                cmd,
+                group=np.concatenate([a.group for a in self.assignments]),
+                pin=np.concatenate([a.pin for a in self.assignments]),
+                minimal=np.concatenate([a.minimal for a in self.assignments]),
+                metric=np.concatenate([mon.metric for mon, _ in outputs]),
+                stranded=np.concatenate([mon.stranded for mon, _ in outputs]),
+            )
         self.world.step(cmd.u)
         for b, sc in enumerate(self.scenarios):
             for agent, tick in sc.faults:
@@ -189,32 +188,6 @@ class BatchedEngine:
         self.references = [refs for _, refs in outputs]
         self.tick = k + 1
 
-    def _record(self, state: WorldState, cmd, outputs) -> None:
-        """Row k of every run at once (the values ``Recorder.add`` stores for each run)."""
-        r = self._rows
-        k = state.tick
-        r.add("t", k * self.scenarios[0].dt)
-        r.add("tick", k)
-        r.add("q", state.q)
-        r.add("p", state.p)
-        for name, val in (("u", cmd.u), ("u_nominal", cmd.nominal())):
-            full = np.zeros((self.b * self.n, 2))
-            full[cmd.ids] = val
-            r.add(name, full)
-        safety = np.zeros(self.b * self.n, dtype=np.int8)
-        safety[cmd.ids] = cmd.safety_modes()
-        r.add("safety", safety)
-        local_group = np.concatenate([a.group for a in self.assignments])
-        r.add("group", np.where(state.failed, -1, local_group))
-        r.add("pin", np.concatenate([a.pin for a in self.assignments]) & ~state.failed)
-        r.add("minimal", np.concatenate([a.minimal for a in self.assignments]) & ~state.failed)
-        r.add("metric", np.concatenate([mon.metric for mon, _ in outputs]))
-        for name, val in (("q_ref", cmd.q_ref), ("q_vn", cmd.q_vn), ("p_vn", cmd.p_vn)):
-            full = np.full((self.b * self.n, 2), np.nan)
-            full[cmd.ids] = val
-            r.add(name, full)
-        r.add("stranded", np.concatenate([mon.stranded for mon, _ in outputs]))
-
     # ------------------------------------------------------------------ results
     def run(self) -> list[RunResult]:
         for _ in range(self.tick, self.scenarios[0].n_ticks):
@@ -223,8 +196,7 @@ class BatchedEngine:
 
     def _run_arrays(self) -> list[dict[str, np.ndarray]]:
         out: list[dict[str, np.ndarray]] = [{} for _ in range(self.b)]
-        for name, values in self._rows.rows.items():
-            arr = np.asarray(values, dtype=ARRAY_DTYPES.get(name, np.float64))
+        for name, arr in self.recorder.sink.arrays().items():
             if name in ("t", "tick"):
                 for d in out:
                     d[name] = arr.copy()
@@ -240,7 +212,7 @@ class BatchedEngine:
         return [
             make_result(
                 sc,
-                _RunRecord(arrays[b]) if arrays[b] is not None else None,
+                Recorder(self.n, sc.record_every, _RunArrays(arrays[b])) if arrays[b] is not None else None,
                 self.events[b],
                 final[b],
                 wiring="inprocess",

@@ -16,16 +16,15 @@ from __future__ import annotations
 
 from collections import defaultdict
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from pinswarm.components import (
     AgentController,
     Assignment,
-    Command,
     Event,
-    MonitorOutput,
     NetworkMonitor,
     Operator,
     OperatorConfig,
@@ -36,8 +35,8 @@ from pinswarm.components import (
     sense,
 )
 from pinswarm.components.schedule import MonitorInputs
-from pinswarm.engine.summary import summarize
-from pinswarm.record import ARRAY_DTYPES
+from pinswarm.engine.summary import RunSummary, summarize
+from pinswarm.record import ChunkWriter, MemoryRows, Recorder
 from pinswarm.scenario import Scenario
 
 EXTRA_TERMS: tuple[str, ...] = ()  # terms beyond eq 17 (none: u_nominal is exactly eq 17)
@@ -141,45 +140,6 @@ def serve_references(
 
 
 @dataclass
-class Recorder:
-    """Collects one row per recorded tick (see ``pinswarm.record`` for the arrays)."""
-
-    n: int
-    every: int = 1
-    rows: dict[str, list] = field(default_factory=lambda: defaultdict(list))
-
-    def add(self, dt: float, state: WorldState, cmd: Command, assignment: Assignment, mon: MonitorOutput):
-        """Row k: ``mon`` needs only ``metric`` and ``stranded`` (the monitor's observation of tick k)."""
-        k = state.tick
-        if k % self.every:
-            return
-        r = self.rows
-        r["t"].append(k * dt)
-        r["tick"].append(k)
-        r["q"].append(state.q)
-        r["p"].append(state.p)
-        for name, val in (("u", cmd.u), ("u_nominal", cmd.nominal())):
-            full = np.zeros((self.n, 2))
-            full[cmd.ids] = val
-            r[name].append(full)
-        safety = np.zeros(self.n, dtype=np.int8)
-        safety[cmd.ids] = cmd.safety_modes()
-        r["safety"].append(safety)
-        r["group"].append(np.where(state.failed, -1, assignment.group))
-        r["pin"].append(assignment.pin & ~state.failed)
-        r["minimal"].append(assignment.minimal & ~state.failed)
-        r["metric"].append(mon.metric)
-        for name, val in (("q_ref", cmd.q_ref), ("q_vn", cmd.q_vn), ("p_vn", cmd.p_vn)):
-            full = np.full((self.n, 2), np.nan)
-            full[cmd.ids] = val
-            r[name].append(full)
-        r["stranded"].append(mon.stranded)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {k: np.asarray(v, dtype=ARRAY_DTYPES.get(k, np.float64)) for k, v in self.rows.items()}
-
-
-@dataclass
 class RunResult:
     arrays: dict[str, np.ndarray]
     events: list[dict]
@@ -190,21 +150,45 @@ class RunResult:
     wiring: str = "inprocess"
 
     def document(self) -> dict:
-        return {
-            "scenario": self.scenario,
-            "events": self.events,
-            "summary": self.summary,
-            "wiring": self.wiring,
-            "extra_terms": list(EXTRA_TERMS),
-            "integrator": "semi-implicit Euler: p += u dt; q += p dt",
-        }
+        return {**record_header(self.scenario, self.wiring), "events": self.events, "summary": self.summary}
+
+
+def record_header(scenario: dict, wiring: str) -> dict:
+    """What run.json says of a run before it starts (also the header of its streamed chunks)."""
+    return {
+        "scenario": scenario,
+        "wiring": wiring,
+        "extra_terms": list(EXTRA_TERMS),
+        "integrator": "semi-implicit Euler: p += u dt; q += p dt",
+    }
+
+
+def disk_recorder(
+    scenario: Scenario, out: str | Path, run_id: str, wiring: str, events: Callable[[], list]
+) -> tuple[Recorder, RunSummary]:
+    """A recorder streaming the run to ``out/chunks/`` (see ``pinswarm.record.chunks``), with the
+    running summary fed chunk by chunk; ``Recorder.sink.finish(doc)`` writes run.npz + run.json."""
+    summary = RunSummary(scenario)
+    header = record_header(scenario.to_dict(), wiring)
+    writer = ChunkWriter(out, run_id, header, events=events, on_chunk=summary.add)
+    return Recorder(scenario.n_agents, scenario.record_every, writer), summary
 
 
 class Engine:
-    """Runs a scenario in one process. ``on_tick(k)`` is called after each tick (progress bars)."""
+    """Runs a scenario in one process. ``on_tick(k)`` is called after each tick (progress bars).
+
+    The record is kept in memory (``RunResult.arrays``), or, with ``out`` (and its ``run_id``),
+    streamed to ``out/chunks/`` as the run goes; :meth:`write_record` then writes run.npz + run.json.
+    """
 
     def __init__(
-        self, scenario: Scenario, *, record: bool = True, on_tick: Callable[[int], None] | None = None
+        self,
+        scenario: Scenario,
+        *,
+        record: bool = True,
+        on_tick: Callable[[int], None] | None = None,
+        out: str | Path | None = None,
+        run_id: str | None = None,
     ):
         self.scenario = scenario
         self.record = record
@@ -212,7 +196,6 @@ class Engine:
         self.world, self.monitor, self.operators = build_components(scenario)
         self.controller = build_controller(scenario, range(scenario.n_agents))
         self.bus = DelayLine(scenario.delay_ticks)
-        self.recorder = Recorder(scenario.n_agents, scenario.record_every)
         self.events: list[Event] = []
         state = self.world.state()
         self.assignment, ev = self.monitor.initial(state)
@@ -224,6 +207,13 @@ class Engine:
                 self.events.append(Event(0, "fault_injected", {"agent": int(agent)}))
         self.tick = 0
         self.inputs = MonitorInputs()
+        self.summary: RunSummary | None = None
+        if out is not None:  # last: a scenario refused above leaves no chunks behind
+            self.recorder, self.summary = disk_recorder(
+                scenario, out, run_id, "inprocess", lambda: self.events
+            )
+        else:
+            self.recorder = Recorder(scenario.n_agents, scenario.record_every)
 
     def schedule_goal(self, at: int, group: int | None, goal: tuple[float, float]) -> None:
         """A goal for ``group`` (None: all) in force from tick ``at`` (the decision of tick at-1)."""
@@ -248,7 +238,17 @@ class Engine:
         refs, ev = serve_references(self.operators, state, self.assignment)
         self.events.extend(ev)
         if self.record:
-            self.recorder.add(sc.dt, state, cmd, self.assignment, mon)
+            a = self.assignment
+            self.recorder.add(
+                sc.dt,
+                state,
+                cmd,
+                group=a.group,
+                pin=a.pin,
+                minimal=a.minimal,
+                metric=mon.metric,
+                stranded=mon.stranded,
+            )
         self.world.step(cmd.u)
         for agent, tick in sc.faults:
             if tick == k + 1:
@@ -256,8 +256,11 @@ class Engine:
         self.assignment, self.references = mon.assignment, refs
         self.tick = k + 1
 
-    def run(self) -> RunResult:
+    def run(self, stop: Callable[[], bool] | None = None) -> RunResult:
+        """Run to the end, or until ``stop()`` says so (checked between ticks)."""
         for _ in range(self.tick, self.scenario.n_ticks):
+            if stop is not None and stop():
+                break
             self.step()
             if self.on_tick is not None:
                 self.on_tick(self.tick)
@@ -270,20 +273,39 @@ class Engine:
             self.events,
             self.world.state(),
             wiring="inprocess",
+            summary=self.summary,
         )
+
+    def write_record(self, doc: dict) -> Path:
+        """Consolidate the streamed record into run.npz + run.json (``doc``: ``RunResult.document()``)."""
+        return self.recorder.sink.finish(doc)
 
 
 def make_result(
-    scenario: Scenario, recorder: Recorder | None, events: list[Event], final: WorldState, *, wiring: str
+    scenario: Scenario,
+    recorder: Recorder | None,
+    events: list[Event],
+    final: WorldState,
+    *,
+    wiring: str,
+    summary: RunSummary | None = None,
 ) -> RunResult:
-    """The run record of either wiring (events stably sorted by tick)."""
-    arrays = recorder.arrays() if recorder is not None else {}
+    """The run record of every wiring (events stably sorted by tick). A record in memory is summarised
+    here; one streamed to disk (its ``summary`` fed chunk by chunk) leaves ``arrays`` empty."""
     ordered = [e.to_dict() for e in sorted(events, key=lambda e: e.tick)]
-    summary = summarize(scenario, arrays, ordered, final) if arrays else {}
+    arrays: dict[str, np.ndarray] = {}
+    if recorder is not None and isinstance(recorder.sink, MemoryRows):
+        arrays = recorder.sink.arrays()
+        summary_doc = summarize(scenario, arrays, ordered, final) if arrays else {}
+    elif recorder is not None and summary is not None:
+        recorder.sink.flush()
+        summary_doc = summary.finish(ordered, final)
+    else:
+        summary_doc = {}
     return RunResult(
         arrays=arrays,
         events=ordered,
-        summary=summary,
+        summary=summary_doc,
         scenario=scenario.to_dict(),
         final_q=final.q,
         final_p=final.p,

@@ -25,6 +25,7 @@ from pinswarm.geometry import ObstacleSet, segment_distance
 __all__ = [
     "TOLERANCE",
     "RunningSafety",
+    "SafetyFigures",
     "clearance_by_obstacle",
     "nearest_neighbour",
     "safety_figures",
@@ -126,6 +127,121 @@ def wall_crossings(q: np.ndarray, live: np.ndarray, obstacles: ObstacleSet) -> n
     return out
 
 
+def _first_min(best: tuple | None, value: float, where: tuple) -> tuple:
+    """The running minimum in row-major order: the first occurrence wins, as in ``np.argmin`` over all
+    rows at once (a NaN, once met, stays the minimum)."""
+    if best is None or np.argmin([best[0], value]) == 1:
+        return (value, where)
+    return best
+
+
+class SafetyFigures:
+    """The run-wide safety figures of recorded rows fed in order, one chunk of rows at a time.
+
+    The figures equal those of all rows at once (:func:`safety_figures`): minima keep their first
+    occurrence, counts add up, and the motion from a chunk's last row to the next chunk's first row is
+    checked for wall crossings.
+    """
+
+    def __init__(self, obstacles: ObstacleSet, d_safe: float, clearance: float):
+        self.obstacles = obstacles
+        self.d_safe = float(d_safe)
+        self.clearance = float(clearance)
+        self.sep: tuple | None = None  # (value, (tick, i, j))
+        self.sep_finite = False
+        self.start_sep: float | None = None
+        self.below = 0
+        self.cl: tuple | None = None  # (value, (tick, agent, column))
+        self.cl_finite = False
+        self.inside = 0
+        self.deepest: float | None = None  # lowest clearance inside an obstacle
+        self.below_clearance = 0
+        self.crossings = 0
+        self.filtered = 0
+        self.infeasible = 0
+        self.prev: tuple[np.ndarray, np.ndarray] | None = None  # last row's (q, live)
+
+    def add(self, q: np.ndarray, group: np.ndarray, tick: np.ndarray, safety_modes=None) -> None:
+        t, n, _ = q.shape
+        if t == 0:
+            return
+        live = group >= 0
+        sep, partner = nearest_neighbour(q)
+        # A failed agent's nearest neighbour is counted from the live agent's side only.
+        sep_live = np.where(live, sep, np.inf)
+        if self.start_sep is None:
+            self.start_sep = float(sep_live[0].min())
+        if np.isfinite(sep_live).any():
+            self.sep_finite = True
+        k, i = np.unravel_index(int(np.argmin(sep_live)), sep_live.shape)
+        self.sep = _first_min(self.sep, sep_live[k, i], (int(tick[k]), int(i), int(partner[k, i])))
+        self.below += int((sep_live < self.d_safe - TOLERANCE).sum())
+
+        cl, col = clearance_by_obstacle(q.reshape(-1, 2), self.obstacles)
+        cl = np.where(live.reshape(-1), cl, np.inf)
+        if np.isfinite(cl).any():
+            self.cl_finite = True
+        flat = int(np.argmin(cl))
+        k, i = divmod(flat, n)
+        self.cl = _first_min(self.cl, cl[flat], (int(tick[k]), int(i), int(col[flat])))
+        inside = cl < 0.0
+        self.inside += int(inside.sum())
+        if inside.any():
+            low = float(cl[inside].min())
+            self.deepest = low if self.deepest is None else min(self.deepest, low)
+        self.below_clearance += int((cl < self.clearance - TOLERANCE).sum())
+        if self.prev is not None:
+            q, live = np.concatenate([self.prev[0][None], q]), np.concatenate([self.prev[1][None], live])
+        self.crossings += int(wall_crossings(q, live, self.obstacles).sum())
+        self.prev = (q[-1].copy(), live[-1].copy())
+        if safety_modes is not None and safety_modes.size:
+            live_modes = np.where(group >= 0, safety_modes, 0)
+            self.filtered += int((live_modes >= 2).sum())
+            self.infeasible += int((live_modes == 3).sum())
+
+    def figures(self) -> dict:
+        out: dict = {"d_safe": self.d_safe, "clearance_margin": self.clearance}
+        if self.sep_finite:
+            value, (tick, i, j) = self.sep
+            out.update(
+                min_separation=float(value), min_separation_tick=tick, min_separation_pair=sorted([i, j])
+            )
+            start_sep = self.start_sep
+        else:
+            out.update(min_separation=None, min_separation_tick=None, min_separation_pair=None)
+            start_sep = np.inf
+        out["agent_ticks_below_d_safe"] = self.below
+        out["start_min_separation"] = float(start_sep) if np.isfinite(start_sep) else None
+        if self.cl_finite:
+            value, (tick, i, column) = self.cl
+            out.update(
+                min_obstacle_clearance=float(value),
+                min_clearance_tick=tick,
+                min_clearance_agent=i,
+                min_clearance_obstacle=obstacle_name(self.obstacles, column),
+            )
+        else:
+            out.update(
+                min_obstacle_clearance=None,
+                min_clearance_tick=None,
+                min_clearance_agent=None,
+                min_clearance_obstacle=None,
+            )
+        out["obstacle_penetrations"] = self.inside
+        out["max_penetration_depth"] = float(max(0.0, -self.deepest)) if self.deepest is not None else 0.0
+        out["agent_ticks_below_clearance"] = self.below_clearance
+        out["wall_crossings"] = self.crossings
+        out["safety_filter_agent_ticks"] = self.filtered
+        out["safety_infeasible_agent_ticks"] = self.infeasible
+        closer_than_start = (
+            out["min_separation"] is not None
+            and out["min_separation"] < min(self.d_safe, start_sep) - TOLERANCE
+        )
+        out["collision"] = bool(closer_than_start)
+        out["unsafe"] = bool(closer_than_start or out["obstacle_penetrations"] or out["wall_crossings"])
+        return out
+
+
 def safety_figures(
     q: np.ndarray,
     group: np.ndarray,
@@ -137,64 +253,9 @@ def safety_figures(
 ) -> dict:
     """The run-wide safety figures of recorded positions ``q`` (T, N, 2); ``group`` (T, N) is -1 for a
     failed agent, ``tick`` (T,) the recorded tick of each row."""
-    t, n, _ = q.shape
-    live = group >= 0
-    out: dict = {"d_safe": float(d_safe), "clearance_margin": float(clearance)}
-    sep, partner = nearest_neighbour(q)
-    # A failed agent's nearest neighbour is counted from the live agent's side only.
-    sep_live = np.where(live, sep, np.inf)
-    if np.isfinite(sep_live).any():
-        k, i = np.unravel_index(int(np.argmin(sep_live)), sep_live.shape)
-        j = int(partner[k, i])
-        out.update(
-            min_separation=float(sep_live[k, i]),
-            min_separation_tick=int(tick[k]),
-            min_separation_pair=sorted([int(i), j]),
-        )
-        start_sep = float(sep_live[0].min())
-    else:
-        out.update(min_separation=None, min_separation_tick=None, min_separation_pair=None)
-        start_sep = np.inf
-    below = sep_live < d_safe - TOLERANCE
-    out["agent_ticks_below_d_safe"] = int(below.sum())
-    out["start_min_separation"] = float(start_sep) if np.isfinite(start_sep) else None
-
-    cl, col = clearance_by_obstacle(q.reshape(-1, 2), obstacles)
-    cl = np.where(live.reshape(-1), cl, np.inf)
-    if np.isfinite(cl).any():
-        flat = int(np.argmin(cl))
-        k, i = divmod(flat, n)
-        out.update(
-            min_obstacle_clearance=float(cl[flat]),
-            min_clearance_tick=int(tick[k]),
-            min_clearance_agent=int(i),
-            min_clearance_obstacle=obstacle_name(obstacles, int(col[flat])),
-        )
-    else:
-        out.update(
-            min_obstacle_clearance=None,
-            min_clearance_tick=None,
-            min_clearance_agent=None,
-            min_clearance_obstacle=None,
-        )
-    inside = cl < 0.0
-    out["obstacle_penetrations"] = int(inside.sum())
-    out["max_penetration_depth"] = float(max(0.0, -cl[inside].min())) if inside.any() else 0.0
-    out["agent_ticks_below_clearance"] = int((cl < clearance - TOLERANCE).sum())
-    out["wall_crossings"] = int(wall_crossings(q, live, obstacles).sum())
-    if safety_modes is not None and safety_modes.size:
-        live_modes = np.where(live, safety_modes, 0)
-        out["safety_filter_agent_ticks"] = int((live_modes >= 2).sum())
-        out["safety_infeasible_agent_ticks"] = int((live_modes == 3).sum())
-    else:
-        out["safety_filter_agent_ticks"] = 0
-        out["safety_infeasible_agent_ticks"] = 0
-    closer_than_start = (
-        out["min_separation"] is not None and out["min_separation"] < min(d_safe, start_sep) - TOLERANCE
-    )
-    out["collision"] = bool(closer_than_start)
-    out["unsafe"] = bool(closer_than_start or out["obstacle_penetrations"] or out["wall_crossings"])
-    return out
+    acc = SafetyFigures(obstacles, d_safe, clearance)
+    acc.add(q, group, tick, safety_modes)
+    return acc.figures()
 
 
 class RunningSafety:

@@ -6,7 +6,7 @@ import numpy as np
 
 from pinswarm.arrival import arrival_radius
 from pinswarm.components import WorldState
-from pinswarm.engine.safety_figures import safety_figures
+from pinswarm.engine.safety_figures import SafetyFigures
 from pinswarm.scenario import Scenario
 
 
@@ -38,46 +38,80 @@ def _group_counts(group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return n_groups, min_sizes
 
 
+class RunSummary:
+    """The summary of a run from its recorded rows, fed in order one chunk at a time (a record streamed
+    to disk keeps no whole arrays), plus its events and final state; equal to :func:`summarize` of all
+    rows at once."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        params = scenario.params
+        self.goal = np.asarray(scenario.goal, dtype=float)
+        self.radius = arrival_radius(scenario.n_agents, params.d)
+        self.safety = SafetyFigures(scenario.obstacles, params.d_safe, params.clearance)
+        self.rows = 0
+        self.max_groups = 0
+        self.final_groups = 0
+        self.min_size: int | None = None
+        self.arrival: float | None = None
+        self.max_stranded = 0
+        self.last_q: np.ndarray | None = None
+
+    def add(self, arrays: dict[str, np.ndarray]) -> None:
+        group, q = arrays["group"], arrays["q"]
+        if len(q) == 0:
+            return
+        n_groups, min_sizes = _group_counts(group)
+        self.max_groups = max(self.max_groups, int(n_groups.max()))
+        self.final_groups = int(n_groups[-1])
+        if (min_sizes > 0).any():
+            low = int(min_sizes[min_sizes > 0].min())
+            self.min_size = low if self.min_size is None else min(self.min_size, low)
+        self.safety.add(q, group, arrays["tick"], arrays.get("safety"))
+        if self.arrival is None:
+            dist = np.linalg.norm(q - self.goal, axis=2)
+            arrived_rows = np.flatnonzero(np.all((dist <= self.radius) | (group < 0), axis=1))
+            if len(arrived_rows):
+                self.arrival = float(arrays["t"][arrived_rows[0]])
+        self.max_stranded = max(self.max_stranded, int(arrays["stranded"].sum(axis=1).max()))
+        self.last_q = q[-1].copy()
+        self.rows += len(q)
+
+    def finish(self, events: list[dict], final: WorldState) -> dict:
+        if self.rows == 0:
+            return {}
+        sc = self.scenario
+        final_dist = np.linalg.norm(final.q - self.goal, axis=1)
+        return {
+            "ticks": int(sc.n_ticks),
+            "splits": sum(1 for e in events if e["kind"] == "split"),
+            "merges": sum(1 for e in events if e["kind"] == "merge"),
+            "final_groups": self.final_groups,
+            "pin_changes": sum(1 for e in events if e["kind"] == "pin_change"),
+            "faults": sum(1 for e in events if e["kind"] == "fault"),
+            "max_groups": self.max_groups,
+            "min_group_size": self.min_size or 0,
+            "n_min": int(sc.n_agents // sc.operators),
+            "model": sc.params.model,
+            **self.safety.figures(),
+            "final_distance_to_goal": final_dist.tolist(),
+            "max_final_distance_to_goal": float(final_dist[~final.failed].max())
+            if (~final.failed).any()
+            else None,
+            "arrival_radius": self.radius,
+            "arrival_time": self.arrival,
+            "max_stranded": self.max_stranded,
+            "final_min_inter_agent_distance": _min_pair_distance(self.last_q[~final.failed]),
+        }
+
+
 def summarize(
     scenario: Scenario, arrays: dict[str, np.ndarray], events: list[dict], final: WorldState
 ) -> dict:
-    goal = np.asarray(scenario.goal, dtype=float)
-    group = arrays["group"]
-    n_groups, min_sizes = _group_counts(group)
-    min_size = int(min_sizes[min_sizes > 0].min()) if (min_sizes > 0).any() else 0
-    q = arrays["q"]
-    live = group >= 0
-    params = scenario.params
-    safety = safety_figures(
-        q, group, arrays["tick"], scenario.obstacles, params.d_safe, params.clearance, arrays.get("safety")
-    )
-    final_dist = np.linalg.norm(final.q - goal, axis=1)
-    dist = np.linalg.norm(q - goal, axis=2)
-    radius = arrival_radius(scenario.n_agents, params.d)
-    arrived_rows = np.flatnonzero(np.all((dist <= radius) | ~live, axis=1))
-    arrival = float(arrays["t"][arrived_rows[0]]) if len(arrived_rows) else None
-    min_pair = _min_pair_distance(q[-1][~final.failed]) if len(q) else None
-    return {
-        "ticks": int(scenario.n_ticks),
-        "splits": sum(1 for e in events if e["kind"] == "split"),
-        "merges": sum(1 for e in events if e["kind"] == "merge"),
-        "final_groups": int(n_groups[-1]) if len(n_groups) else 0,
-        "pin_changes": sum(1 for e in events if e["kind"] == "pin_change"),
-        "faults": sum(1 for e in events if e["kind"] == "fault"),
-        "max_groups": int(n_groups.max()) if len(n_groups) else 0,
-        "min_group_size": min_size,
-        "n_min": int(scenario.n_agents // scenario.operators),
-        "model": params.model,
-        **safety,
-        "final_distance_to_goal": final_dist.tolist(),
-        "max_final_distance_to_goal": float(final_dist[~final.failed].max())
-        if (~final.failed).any()
-        else None,
-        "arrival_radius": radius,
-        "arrival_time": arrival,
-        "max_stranded": int(arrays["stranded"].sum(axis=1).max()) if len(q) else 0,
-        "final_min_inter_agent_distance": min_pair,
-    }
+    """The summary of a run from all its recorded rows at once."""
+    acc = RunSummary(scenario)
+    acc.add(arrays)
+    return acc.finish(events, final)
 
 
 def _min_pair_distance(q: np.ndarray) -> float | None:

@@ -19,12 +19,16 @@ from __future__ import annotations
 
 import re
 
-_RUN_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+# A run id is also a command-line value of every service: it cannot start with "-" (or "." / "_").
+RUN_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
+_RUN_RE = re.compile(RUN_ID_PATTERN)
 
 
 def check_run_id(run: str) -> str:
     if not _RUN_RE.match(run):
-        raise ValueError(f"run id {run!r}: use 1-64 characters of [A-Za-z0-9_.-]")
+        raise ValueError(
+            f"run id {run!r}: use 1-64 characters of [A-Za-z0-9_.-], starting with a letter or digit"
+        )
     return run
 
 

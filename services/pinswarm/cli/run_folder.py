@@ -1,0 +1,25 @@
+"""``--out`` and ``--force`` of the commands that write a run record (``simulate``, ``up``).
+
+The folder is claimed before the run starts (``pinswarm.record.outdir``): a file, an unwritable
+folder, a folder already holding a record (without ``--force``) or one another run is writing to is bad
+input (exit 2, the message names ``--out``).
+"""
+
+from __future__ import annotations
+
+from pinswarm.cli.errors import UsageError
+from pinswarm.record.outdir import OutClaim, OutFolderError, claim_out
+
+
+def add_out_arguments(p, default: str) -> None:
+    p.add_argument("--out", default=None, help=f"output folder (default: {default})")
+    p.add_argument(
+        "--force", action="store_true", help="replace the record an existing --out folder already holds"
+    )
+
+
+def claim(out: str, force: bool) -> OutClaim:
+    try:
+        return claim_out(out, force=force, option="--out")
+    except OutFolderError as exc:
+        raise UsageError(str(exc)) from None
