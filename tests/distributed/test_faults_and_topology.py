@@ -158,7 +158,8 @@ def test_sigterm_saves_the_record_so_far_and_ends_every_process(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 1  # the run did not complete
+    assert proc.returncode == 128 + signal.SIGTERM, stderr  # interrupted: neither done (0) nor failed (1)
+    assert "interrupted by SIGTERM" in stderr
     arrays, doc = load_run(out)
     assert 0 < len(arrays["t"]) < doc["runtime"]["requested_ticks"]
     assert doc["runtime"]["completed_ticks"] >= len(arrays["t"])

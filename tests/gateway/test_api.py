@@ -208,6 +208,8 @@ def test_not_found_and_malformed(gateway, mission, admin):
         ({"scenario": "paper-navigation", "overrides": {"world.dt": -1}}, 422, "world.dt"),
         ({"scenario": "showcase-60", "agents_per_process": 1}, 422, "processes"),
         ({"scenario": "paper-navigation", "id": "main"}, 409, "exists"),
+        ({"scenario": "paper-navigation", "id": "-x"}, 422, "id"),
+        ({"scenario": "paper-navigation", "id": "--help"}, 422, "id"),
     ],
 )
 def test_create_errors(mission, admin, kw, status, words):
