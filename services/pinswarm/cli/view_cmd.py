@@ -52,6 +52,7 @@ def register(sub) -> None:
 
 def ensure_rrd(args: argparse.Namespace) -> Path:
     """The .rrd to open, written from the run record first when needed."""
+    from pinswarm.record.chunks import has_chunks
     from pinswarm.timeline import sinks
 
     src = Path(args.run)
@@ -62,7 +63,7 @@ def ensure_rrd(args: argparse.Namespace) -> Path:
     if not src.is_dir():
         raise UsageError(f"RUN_DIR: {src} is not a run folder or a .rrd file")
     missing = [f for f in ("run.npz", "run.json") if not (src / f).exists()]
-    if missing:
+    if missing and not has_chunks(src):  # an unfinished run's chunks/ are a (partial) record too
         raise UsageError(f"RUN_DIR: {src} has no {' or '.join(missing)}")
     out = Path(args.out) if args.out else sinks.rrd_path_for(src)
     if args.out is None and not (args.force or args.arrows) and sinks.rrd_is_current(src):

@@ -45,7 +45,7 @@ from typing import Any
 import zenoh
 
 from pinswarm.protocol import Keys, encode
-from pinswarm.record import dumps_json
+from pinswarm.record import atomic_write_text, dumps_json
 from pinswarm.scenario import Scenario, ScenarioError, apply_overrides, bundled_names, load_scenario
 from pinswarm.scenario import parse_scenario as _parse_scenario
 
@@ -313,7 +313,7 @@ class Mission:
                 "mission": self.info().model_dump(mode="json"),
                 "request": self.req.model_dump(mode="json"),
             }
-            (self.out / "mission.json").write_text(dumps_json(doc))
+            atomic_write_text(self.out / "mission.json", dumps_json(doc))
 
 
 class MissionManager:
