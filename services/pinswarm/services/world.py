@@ -21,6 +21,7 @@ import json
 import logging
 import sys
 import time
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -71,7 +72,7 @@ class WorldService:
         self.anchor: tuple[float, int] | None = None
         self.stop = Stop()
         self.stop_requested = False
-        self.tick_latency: list[float] = []
+        self.tick_latency = array("d")  # 8 bytes a tick: a long mission's memory stays small
         self.trace = Trace("world")
         bus = self.bus = Bus("world", args.run, args.connect, config_file=args.zenoh_config)
         k = bus.keys

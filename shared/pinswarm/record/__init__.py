@@ -61,16 +61,9 @@ __all__ = [
     "atomic_write_text",
     "content_run_id",
     "dumps_json",
-    "has_record",
     "load_run",
     "write_run",
 ]
-
-
-def has_record(run_dir: str | Path) -> bool:
-    """Whether ``run_dir`` holds a record: a complete one, or the chunks of an unfinished run."""
-    d = Path(run_dir)
-    return (d / NPZ).exists() or (d / JSON).exists() or has_chunks(d)
 
 
 def load_run(run_dir: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

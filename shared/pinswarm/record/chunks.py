@@ -71,6 +71,7 @@ class ChunkWriter:
         self.buffer: dict[str, list] = defaultdict(list)
         self.buffered_rows = 0
         self.buffered_bytes = 0
+        self.row_bytes: int | None = None
         self.last: dict[str, np.ndarray] | None = None
         self.index = 0
         self.rows = 0
@@ -89,7 +90,9 @@ class ChunkWriter:
             self.buffer[name].append(value)
         self.last = row
         self.buffered_rows += 1
-        self.buffered_bytes += sum(np.asarray(v).nbytes for v in row.values())
+        if self.row_bytes is None:  # every row of a run has the same size
+            self.row_bytes = sum(np.asarray(v).nbytes for v in row.values())
+        self.buffered_bytes += self.row_bytes
         if (
             self.buffered_bytes >= self.chunk_bytes
             or time.monotonic() - self.last_flush >= self.flush_seconds
