@@ -118,6 +118,9 @@ def _run(args, scenario, out: str, pace) -> int:
                 print("pinswarm up: run done; router kept up (Ctrl-C to stop)", file=sys.stderr)
                 while launcher.routers[0].proc.poll() is None and not interrupt.caught:
                     time.sleep(0.2)
+        except TimeoutError as exc:  # the router never listened (a loaded or broken machine)
+            print(f"pinswarm up: run failed: {exc}", file=sys.stderr)
+            return 1
         finally:
             launcher.shutdown()
             drops = launcher.merge_exit_reports()
