@@ -36,7 +36,7 @@ def _child(mode: str, scenario: str, duration: float, out: str) -> None:
 
 
 def measure(mode: str, scenario: str, duration: float) -> dict:
-    """One child run; its peak RSS (MiB), wall time and record size."""
+    """One child run; its peak RSS (MiB), wall and CPU time (s) and record size."""
     with tempfile.TemporaryDirectory(prefix="pinswarm-rss-") as out:
         argv = [sys.executable, "-m", "pinswarm.bench.record_memory", "--child", mode]
         argv += ["--scenario", scenario, "--durations", str(duration), "--out", out]
@@ -55,6 +55,7 @@ def measure(mode: str, scenario: str, duration: float) -> dict:
         **info,
         "peak_rss_mib": usage.ru_maxrss / 1024,
         "wall_s": wall,
+        "cpu_s": usage.ru_utime + usage.ru_stime,
         "record_mib": size / 2**20,
     }
 
@@ -69,13 +70,15 @@ def main(argv=None) -> int:
     if args.child:
         _child(args.child, args.scenario, args.durations[0], args.out)
         return 0
-    print(f"{'record':>8} {'duration':>9} {'ticks':>7} {'peak RSS':>10} {'run.npz':>9} {'wall':>7}")
+    print(
+        f"{'record':>8} {'duration':>9} {'ticks':>7} {'peak RSS':>10} {'run.npz':>9} {'CPU':>7} {'wall':>7}"
+    )
     for duration in args.durations:
         for mode in ("memory", "stream"):
             r = measure(mode, args.scenario, duration)
             print(
                 f"{mode:>8} {duration:>8.0f}s {r['ticks']:>7} {r['peak_rss_mib']:>7.0f} MiB "
-                f"{r['record_mib']:>5.0f} MiB {r['wall_s']:>6.1f}s",
+                f"{r['record_mib']:>5.0f} MiB {r['cpu_s']:>6.1f}s {r['wall_s']:>6.1f}s",
                 flush=True,
             )
     return 0
