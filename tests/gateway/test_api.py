@@ -208,14 +208,28 @@ def test_not_found_and_malformed(gateway, mission, admin):
         ({"scenario": "paper-navigation", "overrides": {"world.dt": -1}}, 422, "world.dt"),
         ({"scenario": "showcase-60", "agents_per_process": 1}, 422, "processes"),
         ({"scenario": "paper-navigation", "id": "main"}, 409, "exists"),
-        ({"scenario": "paper-navigation", "id": "-x"}, 422, "id"),
-        ({"scenario": "paper-navigation", "id": "--help"}, 422, "id"),
     ],
 )
 def test_create_errors(mission, admin, kw, status, words):
     with pytest.raises(ApiError) as exc:
         admin.start_mission(**kw)
     assert exc.value.status == status and words in exc.value.detail
+
+
+@pytest.mark.parametrize("mission_id", ["-x", "--help", "-"])
+def test_mission_id_cannot_start_with_a_dash(gateway, mission_id):
+    """Every service gets the mission id as a command-line value: a leading '-' is refused up front (the
+    Python client refuses it before sending, so the request is sent raw)."""
+    r = httpx.post(
+        f"{gateway.url}/api/v1/missions",
+        json={"scenario": "paper-navigation", "id": mission_id},
+        headers={"Authorization": f"Bearer {ADMIN}"},
+    )
+    assert r.status_code == 422, r.text
+    assert "id" in json.dumps(r.json()["detail"])
+    assert httpx.get(
+        f"{gateway.url}/api/v1/missions/{mission_id}", headers={"Authorization": f"Bearer {ADMIN}"}
+    ).status_code in (404, 422)
 
 
 INLINE = {
