@@ -7,11 +7,13 @@ RSS is the kernel's ``ru_maxrss`` of that child. Run::
     python -m pinswarm.bench.record_memory --durations 150 600 [--scenario paper-navigation]
 
 and read the table: the in-memory peak grows with the mission's length, the streamed one stays flat.
+``--up`` measures the world service of ``pinswarm up`` instead (its peak RSS, sampled from /proc).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -60,10 +62,50 @@ def measure(mode: str, scenario: str, duration: float) -> dict:
     }
 
 
+def _vm_hwm_mib(pid: int) -> float | None:
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        return None
+    return None
+
+
+def measure_world(scenario: str, duration: float) -> dict:
+    """One ``pinswarm up`` run; the peak RSS of its world service (VmHWM, sampled while it runs)."""
+    with tempfile.TemporaryDirectory(prefix="pinswarm-rss-up-") as out:
+        argv = [sys.executable, "-m", "pinswarm.cli.main", "up", scenario, "--duration", str(duration)]
+        started = time.perf_counter()
+        proc = subprocess.Popen([*argv, "--out", out], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        manifest = os.path.join(out, ".pinswarm", "processes.json")
+        peak, world = 0.0, None
+        while proc.poll() is None:
+            if world is None and os.path.exists(manifest):
+                with contextlib.suppress(ValueError, OSError):
+                    world = json.loads(open(manifest).read())["pids"]["world"]
+            if world is not None:
+                peak = max(peak, _vm_hwm_mib(world) or 0.0)
+            time.sleep(0.2)
+        wall = time.perf_counter() - started
+        if proc.returncode != 0:
+            raise RuntimeError(f"up failed with {proc.returncode}")
+        size = os.path.getsize(os.path.join(out, "run.npz"))
+    return {
+        "mode": "up world",
+        "duration_s": duration,
+        "peak_rss_mib": peak,
+        "wall_s": wall,
+        "record_mib": size / 2**20,
+    }
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scenario", default="paper-navigation")
     p.add_argument("--durations", type=float, nargs="+", default=[150.0, 600.0], help="mission lengths (s)")
+    p.add_argument("--up", action="store_true", help="measure the world service of `pinswarm up` instead")
     p.add_argument("--child", choices=("memory", "stream"), help=argparse.SUPPRESS)
     p.add_argument("--out", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
