@@ -112,6 +112,15 @@ def main(argv=None) -> int:
     if args.child:
         _child(args.child, args.scenario, args.durations[0], args.out)
         return 0
+    if args.up:
+        for duration in args.durations:
+            r = measure_world(args.scenario, duration)
+            print(
+                f"up world {duration:>6.0f}s: peak RSS {r['peak_rss_mib']:.0f} MiB, run.npz "
+                f"{r['record_mib']:.0f} MiB, wall {r['wall_s']:.1f}s",
+                flush=True,
+            )
+        return 0
     print(
         f"{'record':>8} {'duration':>9} {'ticks':>7} {'peak RSS':>10} {'run.npz':>9} {'CPU':>7} {'wall':>7}"
     )
