@@ -216,6 +216,22 @@ def test_create_errors(mission, admin, kw, status, words):
     assert exc.value.status == status and words in exc.value.detail
 
 
+@pytest.mark.parametrize("mission_id", ["-x", "--help", "-"])
+def test_mission_id_cannot_start_with_a_dash(gateway, mission_id):
+    """Every service gets the mission id as a command-line value: a leading '-' is refused up front (the
+    Python client refuses it before sending, so the request is sent raw)."""
+    r = httpx.post(
+        f"{gateway.url}/api/v1/missions",
+        json={"scenario": "paper-navigation", "id": mission_id},
+        headers={"Authorization": f"Bearer {ADMIN}"},
+    )
+    assert r.status_code == 422, r.text
+    assert "id" in json.dumps(r.json()["detail"])
+    assert httpx.get(
+        f"{gateway.url}/api/v1/missions/{mission_id}", headers={"Authorization": f"Bearer {ADMIN}"}
+    ).status_code in (404, 422)
+
+
 INLINE = {
     "seed": 2,
     "scenario": {"name": "inline-four"},

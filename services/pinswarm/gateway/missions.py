@@ -46,7 +46,7 @@ import zenoh
 
 from pinswarm.protocol import Keys, encode
 from pinswarm.protocol.control import point_problem
-from pinswarm.record import dumps_json
+from pinswarm.record import atomic_write_text, dumps_json
 from pinswarm.scenario import Scenario, ScenarioError, apply_overrides, bundled_names, load_scenario
 from pinswarm.scenario import parse_scenario as _parse_scenario
 from pinswarm.scenario.estimate import checked as check_resources
@@ -315,7 +315,7 @@ class Mission:
                 "mission": self.info().model_dump(mode="json"),
                 "request": self.req.model_dump(mode="json"),
             }
-            (self.out / "mission.json").write_text(dumps_json(doc))
+            atomic_write_text(self.out / "mission.json", dumps_json(doc))
 
 
 class MissionManager:

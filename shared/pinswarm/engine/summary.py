@@ -7,7 +7,7 @@ import numpy as np
 from pinswarm.arrival import arrival_radius
 from pinswarm.components import WorldState
 from pinswarm.engine.progress_figures import progress_figures
-from pinswarm.engine.safety_figures import safety_figures
+from pinswarm.engine.safety_figures import SafetyFigures
 from pinswarm.scenario import Scenario
 
 
@@ -39,48 +39,132 @@ def _group_counts(group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return n_groups, min_sizes
 
 
+THIN_BUDGET = 4_000_000  # agent-rows the progress figures keep (memory bound of a long run)
+THIN_MIN_ROWS = 200
+
+
+class ThinnedRows:
+    """Every ``stride``-th recorded row (by its index in the run, so any chunking keeps the same rows)
+    plus the last one, the stride doubling whenever more than ``budget`` rows are kept: the rows
+    :func:`pinswarm.engine.progress_figures.progress_figures` needs, in bounded memory (its stall time is
+    then resolved to the stride)."""
+
+    def __init__(self, budget: int):
+        self.budget = max(2, int(budget))
+        self.stride = 1
+        self.index: list[int] = []
+        self.t: list[float] = []
+        self.q: list[np.ndarray] = []
+        self.last: tuple[int, float, np.ndarray, np.ndarray] | None = None
+
+    def add(self, first: int, t: np.ndarray, q: np.ndarray, group: np.ndarray) -> None:
+        for j in range(len(t)):
+            i = first + j
+            if i % self.stride == 0:
+                self.index.append(i)
+                self.t.append(float(t[j]))
+                self.q.append(q[j].copy())
+                if len(self.index) > self.budget:
+                    self.stride *= 2
+                    keep = [k for k, idx in enumerate(self.index) if idx % self.stride == 0]
+                    self.index = [self.index[k] for k in keep]
+                    self.t = [self.t[k] for k in keep]
+                    self.q = [self.q[k] for k in keep]
+        if len(t):
+            self.last = (first + len(t) - 1, float(t[-1]), q[-1].copy(), group[-1].copy())
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t, q, group): the kept rows and the last one; ``group`` holds the last row's ids (the final
+        groups, which is all progress_figures reads of it)."""
+        if self.last is None:
+            return np.zeros(0), np.zeros((0, 0, 2)), np.zeros((0, 0), dtype=np.int64)
+        i, t_last, q_last, g_last = self.last
+        t, q = list(self.t), list(self.q)
+        if not self.index or self.index[-1] != i:
+            t.append(t_last)
+            q.append(q_last)
+        group = np.broadcast_to(g_last, (len(t), len(g_last)))
+        return np.asarray(t), np.stack(q), group
+
+
+class RunSummary:
+    """The summary of a run from its recorded rows, fed in order one chunk at a time (a record streamed
+    to disk keeps no whole arrays), plus its events and final state; equal to :func:`summarize` of all
+    rows at once."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        params = scenario.params
+        self.goal = np.asarray(scenario.goal, dtype=float)
+        self.radius = arrival_radius(scenario.n_agents, params.d)
+        self.safety = SafetyFigures(scenario.obstacles, params.d_safe, params.clearance)
+        self.rows = 0
+        self.max_groups = 0
+        self.final_groups = 0
+        self.min_size: int | None = None
+        self.arrival: float | None = None
+        self.max_stranded = 0
+        self.last_q: np.ndarray | None = None
+        self.trail = ThinnedRows(max(THIN_MIN_ROWS, THIN_BUDGET // max(1, scenario.n_agents)))
+
+    def add(self, arrays: dict[str, np.ndarray]) -> None:
+        group, q = arrays["group"], arrays["q"]
+        if len(q) == 0:
+            return
+        n_groups, min_sizes = _group_counts(group)
+        self.max_groups = max(self.max_groups, int(n_groups.max()))
+        self.final_groups = int(n_groups[-1])
+        if (min_sizes > 0).any():
+            low = int(min_sizes[min_sizes > 0].min())
+            self.min_size = low if self.min_size is None else min(self.min_size, low)
+        self.safety.add(q, group, arrays["tick"], arrays.get("safety"))
+        if self.arrival is None:
+            dist = np.linalg.norm(q - self.goal, axis=2)
+            arrived_rows = np.flatnonzero(np.all((dist <= self.radius) | (group < 0), axis=1))
+            if len(arrived_rows):
+                self.arrival = float(arrays["t"][arrived_rows[0]])
+        self.max_stranded = max(self.max_stranded, int(arrays["stranded"].sum(axis=1).max()))
+        self.last_q = q[-1].copy()
+        self.trail.add(self.rows, arrays["t"], q, group)
+        self.rows += len(q)
+
+    def finish(self, events: list[dict], final: WorldState) -> dict:
+        if self.rows == 0:
+            return {}
+        sc = self.scenario
+        final_dist = np.linalg.norm(final.q - self.goal, axis=1)
+        return {
+            "ticks": int(sc.n_ticks),
+            "splits": sum(1 for e in events if e["kind"] == "split"),
+            "merges": sum(1 for e in events if e["kind"] == "merge"),
+            "final_groups": self.final_groups,
+            "pin_changes": sum(1 for e in events if e["kind"] == "pin_change"),
+            "faults": sum(1 for e in events if e["kind"] == "fault"),
+            "max_groups": self.max_groups,
+            "min_group_size": self.min_size or 0,
+            "n_min": int(sc.n_agents // sc.operators),
+            "model": sc.params.model,
+            **self.safety.figures(),
+            "final_distance_to_goal": final_dist.tolist(),
+            "max_final_distance_to_goal": float(final_dist[~final.failed].max())
+            if (~final.failed).any()
+            else None,
+            "arrival_radius": self.radius,
+            "arrival_time": self.arrival,
+            "arrived": self.arrival is not None,
+            **progress_figures(*self.trail.arrays(), events, sc.goal, sc.params.d),
+            "max_stranded": self.max_stranded,
+            "final_min_inter_agent_distance": _min_pair_distance(self.last_q[~final.failed]),
+        }
+
+
 def summarize(
     scenario: Scenario, arrays: dict[str, np.ndarray], events: list[dict], final: WorldState
 ) -> dict:
-    goal = np.asarray(scenario.goal, dtype=float)
-    group = arrays["group"]
-    n_groups, min_sizes = _group_counts(group)
-    min_size = int(min_sizes[min_sizes > 0].min()) if (min_sizes > 0).any() else 0
-    q = arrays["q"]
-    live = group >= 0
-    params = scenario.params
-    safety = safety_figures(
-        q, group, arrays["tick"], scenario.obstacles, params.d_safe, params.clearance, arrays.get("safety")
-    )
-    final_dist = np.linalg.norm(final.q - goal, axis=1)
-    dist = np.linalg.norm(q - goal, axis=2)
-    radius = arrival_radius(scenario.n_agents, params.d)
-    arrived_rows = np.flatnonzero(np.all((dist <= radius) | ~live, axis=1))
-    arrival = float(arrays["t"][arrived_rows[0]]) if len(arrived_rows) else None
-    min_pair = _min_pair_distance(q[-1][~final.failed]) if len(q) else None
-    return {
-        "ticks": int(scenario.n_ticks),
-        "splits": sum(1 for e in events if e["kind"] == "split"),
-        "merges": sum(1 for e in events if e["kind"] == "merge"),
-        "final_groups": int(n_groups[-1]) if len(n_groups) else 0,
-        "pin_changes": sum(1 for e in events if e["kind"] == "pin_change"),
-        "faults": sum(1 for e in events if e["kind"] == "fault"),
-        "max_groups": int(n_groups.max()) if len(n_groups) else 0,
-        "min_group_size": min_size,
-        "n_min": int(scenario.n_agents // scenario.operators),
-        "model": params.model,
-        **safety,
-        "final_distance_to_goal": final_dist.tolist(),
-        "max_final_distance_to_goal": float(final_dist[~final.failed].max())
-        if (~final.failed).any()
-        else None,
-        "arrival_radius": radius,
-        "arrival_time": arrival,
-        "arrived": arrival is not None,
-        **progress_figures(arrays["t"], q, group, events, scenario.goal, params.d),
-        "max_stranded": int(arrays["stranded"].sum(axis=1).max()) if len(q) else 0,
-        "final_min_inter_agent_distance": min_pair,
-    }
+    """The summary of a run from all its recorded rows at once."""
+    acc = RunSummary(scenario)
+    acc.add(arrays)
+    return acc.finish(events, final)
 
 
 def _min_pair_distance(q: np.ndarray) -> float | None:
