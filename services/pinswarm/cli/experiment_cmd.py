@@ -3,8 +3,8 @@
 Studies: ``pin-selection`` (§4.2), ``navigation`` (§4.1), ``fragmentation``, ``delay``, ``missions``
 (the mission benchmark on generated maps). Each writes
 OUT/results.json, PNG figures, OUT/report.md (and OUT/timing.json with the wall time). Shared flags:
-``--runs``, ``--seed``, ``--jobs`` (default: every core), ``--out``, ``--quiet``. Same seed, same numbers,
-whatever ``--jobs``.
+``--runs``, ``--seed``, ``--jobs`` (default: every core), ``--cluster ADDRESS`` (a Dask scheduler instead
+of local processes), ``--out``, ``--quiet``. Same seed, same numbers, whatever ``--jobs`` or ``--cluster``.
 
 Exit codes: 0 success, 1 a run failed, 2 bad input (the message names the flag; nothing is written).
 """
@@ -97,6 +97,14 @@ def _runner_flags(p) -> None:
         type=_int_at_least(1),
         default=default_jobs(),
         help=f"worker processes (default: every core, {default_jobs()} here); never changes a number",
+    )
+    p.add_argument(
+        "--cluster",
+        default=None,
+        metavar="ADDRESS",
+        help="run the study's tasks on the Dask scheduler at ADDRESS (tcp://HOST:8786; workers started with "
+        "`dask worker tcp://HOST:8786`, deploy/README.md) instead of --jobs local processes; never changes a "
+        "number",
     )
     p.add_argument("--out", default=None, help="output folder (default runs/experiments/<study>)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -271,21 +279,41 @@ def _check_scenario(args) -> None:
             raise UsageError("--delays: a delay is longer than the run")
 
 
+def _check_cluster(args) -> str | None:
+    """The scheduler address, reached and with workers running this code, or a usage error (exit 2)."""
+    if args.cluster is None:
+        return None
+    from pinswarm.experiments.cluster import ClusterError, check_address, connect
+
+    try:
+        address = check_address(args.cluster)
+        connect(address)
+    except (ValueError, ClusterError) as exc:
+        raise UsageError(f"--cluster: {exc}") from exc
+    return address
+
+
 def run(args) -> int:
+    from pinswarm.experiments.cluster import ClusterError
     from pinswarm.experiments.common import TaskError, write_output
 
     mod, cfg = _config(args)
     _check_scenario(args)
+    cluster = _check_cluster(args)
     out = args.out or f"runs/experiments/{args.study_name}"
     started = time.perf_counter()
     try:
-        output = mod.run(cfg, jobs=args.jobs, progress=not args.quiet, out=out)
+        output = mod.run(cfg, jobs=args.jobs, progress=not args.quiet, out=out, cluster=cluster)
     except TaskError as exc:
         print(f"pinswarm: {exc}", file=sys.stderr)
         return 1
+    except ClusterError as exc:  # the cluster lost a task past its resubmissions
+        print(f"pinswarm: --cluster {cluster}: {exc}", file=sys.stderr)
+        return 1
     wall = time.perf_counter() - started
     written = write_output(out, output, wall)
-    print(f"{args.study_name}: {cfg.runs} runs, --jobs {args.jobs}, wall time {wall:.1f} s")
+    where = f"--cluster {cluster}" if cluster else f"--jobs {args.jobs}"
+    print(f"{args.study_name}: {cfg.runs} runs, {where}, wall time {wall:.1f} s")
     for line in headline(args.study_name, output.results):
         print(f"  {line}")
     print(f"  wrote {', '.join(p.name for p in written)} in {out}")

@@ -5,7 +5,9 @@
   never on ``--jobs``, the order runs finish in, or which other runs were asked for.
 * Runner: :func:`run_tasks` maps a top-level function over task descriptions, in this process
   (``jobs = 1``) or in a ``spawn`` pool of ``jobs`` workers with one BLAS thread each, with a tqdm bar on
-  stderr; results come back in task order. :func:`run_batches` does the same for batches of runs that
+  stderr; results come back in task order. With ``cluster`` (a Dask scheduler address) the same tasks
+  run on that cluster's workers (:mod:`pinswarm.experiments.cluster`), with the same results.
+  :func:`run_batches` does the same for batches of runs that
   share one :class:`~pinswarm.engine.batched.BatchedEngine` (bit-identical to running them alone).
 * Output: ``results.json`` (sorted keys, no wall-clock content: same seed and code, same bytes; ``code``
   fingerprints the core's sources), PNG figures,
@@ -101,6 +103,28 @@ def _call(item: tuple[int, Callable[[Any], Any], Any]) -> tuple[int, Any]:
         raise TaskError(f"run {idx} ({task!r}) failed: {type(exc).__name__}: {exc}") from None
 
 
+def _unordered(call: Callable[[Any], Any], items: list[Any], *, jobs: int, cluster: str | None, desc: str):
+    """``call(item)`` of every item, yielded as they complete: in this process (``jobs = 1``), in a
+    ``spawn`` pool of ``jobs`` workers with one BLAS thread each, or on the Dask scheduler ``cluster``."""
+    if cluster is not None:
+        from pinswarm.experiments.cluster import map_unordered
+
+        yield from map_unordered(call, items, cluster, desc=desc)
+    elif jobs <= 1 or len(items) <= 1:
+        for item in items:
+            yield call(item)
+    else:
+        ctx = mp.get_context("spawn")
+        with _single_threaded_blas(), ctx.Pool(processes=min(jobs, len(items))) as pool:
+            yield from pool.imap_unordered(call, items, chunksize=1)
+
+
+def _progress(total: int, desc: str, progress: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True)
+
+
 def run_tasks(
     func: Callable[[Any], Any],
     tasks: Sequence[Any],
@@ -108,33 +132,21 @@ def run_tasks(
     jobs: int = 1,
     desc: str = "runs",
     progress: bool = True,
+    cluster: str | None = None,
 ) -> list[Any]:
-    """``[func(t) for t in tasks]``, in ``jobs`` worker processes, with a progress bar on stderr.
+    """``[func(t) for t in tasks]``, in ``jobs`` worker processes (or on the Dask scheduler at address
+    ``cluster``: :mod:`pinswarm.experiments.cluster`), with a progress bar on stderr.
 
     ``func`` must be a module-level function and the tasks picklable. Results are returned in task order
     whatever order the workers finish in; a failing task raises :class:`TaskError`.
     """
     tasks = list(tasks)
     results: list[Any] = [None] * len(tasks)
-    from tqdm import tqdm
-
-    bar = tqdm(
-        total=len(tasks), desc=desc, unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True
-    )
-    try:
-        if jobs <= 1 or len(tasks) <= 1:
-            for i, task in enumerate(tasks):
-                results[i] = _call((i, func, task))[1]
-                bar.update(1)
-        else:
-            ctx = mp.get_context("spawn")
-            with _single_threaded_blas(), ctx.Pool(processes=min(jobs, len(tasks))) as pool:
-                items = [(i, func, t) for i, t in enumerate(tasks)]
-                for idx, res in pool.imap_unordered(_call, items, chunksize=1):
-                    results[idx] = res
-                    bar.update(1)
-    finally:
-        bar.close()
+    items = [(i, func, t) for i, t in enumerate(tasks)]
+    with _progress(len(tasks), desc, progress) as bar:
+        for idx, res in _unordered(_call, items, jobs=jobs, cluster=cluster, desc=desc):
+            results[idx] = res
+            bar.update(1)
     return results
 
 
@@ -158,14 +170,19 @@ def run_batches(
     desc: str = "runs",
     progress: bool = True,
     batch_size: int = BATCH_RUNS,
+    cluster: str | None = None,
 ) -> list[Any]:
     """Like :func:`run_tasks`, but ``func`` takes a batch: a list of tasks with the same ``key(task)``
     (runs that can share one :class:`~pinswarm.engine.batched.BatchedEngine`), and returns one result per
     task. Batches hold at most ``batch_size`` tasks and are spread over ``jobs`` worker processes; the
     results come back in task order. Every run is bit-identical to running it alone, so the batch
-    size and ``jobs`` never change a number.
+    size, ``jobs`` and ``cluster`` never change a number. On a cluster, ``jobs`` is its worker threads.
     """
     tasks = list(tasks)
+    if cluster is not None:
+        from pinswarm.experiments.cluster import worker_slots
+
+        jobs = worker_slots(cluster)
     by_key: dict[Hashable, list[int]] = {}
     for i, t in enumerate(tasks):
         by_key.setdefault(key(t), []).append(i)
@@ -176,28 +193,12 @@ def run_batches(
         size = math.ceil(len(idxs) / count)
         batches += [idxs[j : j + size] for j in range(0, len(idxs), size)]
     results: list[Any] = [None] * len(tasks)
-    from tqdm import tqdm
-
-    bar = tqdm(
-        total=len(tasks), desc=desc, unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True
-    )
     items = [(b, func, [tasks[i] for i in b]) for b in batches]
-    try:
-        if jobs <= 1 or len(items) <= 1:
-            outputs = (_call_batch(item) for item in items)
-            for idxs, res in outputs:
-                for i, r in zip(idxs, res, strict=True):
-                    results[i] = r
-                bar.update(len(idxs))
-        else:
-            ctx = mp.get_context("spawn")
-            with _single_threaded_blas(), ctx.Pool(processes=min(jobs, len(items))) as pool:
-                for idxs, res in pool.imap_unordered(_call_batch, items, chunksize=1):
-                    for i, r in zip(idxs, res, strict=True):
-                        results[i] = r
-                    bar.update(len(idxs))
-    finally:
-        bar.close()
+    with _progress(len(tasks), desc, progress) as bar:
+        for idxs, res in _unordered(_call_batch, items, jobs=jobs, cluster=cluster, desc=desc):
+            for i, r in zip(idxs, res, strict=True):
+                results[i] = r
+            bar.update(len(idxs))
     return results
 
 

@@ -257,9 +257,18 @@ def build_tasks(config: Config) -> list[Task]:
     ]
 
 
-def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
+def run(
+    config: Config,
+    *,
+    jobs: int = 1,
+    progress: bool = True,
+    out: str | None = None,
+    cluster: str | None = None,
+) -> StudyOutput:
     tasks = build_tasks(config)
-    rows = run_batches(simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress)
+    rows = run_batches(
+        simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress, cluster=cluster
+    )
     return analyse(config, rows, out)
 
 

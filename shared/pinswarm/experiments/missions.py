@@ -215,13 +215,24 @@ def build_tasks(config: Config, missions: list[Mission]) -> list[Task]:
     return tasks
 
 
-def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
+def run(
+    config: Config,
+    *,
+    jobs: int = 1,
+    progress: bool = True,
+    out: str | None = None,
+    cluster: str | None = None,
+) -> StudyOutput:
     from pinswarm.experiments import missions_report
 
     designs = design(config)
-    missions = run_tasks(make_mission, designs, jobs=jobs, desc=f"{STUDY} maps", progress=progress)
+    missions = run_tasks(
+        make_mission, designs, jobs=jobs, desc=f"{STUDY} maps", progress=progress, cluster=cluster
+    )
     tasks = build_tasks(config, missions)
-    rows = run_batches(simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress)
+    rows = run_batches(
+        simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress, cluster=cluster
+    )
     return missions_report.analyse(config, designs, missions, rows, out)
 
 

@@ -123,10 +123,17 @@ def simulate(task: Task) -> dict:
     return out
 
 
-def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
+def run(
+    config: Config,
+    *,
+    jobs: int = 1,
+    progress: bool = True,
+    out: str | None = None,
+    cluster: str | None = None,
+) -> StudyOutput:
     seed0 = base_seed(config)
     tasks = [Task(config.scenario, i, seed0 + i, config.duration, keep=(i == 0)) for i in range(config.runs)]
-    rows = run_tasks(simulate, tasks, jobs=jobs, desc=STUDY, progress=progress)
+    rows = run_tasks(simulate, tasks, jobs=jobs, desc=STUDY, progress=progress, cluster=cluster)
     return analyse(config, seed0, rows, out)
 
 
