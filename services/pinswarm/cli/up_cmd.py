@@ -9,6 +9,7 @@ import time
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.run_report import report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
+from pinswarm.cli.up_deploy import add_deploy_arguments, run_host
 from pinswarm.record import load_run
 from pinswarm.services.pacing import parse_pace
 
@@ -44,6 +45,7 @@ def register(sub) -> None:
         default=10.0,
         help="seconds the world waits for a shard before it is a failed shard",
     )
+    add_deploy_arguments(p)  # multi-host: pinswarm.cli.up_deploy
     p.set_defaults(handler=run)
 
 
@@ -64,6 +66,10 @@ def run(args) -> int:
         except ValueError as exc:
             raise UsageError(f"--run-id: {exc}") from exc
     scenario = scenario_from_args(args)
+    if args.deploy is not None or args.host is not None:
+        if args.deploy is None:
+            raise UsageError("--host: only with --deploy FILE")
+        return run_host(args, scenario, pace)
     out = args.out or f"runs/{scenario.name}-up"
     launcher = Launcher(
         scenario,

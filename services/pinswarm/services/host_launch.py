@@ -1,0 +1,221 @@
+"""One host's share of a multi-host run (``pinswarm up SCENARIO --deploy FILE --host NAME``).
+
+The host starts its router (listening on its endpoint from the deployment file; every host but the world
+host connects it to the world host's router) and the services the file puts there. Then:
+
+- the world host waits (at most ``start_timeout``) until every service of every host has declared its
+  liveliness token, names the hosts whose services are missing if some never come, and otherwise
+  supervises the run as ``pinswarm up`` does (a host that dies mid-run is shards the world fails over);
+- any other host waits (at most ``start_timeout``) for the world's token, then supervises its own
+  processes until they end (the agents stop when the world leaves).
+
+Every wait is bounded; every child is ended by PID (see :class:`~pinswarm.services.launcher.Launcher`).
+"""
+
+from __future__ import annotations
+
+import socket
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+from pinswarm.protocol import Keys
+from pinswarm.services.deployment import Deployment, assign_shards
+from pinswarm.services.launcher import DEPLOY, Launcher
+
+
+def wait_endpoint(address: str, port: int, timeout: float = 15.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            s.settimeout(0.2)
+            if s.connect_ex((address, port)) == 0:
+                return
+        time.sleep(0.05)
+    raise TimeoutError(f"router on {address}:{port} did not start within {timeout} s")
+
+
+class AliveWatch:
+    """The run's liveliness tokens seen through this host's router (service names, live set)."""
+
+    def __init__(self, endpoint: str, run_id: str):
+        import zenoh
+
+        from pinswarm.services.bus import zenoh_config
+
+        self.keys = Keys(run_id)
+        self.alive: set[str] = set()
+        self.lock = threading.Lock()
+        self.session = zenoh.open(zenoh_config("client", connect=[endpoint]))
+        self.sub = self.session.liveliness().declare_subscriber(
+            self.keys.alive(Keys.ANY), self._on, history=True
+        )
+
+    def _on(self, sample) -> None:
+        import zenoh
+
+        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        with self.lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.alive.add(name)
+            else:
+                self.alive.discard(name)
+
+    def wait_for(self, names: set[str], timeout: float, abort=lambda: False) -> set[str]:
+        """Wait until every name is alive (at most ``timeout`` s); the names still missing."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not abort():
+            with self.lock:
+                missing = names - self.alive
+            if not missing:
+                return set()
+            time.sleep(0.1)
+        with self.lock:
+            return names - self.alive
+
+    def close(self) -> None:
+        self.sub.undeclare()
+        self.session.close()
+
+
+@dataclass
+class HostLauncher(Launcher):
+    deployment: Deployment | None = None
+    host_name: str = ""
+    shards_by_host: dict[str, list[int]] = field(default_factory=dict)
+    watch: AliveWatch | None = None
+
+    def __post_init__(self):
+        dep = self.deployment
+        self.host = dep.host(self.host_name)
+        self.run_id = dep.run_id
+        self.agents_per_process = dep.agents_per_process
+        super().__post_init__()
+        from pinswarm.services.common import shard_ids
+
+        n_shards = len(shard_ids(self.scenario.n_agents, dep.agents_per_process))
+        self.shards_by_host = assign_shards(dep, n_shards)
+        self.is_world_host = self.host_name == dep.world_host
+
+    # ------------------------------------------------------------------ processes
+    def endpoint(self, which: int = 0) -> str:
+        return self.host.router
+
+    def start_routers(self) -> None:
+        self.ports = [self.host.port]
+        argv = ["pinswarm.services.router", "--listen", self.host.router]
+        argv += ["--zenoh-config", str(DEPLOY / "router.json5")]
+        if not self.is_world_host:
+            argv += ["--connect", self.deployment.hosts[self.deployment.world_host].router]
+        self.routers.append(self._spawn("router-0", argv))
+        wait_endpoint(self.host.address, self.host.port)
+
+    def start_services(self) -> None:
+        from pinswarm.record import dumps_json
+
+        self.work.mkdir(parents=True, exist_ok=True)
+        sc_path = self.work / "scenario.json"
+        sc_path.write_text(dumps_json(self.scenario.to_dict()))
+        ep = self.host.router
+        common = ["--connect", ep, "--run", self.run_id, "--scenario", str(sc_path)]
+        common += ["--agents-per-process", str(self.agents_per_process), "--status-dir", str(self.work)]
+        if (DEPLOY / "client.json5").exists():
+            common += ["--zenoh-config", str(DEPLOY / "client.json5")]
+        services = self.host.services
+        recorder_anywhere = any("recorder" in h.services for h in self.deployment.hosts.values())
+        if "recorder" in services:
+            argv = ["pinswarm.services.recorder", *common, "--out", str(self.out)]
+            self.children.append(self._spawn("recorder", argv))
+        if "world" in services:
+            world = ["pinswarm.services.world", *common, "--out", str(self.out)]
+            world += ["--tick-timeout", str(self.tick_timeout)]
+            # The launcher names the missing hosts first; the world's own bound is a backstop.
+            world += ["--start-timeout", str(self.deployment.start_timeout + 30)]
+            if self.pace_factor:
+                world += ["--pace-factor", str(self.pace_factor)]
+            if recorder_anywhere:
+                world += ["--publish-rows"]
+            self.children.append(self._spawn("world", world))
+        if "monitor" in services:
+            self.children.append(self._spawn("monitor", ["pinswarm.services.monitor", *common]))
+        if "operators" in services:
+            for op in range(self.scenario.operators):
+                argv = ["pinswarm.services.operator", *common, "--op", str(op)]
+                self.children.append(self._spawn(f"operator-{op}", argv))
+        for s in self.shards_by_host[self.host_name]:
+            argv = ["pinswarm.services.agent", *common, "--shard", str(s)]
+            self.children.append(self._spawn(f"agent-{s}", argv))
+
+    # ------------------------------------------------------------------ coordination
+    def expected_by_host(self) -> dict[str, set[str]]:
+        """Host -> the service names (liveliness tokens) it must bring up."""
+        out: dict[str, set[str]] = {}
+        for name, h in self.deployment.hosts.items():
+            names = {f"agent-{s}" for s in self.shards_by_host[name]}
+            if "world" in h.services:
+                names.add("world")
+            if "monitor" in h.services:
+                names.add("monitor")
+            if "operators" in h.services:
+                names |= {f"operator-{op}" for op in range(self.scenario.operators)}
+            if "recorder" in h.services:
+                names.add("recorder")
+            out[name] = names
+        return out
+
+    def wait_for_hosts(self, watch: AliveWatch) -> str | None:
+        """Bounded wait for the other hosts; an error message naming the missing ones, or None."""
+        expected = self.expected_by_host()
+        if self.is_world_host:
+            everything = set().union(*expected.values())
+            # the world's token means it is ready; agents etc. declare theirs once subscribed
+            missing = watch.wait_for(everything, self.deployment.start_timeout, self._own_child_died)
+            if not missing:
+                return None
+            late = {h: sorted(n & missing) for h, n in expected.items() if n & missing}
+            return (
+                "; ".join(
+                    f"host {h} ({self.deployment.hosts[h].router}): {', '.join(names)} not up"
+                    for h, names in late.items()
+                )
+                + f" after {self.deployment.start_timeout:g} s"
+            )
+        missing = watch.wait_for({"world"}, self.deployment.start_timeout, self._own_child_died)
+        if missing:
+            world = self.deployment.world_host
+            return (
+                f"the world host {world} ({self.deployment.hosts[world].router}) did not come up within "
+                f"{self.deployment.start_timeout:g} s"
+            )
+        return None
+
+    def _own_child_died(self) -> bool:
+        return any(c.proc.poll() is not None and c.proc.returncode != 0 for c in self.children + self.routers)
+
+    def supervise_share(self, grace: float) -> list[str]:
+        """A host without the world: wait until its services end (bounded: ``grace`` s once the world has
+        gone); names of the children that died."""
+        world_gone_at = None
+        watch_deadline = None
+        while any(c.proc.poll() is None for c in self.children):
+            for c in self.children + self.routers:
+                if not c.reported and c.proc.poll() is not None and c.proc.returncode != 0:
+                    c.reported = True
+                    self.died.append(c.name)
+                    print(
+                        f"pinswarm: process {c.name} (pid {c.proc.pid}) died with code {c.proc.returncode}; "
+                        f"log {c.log_path}",
+                        file=sys.stderr,
+                    )
+            if self.watch is not None and "world" not in self.watch.alive and world_gone_at is None:
+                world_gone_at = time.monotonic()
+                watch_deadline = world_gone_at + grace
+            if watch_deadline is not None and time.monotonic() > watch_deadline:
+                print(
+                    f"pinswarm: services still up {grace:g} s after the world left; ending them",
+                    file=sys.stderr,
+                )
+                break
+            time.sleep(0.1)
+        return list(self.died)
