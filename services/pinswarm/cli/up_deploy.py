@@ -125,7 +125,16 @@ def run_host(args, scenario, pace) -> int:
     if sum(drops.values()):
         print(f"  dropped messages on this host: {drops}")
     _, doc = load_run(out)
-    failed = [e for e in doc["events"] if e.get("kind") == "process_died"]
-    if failed:
-        print(f"  failover events: {len(failed)} (first: {failed[0]})")
+    events = doc.get("runtime", {}).get("process_events", [])
+    lost = sorted(
+        (e for e in events if e.get("kind") == "process_died"), key=lambda e: (e["tick"], e["service"])
+    )
+    if lost:
+        where = {f"agent-{s}": h for h, shards in launcher.shards_by_host.items() for s in shards}
+        print(
+            "  failed over: "
+            + ", ".join(
+                f"{e['service']} (host {where.get(e['service'], '?')}, tick {e['tick']})" for e in lost
+            )
+        )
     return report_run(doc["summary"], scenario.operators, doc["events"])
