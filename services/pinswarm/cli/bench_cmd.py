@@ -9,7 +9,15 @@ import time
 
 from pinswarm.cli.errors import UsageError
 
-ENTRIES = ("engine_scaling", "pin_selection", "planning", "distributed_tick", "experiment_wall", "gateway")
+ENTRIES = (
+    "engine_scaling",
+    "pin_selection",
+    "planning",
+    "distributed_tick",
+    "experiment_wall",
+    "gateway",
+    "multihost_tick",
+)
 
 
 def register(sub) -> None:
@@ -18,7 +26,8 @@ def register(sub) -> None:
         help="run the benchmarks; print a table and write JSON",
         description="Benchmarks of the engine, pin selection, planning, the distributed tick "
         "(beside a bare zenoh barrier measured in the same run), the pin-selection study and the "
-        "mission-control gateway (goal POST -> effect, SSE rate with 5 clients).",
+        "mission-control gateway (goal POST -> effect, SSE rate with 5 clients), and a run across three "
+        "network-namespace hosts beside one host (root only).",
     )
     p.add_argument("--quick", action="store_true", help="smaller sizes and fewer repeats (minutes, not tens)")
     p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
@@ -75,6 +84,10 @@ def run(args) -> int:
         from pinswarm.gateway.bench import gateway_latency
 
         results["gateway"] = gateway_latency(goals=3 if quick else 5, seconds=2.0 if quick else 4.0)
+    if "multihost_tick" in only:  # across network namespaces (root), beside one host
+        from pinswarm.services.netns_bench import multihost_tick
+
+        results["multihost_tick"] = multihost_tick(duration=4.0 if quick else 10.0)
     print(format_report(results))
     if args.json_out:
         with open(args.json_out, "w") as fh:
@@ -158,6 +171,15 @@ def format_report(r: dict) -> str:
                 f"  SSE rate={rate}: {g['sse_clients']} clients at once, "
                 f"{min(per_client):.2f}-{max(per_client):.2f} states/s each"
             )
+    if "multihost_tick" in r:
+        m = r["multihost_tick"]
+        lines.append(f"multihost_tick ({m['scenario']}, {m['ticks']} ticks, K={m['agents_per_process']})")
+        across = (
+            f"across 3 namespace hosts {m['namespaces_ticks_per_s']:.1f} ticks/s (ratio {m['ratio']:.3f})"
+            if "namespaces_ticks_per_s" in m
+            else f"across namespaces: skipped ({m['namespaces_skipped']})"
+        )
+        lines.append(f"  one host {m['single_host_ticks_per_s']:.1f} ticks/s; {across}")
     if not lines:
         raise UsageError("--only: nothing selected")
     return "\n".join(lines)
