@@ -120,3 +120,61 @@ def test_missing_host_is_a_clear_error_after_a_bounded_wait(lan, tmp_path):
     assert "host b (tcp/10.77.0.3:7447): agent-2, agent-3 not up after 40 s" in log, log
     assert time.monotonic() - started < 200
     assert all(not ns_pids(ns) for ns in lan.values()), "processes left in a namespace"
+
+
+def test_study_on_a_dask_cluster_across_namespaces(lan, tmp_path):
+    """A scheduler on host control, one worker on each of hosts a and b: --cluster equals --jobs 1."""
+    dask = str(Path(PINSWARM).with_name("dask"))
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    logs = []
+
+    def spawn(ns: str, name: str, *argv: str) -> subprocess.Popen:
+        log = open(tmp_path / f"{name}.log", "wb")  # noqa: SIM115 - closed at the end of the test
+        logs.append(log)
+        return subprocess.Popen(
+            ["ip", "netns", "exec", ns, *argv], stdout=log, stderr=subprocess.STDOUT, env=env
+        )
+
+    study = [
+        "experiment",
+        "navigation",
+        "--runs",
+        "3",
+        "--duration",
+        "4",
+        "--quiet",
+        "--out",
+        str(tmp_path / "o"),
+    ]
+    try:
+        spawn(
+            lan["control"],
+            "scheduler",
+            dask,
+            "scheduler",
+            "--host",
+            "10.77.0.1",
+            "--port",
+            "8786",
+            "--no-dashboard",
+        )
+        for h, octet in (("a", 2), ("b", 3)):
+            argv = [dask, "worker", "tcp://10.77.0.1:8786", "--nthreads", "1", "--nworkers", "1"]
+            spawn(lan[h], f"worker-{h}", *argv, "--host", f"10.77.0.{octet}", "--no-dashboard")
+        subprocess.run([PINSWARM, *study, "--jobs", "1"], check=True, timeout=300, capture_output=True)
+        alone = (tmp_path / "o" / "results.json").read_bytes()
+        (tmp_path / "o" / "results.json").unlink()
+        r = subprocess.run(
+            ["ip", "netns", "exec", lan["control"], PINSWARM, *study, "--cluster", "tcp://10.77.0.1:8786"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert r.returncode == 0, r.stderr[-3000:] + _logs(tmp_path)
+        assert "--cluster tcp://10.77.0.1:8786" in r.stdout
+        assert (tmp_path / "o" / "results.json").read_bytes() == alone
+    finally:
+        for ns in lan.values():
+            kill_ns(ns)
+        for log in logs:
+            log.close()
