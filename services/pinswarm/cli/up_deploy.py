@@ -72,18 +72,26 @@ def run_host(args, scenario, pace) -> int:
     started = time.perf_counter()
     code, died, error = 1, [], None
     try:
-        launcher.start_routers()
-        launcher.start_services()
-        launcher.write_manifest()
-        mine = launcher.shards_by_host[args.host]
-        print(
-            f"pinswarm up: host {args.host} of run {dep.run_id} on {launcher.host.router}: "
-            f"{', '.join(launcher.host.services) or 'no services'}; "
-            f"shards {mine if mine else 'none'}; {len(launcher.children)} processes",
-            file=sys.stderr,
-        )
-        launcher.watch = AliveWatch(launcher.host.router, dep.run_id)
-        error = launcher.wait_for_hosts(launcher.watch)
+        try:
+            launcher.start_routers()
+        except TimeoutError as exc:
+            error = f"{exc}: is {launcher.host.router} an address of this host, and the port free?"
+        if error is None:
+            launcher.start_services()
+            launcher.write_manifest()
+            mine = launcher.shards_by_host[args.host]
+            print(
+                f"pinswarm up: host {args.host} of run {dep.run_id} on {launcher.host.router}: "
+                f"{', '.join(launcher.host.services) or 'no services'}; "
+                f"shards {mine if mine else 'none'}; {len(launcher.children)} processes",
+                file=sys.stderr,
+            )
+            try:
+                launcher.watch = AliveWatch(launcher.host.router, dep.run_id)
+            except Exception as exc:  # zenoh.ZError: this host's router is not there
+                error = f"cannot reach this host's router {launcher.host.router}: {exc}"
+            else:
+                error = launcher.wait_for_hosts(launcher.watch)
         if error is None and launcher.is_world_host:
             code, died = launcher.supervise()
         elif error is None:
@@ -92,7 +100,7 @@ def run_host(args, scenario, pace) -> int:
     finally:
         if launcher.watch is not None:
             launcher.watch.close()
-        if error is not None and launcher.is_world_host:
+        if error is not None and launcher.is_world_host and launcher.children:
             launcher.stop_world()
         launcher.shutdown()
         drops = launcher.merge_exit_reports()

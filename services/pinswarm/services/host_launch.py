@@ -167,6 +167,13 @@ class HostLauncher(Launcher):
     def wait_for_hosts(self, watch: AliveWatch) -> str | None:
         """Bounded wait for the other hosts; an error message naming the missing ones, or None."""
         expected = self.expected_by_host()
+        error = self._wait_for_hosts(watch, expected)
+        dead = [c.name for c in self.children + self.routers if c.proc.poll() not in (None, 0)]
+        if error is not None and dead:
+            return f"{error} (processes of this host that died while starting: {', '.join(dead)})"
+        return error
+
+    def _wait_for_hosts(self, watch: AliveWatch, expected: dict[str, set[str]]) -> str | None:
         if self.is_world_host:
             everything = set().union(*expected.values())
             # the world's token means it is ready; agents etc. declare theirs once subscribed
@@ -211,6 +218,8 @@ class HostLauncher(Launcher):
             if self.watch is not None and "world" not in self.watch.alive and world_gone_at is None:
                 world_gone_at = time.monotonic()
                 watch_deadline = world_gone_at + grace
+            if self.stopping:  # SIGTERM / SIGINT: the shutdown ends the services
+                break
             if watch_deadline is not None and time.monotonic() > watch_deadline:
                 print(
                     f"pinswarm: services still up {grace:g} s after the world left; ending them",
