@@ -16,6 +16,7 @@ from pinswarm.cli.interrupt import Interrupt
 from pinswarm.cli.run_folder import add_out_arguments, claim
 from pinswarm.cli.run_report import add_arrival_argument, report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
+from pinswarm.cli.up_deploy import add_deploy_arguments, run_host
 from pinswarm.progress import progress_bar
 from pinswarm.record import RecordError, load_run
 from pinswarm.services.pacing import parse_pace
@@ -58,6 +59,7 @@ def register(sub) -> None:
         default=10.0,
         help="seconds the world waits for a shard before it is a failed shard",
     )
+    add_deploy_arguments(p)  # multi-host: pinswarm.cli.up_deploy
     p.set_defaults(handler=run)
 
 
@@ -76,6 +78,10 @@ def run(args) -> int:
         except ValueError as exc:
             raise UsageError(f"--run-id: {exc}") from exc
     scenario = scenario_from_args(args)
+    if args.deploy is not None or args.host is not None:
+        if args.deploy is None:
+            raise UsageError("--host: only with --deploy FILE")
+        return run_host(args, scenario, pace)
     out = args.out or f"runs/{scenario.name}-up"
     with claim(out, args.force):
         return _run(args, scenario, out, pace)

@@ -1,0 +1,180 @@
+"""A run across Linux network namespaces: three "hosts", each with its own network stack and zenoh router.
+
+The test makes a LAN namespace holding a bridge and three host namespaces joined to it by veth pairs
+(10.77.0.1-3/24, addresses it assigns), writes a deployment file (control: world, monitor, operators;
+a and b: agent shards), and starts ``pinswarm up --deploy FILE --host NAME`` inside each with
+``ip netns exec``. Checked: the run equals ``pinswarm simulate`` bit for bit; every process of host b
+killed mid-run gives a completed run with the failover logged and no process left in any namespace.
+Everything it made is removed at the end, also on failure; no traffic leaves its namespaces.
+
+Needs root (``ip netns``): skipped with a message elsewhere, a failure in CI (``CI=true``).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from pinswarm.record import load_run
+from pinswarm.scenario import load_scenario
+from pinswarm.services.netns_lab import (
+    PINSWARM,
+    THREE_HOSTS,
+    kill_ns,
+    namespace_lab,
+    netns_unavailable,
+    ns_pids,
+    start_host,
+    three_host_deployment,
+)
+from tests.distributed.helpers import assert_same_record
+
+
+@pytest.fixture
+def lan():
+    """The namespaces and veths (names unique to this test process); torn down whatever happens."""
+    why = netns_unavailable()
+    if why is not None:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"network namespaces are required in CI: {why}")
+        pytest.skip(f"network-namespace tests need root (ip netns): {why}")
+    with namespace_lab(THREE_HOSTS) as names:
+        yield names
+
+
+def _start(ns: str, host: str, deploy: Path, out: Path, *extra: str) -> subprocess.Popen:
+    return start_host(ns, host, "paper-navigation", deploy, out, *extra)
+
+
+def _finish(procs: dict[str, subprocess.Popen], timeout: float) -> dict[str, int]:
+    deadline = time.monotonic() + timeout
+    codes = {}
+    for h, p in procs.items():
+        try:
+            codes[h] = p.wait(timeout=max(1.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            codes[h] = p.wait(timeout=10)
+    return codes
+
+
+def _logs(tmp: Path) -> str:
+    return "\n".join(f"--- {p.name}\n{p.read_text()[-3000:]}" for p in sorted(tmp.glob("*.log")))
+
+
+def test_run_across_namespaces_equals_simulate(lan, tmp_path):
+    deploy = three_host_deployment(tmp_path / "deploy.toml", f"ns-{os.getpid()}")
+    args = ["--duration", "4"]
+    procs = {h: _start(lan[h], h, deploy, tmp_path / f"out-{h}", *args) for h in ("a", "b", "control")}
+    codes = _finish(procs, timeout=420)
+    assert codes == {"a": 0, "b": 0, "control": 0}, _logs(tmp_path)
+    sim = tmp_path / "sim"
+    subprocess.run(
+        [PINSWARM, "simulate", "paper-navigation", *args, "--out", str(sim)], check=True, timeout=300
+    )
+    assert_same_record(sim, tmp_path / "out-control")
+    assert "ticks over 3 hosts" in (tmp_path / "control.log").read_text()
+    assert all(not ns_pids(ns) for ns in lan.values()), "processes left in a namespace"
+
+
+def test_whole_host_killed_mid_run_fails_over(lan, tmp_path):
+    deploy = three_host_deployment(tmp_path / "deploy.toml", f"nsk-{os.getpid()}")
+    args = ["--duration", "30", "--tick-timeout", "5"]
+    procs = {h: _start(lan[h], h, deploy, tmp_path / f"out-{h}", *args) for h in ("a", "b", "control")}
+    world_log = tmp_path / "out-control" / ".pinswarm" / "world.log"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and "world: running" not in (
+        world_log.read_text() if world_log.exists() else ""
+    ):
+        assert procs["control"].poll() is None, _logs(tmp_path)
+        time.sleep(0.5)
+    assert "world: running" in world_log.read_text(), _logs(tmp_path)
+    time.sleep(2)
+    killed = ns_pids(lan["b"])
+    assert killed, "host b has no processes to kill"
+    kill_ns(lan["b"])  # the whole host: its launcher, router and agent shards
+    codes = _finish(procs, timeout=600)
+    assert codes["control"] == 0 and codes["a"] == 0, _logs(tmp_path)
+    arrays, doc = load_run(tmp_path / "out-control")
+    assert len(arrays["t"]) == load_scenario("paper-navigation", overrides={"world.duration": 30}).n_ticks
+    died = {e["service"] for e in doc["runtime"]["process_events"] if e["kind"] == "process_died"}
+    assert died == {"agent-2", "agent-3"}, doc["runtime"]
+    failed = {e["agent"] for e in doc["events"] if e["kind"] == "fault"}
+    assert failed == {6, 7, 8, 9}  # host b's agents (shards 2, 3 of K = 3), failed over by the world
+    assert "failed over: agent-2 (host b" in (tmp_path / "control.log").read_text()
+    assert all(not ns_pids(ns) for ns in lan.values()), "orphans left in a namespace"
+
+
+def test_missing_host_is_a_clear_error_after_a_bounded_wait(lan, tmp_path):
+    deploy = three_host_deployment(tmp_path / "deploy.toml", f"nsm-{os.getpid()}", start_timeout=40)
+    procs = {h: _start(lan[h], h, deploy, tmp_path / f"out-{h}", "--duration", "4") for h in ("a", "control")}
+    started = time.monotonic()
+    codes = _finish(procs, timeout=200)  # host b never starts
+    assert codes["control"] == 1, _logs(tmp_path)
+    log = (tmp_path / "control.log").read_text()
+    # (on a loaded machine host a or the world host may be named too: the bound is what is checked)
+    assert "host b (tcp/10.77.0.3:7447): agent-2, agent-3 not up after 40 s" in log, log
+    assert time.monotonic() - started < 200
+    assert all(not ns_pids(ns) for ns in lan.values()), "processes left in a namespace"
+
+
+def test_study_on_a_dask_cluster_across_namespaces(lan, tmp_path):
+    """A scheduler on host control, one worker on each of hosts a and b: --cluster equals --jobs 1."""
+    dask = str(Path(PINSWARM).with_name("dask"))
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    logs = []
+
+    def spawn(ns: str, name: str, *argv: str) -> subprocess.Popen:
+        log = open(tmp_path / f"{name}.log", "wb")  # noqa: SIM115 - closed at the end of the test
+        logs.append(log)
+        return subprocess.Popen(
+            ["ip", "netns", "exec", ns, *argv], stdout=log, stderr=subprocess.STDOUT, env=env
+        )
+
+    study = [
+        "experiment",
+        "navigation",
+        "--runs",
+        "3",
+        "--duration",
+        "4",
+        "--quiet",
+        "--out",
+        str(tmp_path / "o"),
+    ]
+    try:
+        spawn(
+            lan["control"],
+            "scheduler",
+            dask,
+            "scheduler",
+            "--host",
+            "10.77.0.1",
+            "--port",
+            "8786",
+            "--no-dashboard",
+        )
+        for h, octet in (("a", 2), ("b", 3)):
+            argv = [dask, "worker", "tcp://10.77.0.1:8786", "--nthreads", "1", "--nworkers", "1"]
+            spawn(lan[h], f"worker-{h}", *argv, "--host", f"10.77.0.{octet}", "--no-dashboard")
+        subprocess.run([PINSWARM, *study, "--jobs", "1"], check=True, timeout=300, capture_output=True)
+        alone = (tmp_path / "o" / "results.json").read_bytes()
+        (tmp_path / "o" / "results.json").unlink()
+        r = subprocess.run(
+            ["ip", "netns", "exec", lan["control"], PINSWARM, *study, "--cluster", "tcp://10.77.0.1:8786"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert r.returncode == 0, r.stderr[-3000:] + _logs(tmp_path)
+        assert "--cluster tcp://10.77.0.1:8786" in r.stdout
+        assert (tmp_path / "o" / "results.json").read_bytes() == alone
+    finally:
+        for ns in lan.values():
+            kill_ns(ns)
+        for log in logs:
+            log.close()
