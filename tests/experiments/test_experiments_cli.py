@@ -60,17 +60,30 @@ def test_tiny_pin_selection_writes_results_figures_report(tmp_path, capsys):
         "results.json",
         "report.md",
         "timing.json",
-        "fig6_tracking_error.png",
-        "fig7_pin_effort.png",
-        "fig8_distance_travelled.png",
-        "fig_paired_differences.png",
+        "pinned_fig6_tracking_error.png",
+        "pinned_fig7_pin_effort.png",
+        "pinned_fig8_distance_travelled.png",
+        "pinned_paired_differences.png",
+        "minimal_fig6_tracking_error.png",
     ):
         assert (out / name).exists(), name
     res = json.loads((out / "results.json").read_text())
     assert res["command"] in (out / "report.md").read_text()
     assert res["command"].startswith("pinswarm experiment pin-selection --runs 2 --seed 0 --duration 1.0")
-    assert "wall time" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "wall time" in printed
+    assert printed.splitlines()[0].startswith("pin-selection: 2 iterations under both readings")
+    assert "no sensitivity sweep" in printed.splitlines()[0]
     # Same command, same bytes (the wall time lives in timing.json only).
     first = (out / "results.json").read_bytes(), (out / "report.md").read_bytes()
     assert main(argv) == 0
     assert ((out / "results.json").read_bytes(), (out / "report.md").read_bytes()) == first
+
+
+def test_pin_selection_help_states_the_sweep_default(capsys):
+    from pinswarm.experiments.pin_selection import DEFAULT_SENSITIVITY_RUNS
+
+    with pytest.raises(SystemExit):
+        main(["experiment", "pin-selection", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "ON by default" in text and f"(default {DEFAULT_SENSITIVITY_RUNS})" in text

@@ -18,23 +18,35 @@ def pin_out():
 
 def test_pin_selection_keys(pin_out):
     res = pin_out.results
-    for method in ("gramian", "random", "degree"):
+    assert res["lead_reading"] == "pinned" and set(res["readings"]) == {"pinned", "minimal"}
+    for reading, methods in (("pinned", ("gramian", "random", "degree")), ("minimal", ("gramian", "random"))):
+        r = res["readings"][reading]
+        assert tuple(r["protocol"]["methods"]) == methods
+        for method in methods:
+            for meas in ("rms_error", "pin_effort", "distance_travelled"):
+                d = r["methods"][method][meas]
+                assert set(d) >= {"mean", "median", "ci95", "per_run"}
+                assert len(d["per_run"]) == TINY.runs and len(d["ci95"]) == 2
+                assert all(v > 0 for v in d["per_run"])
         for meas in ("rms_error", "pin_effort", "distance_travelled"):
-            d = res[method][meas]
-            assert set(d) >= {"mean", "median", "ci95", "per_run"}
-            assert len(d["per_run"]) == TINY.runs and len(d["ci95"]) == 2
-            assert all(v > 0 for v in d["per_run"])
-    for meas in ("rms_error", "pin_effort", "distance_travelled"):
-        assert {"p_value", "win_rate", "wins", "ties", "losses"} <= set(res["paired"][meas])
-        assert res["paired"][meas]["against"] == "random"
+            c = r["paired"][meas]
+            assert {"p_value", "q_value", "verdict", "win_rate", "wins", "ties", "losses"} <= set(c)
+            assert c["against"] == "random"
+        assert set(r["ordering"]) == {"per_measure", "same_direction", "holds"}
+    assert res["readings"]["pinned"]["protocol"]["minimal_group"] is False
+    assert res["readings"]["minimal"]["protocol"]["minimal_group"] is True
     assert res["paper"]["rms_error"] == {"random": 0.6771, "gramian": 0.6632}
-    assert set(res["ordering"]) == {"per_measure", "holds", "holds_significantly"}
-    assert res["protocol"]["acceptance_radius"] == 0.5 and res["protocol"]["gramian_horizon_T"]
+    assert res["readings"]["pinned"]["protocol"]["acceptance_radius"] == 0.5
     names = [v["name"] for v in res["sensitivity"]["variants"]]
     assert any(n.startswith("T=") for n in names) and any(n.startswith("region=") for n in names)
-    assert {"fig6_tracking_error.png", "fig7_pin_effort.png", "fig8_distance_travelled.png"} <= set(
-        pin_out.figures
-    )
+    params = {v["parameter"] for v in res["sensitivity"]["variants"]}
+    assert {"waypoint_advance", "reference_speed", "acceptance_radius"} <= params
+    for reading in ("pinned", "minimal"):
+        assert {
+            f"{reading}_fig6_tracking_error.png",
+            f"{reading}_fig7_pin_effort.png",
+            f"{reading}_fig8_distance_travelled.png",
+        } <= set(pin_out.figures)
     assert TINY.command() in pin_out.report
     assert "ordering" in pin_out.report
 
@@ -63,15 +75,25 @@ def test_pin_selection_seed_changes_numbers(pin_out):
         pin_selection.Config(runs=2, seed=4, duration=1.0, sensitivity_runs=0), jobs=1, progress=False
     )
     assert (
-        other.results["gramian"]["rms_error"]["per_run"] != pin_out.results["gramian"]["rms_error"]["per_run"]
+        other.results["readings"]["pinned"]["methods"]["gramian"]["rms_error"]["per_run"]
+        != pin_out.results["readings"]["pinned"]["methods"]["gramian"]["rms_error"]["per_run"]
     )
 
 
 def test_navigation_tiny(tmp_path):
-    out = navigation.run(navigation.Config(runs=1, duration=2.0), jobs=1, progress=False)
+    out = navigation.run(navigation.Config(runs=2, duration=2.0), jobs=1, progress=False)
     res = out.results
     assert res["config"]["seed"] == load_scenario("paper-navigation").seed
     assert {"splits", "split_events", "arrival_time", "max_groups"} <= set(res["run0"])
+    assert (res["run0"]["start"], res["run0"]["model"], res["run0"]["seed"]) == ("lattice", "paper", 1)
+    assert set(res["summary"]) == {"lattice", "random-connected"}
+    for by_model in res["summary"].values():
+        assert set(by_model) == {"paper", "safe"}
+        for s in by_model.values():
+            assert s["runs"] == 2 and sum(s["splits_histogram"].values()) == 2
+            assert set(s["runs_with_paper_splits"]) == {"k", "n", "rate", "ci95"}
+    assert len(res["runs"]) == 8
+    assert set(res["paper_splits"]) == {"paper", "safe"}
     assert set(out.figures) == {
         "fig3_snapshots.png",
         "fig4_connectivity_metric.png",
@@ -80,6 +102,20 @@ def test_navigation_tiny(tmp_path):
     for name, writer in out.figures.items():
         writer(tmp_path / name)
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_navigation_random_start_differs_from_the_lattice():
+    lattice = navigation.scenario_for(
+        navigation.Task("paper-navigation", 0, 1, 2.0, False, "lattice", "paper")
+    )
+    rand = navigation.scenario_for(
+        navigation.Task("paper-navigation", 0, 1, 2.0, False, "random-connected", "safe")
+    )
+    assert lattice.start == "lattice" and rand.start == "random-connected"
+    assert rand.params.model == "safe" and lattice.params.model == "paper"
+    assert lattice.initial_q.shape == rand.initial_q.shape
+    assert not np.array_equal(lattice.initial_q, rand.initial_q)
+    assert np.array_equal(lattice.initial_q, load_scenario("paper-navigation").initial_q)
 
 
 def test_fragmentation_tiny():
@@ -129,26 +165,19 @@ def test_delay_tiny():
     assert [r["delay_ticks"] for r in res["runs"]] == [0, 2, 0, 2]
 
 
-def test_ordering_reads_direction_and_significance():
-    def c(diff, lo, hi, p):
-        return {"mean_difference": diff, "ci95_difference": [lo, hi], "p_value": p}
+def test_verdict_reads_direction_and_corrected_significance():
+    def c(diff, q, wins=3, losses=1):
+        return {"mean_difference": diff, "q_value": q, "wins": wins, "losses": losses}
 
+    assert pin_selection.verdict(c(-0.1, 0.01)) == "holds"
+    assert pin_selection.verdict(c(-0.1, 0.2)) == "same direction, not significant"
+    assert pin_selection.verdict(c(0.1, 0.2)) == "opposite"
+    assert pin_selection.verdict(c(0.1, 0.01)) == "opposite, significant"
+    assert pin_selection.verdict(c(0.0, 1.0, 0, 0)) == "no difference"
     o = pin_selection.ordering(
         {
-            "rms_error": c(0.001, 0.0005, 0.002, 0.001),
-            "pin_effort": c(-0.01, -0.02, -0.005, 0.001),
-            "distance_travelled": c(-0.01, -0.03, 0.01, 0.2),
+            "a": {**c(-1, 0.01), "verdict": "holds"},
+            "b": {**c(-1, 0.3), "verdict": "same direction, not significant"},
         }
     )
-    assert o["per_measure"]["rms_error"] == {
-        "direction": "above",
-        "gramian_below_random": False,
-        "significant": True,
-    }
-    assert (
-        o["per_measure"]["pin_effort"]["significant"]
-        and not o["per_measure"]["distance_travelled"]["significant"]
-    )
-    assert not o["holds"] and not o["holds_significantly"]
-    o = pin_selection.ordering({"a": c(-1, -2, -0.5, 0.01), "b": c(-1, -2, 0.5, 0.3)})
-    assert o["holds"] and not o["holds_significantly"]
+    assert o["same_direction"] and not o["holds"]

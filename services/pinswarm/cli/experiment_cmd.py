@@ -18,8 +18,8 @@ import time
 from pinswarm.cli.errors import UsageError
 
 STUDY_HELP = {
-    "pin-selection": "§4.2 / Table 2 / Figs 6-8: Gramian vs random (vs degree) pins from the same random "
-    "starts",
+    "pin-selection": "§4.2 / Table 2 / Figs 6-8 under both readings (pinned, minimal): Gramian vs random "
+    "(vs degree) pins from the same random starts, FDR-corrected verdicts, a sensitivity sweep",
     "navigation": "§4.1 / Figs 3-5: the paper-navigation run: snapshots, connectivity metric, minimal group",
     "fragmentation": "active splitting vs plain pinning vs informed flocking over random obstacle fields",
     "delay": "minimal-group cohesion and tracking under link delays (virtual node, cohesion term)",
@@ -122,12 +122,15 @@ def register(sub) -> None:
         "pin-selection", help=STUDY_HELP["pin-selection"], description=STUDY_HELP["pin-selection"]
     )
     _common(s, runs=100, seed_default=0, seed_help="study seed (default 0)")
+    from pinswarm.experiments.pin_selection import DEFAULT_SENSITIVITY_RUNS
+
     s.add_argument(
         "--sensitivity-runs",
         type=_int_at_least(0),
-        default=30,
-        help="iterations of each sensitivity variant (T, start region, acceptance radius, duration); "
-        "0 = none (default 30)",
+        default=DEFAULT_SENSITIVITY_RUNS,
+        help="the sensitivity sweep, ON by default: the first this many iterations rerun under each "
+        "variant (waypoint advance, reference velocity, acceptance radius, Gramian horizon, start region, "
+        f"duration, delay); 0 skips it (default {DEFAULT_SENSITIVITY_RUNS})",
     )
     s.add_argument("--scenario", default="paper-pin-selection", help="scenario (default paper-pin-selection)")
     s.set_defaults(handler=run, study_name="pin-selection")
@@ -277,6 +280,8 @@ def run(args) -> int:
     mod, cfg = _config(args)
     _check_scenario(args)
     out = args.out or f"runs/experiments/{args.study_name}"
+    announce = getattr(cfg, "announce", None)
+    print(announce() if announce else f"{args.study_name}: {cfg.runs} runs", flush=True)
     started = time.perf_counter()
     try:
         output = mod.run(cfg, jobs=args.jobs, progress=not args.quiet, out=out)
@@ -286,68 +291,7 @@ def run(args) -> int:
     wall = time.perf_counter() - started
     written = write_output(out, output, wall)
     print(f"{args.study_name}: {cfg.runs} runs, --jobs {args.jobs}, wall time {wall:.1f} s")
-    for line in headline(args.study_name, output.results):
+    for line in mod.headline(output.results):
         print(f"  {line}")
     print(f"  wrote {', '.join(p.name for p in written)} in {out}")
     return 0
-
-
-def headline(study: str, res: dict) -> list[str]:
-    """A few lines of the main numbers for the terminal."""
-    from pinswarm.experiments.common import fmt, fmt_ci, fmt_p
-
-    lines: list[str] = []
-    if study == "pin-selection":
-        for meas in ("rms_error", "pin_effort", "distance_travelled"):
-            c = res["paired"][meas]
-            lines.append(
-                f"{meas}: gramian {fmt(res['gramian'][meas]['mean'])} random "
-                f"{fmt(res['random'][meas]['mean'])} "
-                f"degree {fmt(res['degree'][meas]['mean'])}; Δ(g−r) {fmt(c['mean_difference'])} "
-                f"{fmt_ci(c['ci95_difference'])} p {fmt_p(c['p_value'])} win {fmt(c['win_rate'], 2)}"
-            )
-        o = res["ordering"]
-        lines.append(
-            "paper ordering (gramian below random on all three): "
-            f"{'holds' if o['holds'] else 'does NOT hold'}"
-            + (" (significantly)" if o["holds_significantly"] else "")
-        )
-    elif study == "navigation":
-        r0 = res["run0"]
-        lines.append(
-            f"run 0: splits {r0['splits']} at {[round(t, 2) for t in r0['split_times']]} s, max groups "
-            f"{r0['max_groups']}, arrival {r0['arrival_time']}, penetrations {r0['obstacle_penetrations']}"
-        )
-    elif study == "fragmentation":
-        for m in ("proposed", "plain", "informed"):
-            r = res[m]["rates"]
-            lines.append(
-                f"{m}: stranded runs {fmt(r['stranded_any']['rate'], 2)} "
-                f"{fmt_ci(r['stranded_any']['ci95'], 2)}, "
-                f"arrived {fmt(r['arrived']['rate'], 2)}, penetrated {fmt(r['penetrated']['rate'], 2)}"
-            )
-        v = res["verdict"]
-        lines.append(
-            f"active splitting reduces stranded runs vs plain: {v['active_splitting_reduces_stranded_runs']} "
-            f"(Δ {fmt(v['difference'], 3)} {fmt_ci(v['ci95'], 3)}, McNemar p {fmt_p(v['mcnemar_p'])})"
-        )
-    elif study == "missions":
-        overall = res["summary"]["overall"]
-        for m, b in overall.items():
-            r = b["rates"]
-            lines.append(
-                f"{m}: arrived {r['arrived']['k']}/{r['arrived']['n']} {fmt_ci(r['arrived']['ci95'], 2)}, "
-                f"safe runs {r['safe_run']['k']}/{r['safe_run']['n']}, collisions {r['collided']['k']}, "
-                f"penetrations {r['penetrated']['k']}, spurious splits "
-                f"{fmt(b['measures']['spurious_splits']['total'], 0)}"
-            )
-    elif study == "delay":
-        s = res["summary"]["cohesion"]
-        for d, e in s.items():
-            lines.append(
-                f"c = {d}: rms {fmt(e['rms_error']['mean'], 3)}, spread {fmt(e['spread_mean']['mean'], 3)}, "
-                f"max spread {fmt(e['spread_max']['mean'], 3)}, waypoints "
-                f"{fmt(e['waypoints_reached']['mean'], 2)}, "
-                f"connected {e['always_connected']['k']}/{e['always_connected']['n']}"
-            )
-    return lines

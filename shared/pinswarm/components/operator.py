@@ -8,7 +8,12 @@
   always from the tracked point. Plan seeds derive from the scenario seed, the operator id and the plan
   count, so every wiring plans the same path.
 * It advances to the next waypoint once the tracked point is within the acceptance radius of the
-  current one; the last waypoint (the goal) is held.
+  current one; the last waypoint (the goal) is held. With ``advance_on = "centroid"`` (scenario
+  ``control.waypoint_advance``) the group's centre is tested instead of the pin: §4.2's "the waypoints
+  define the desired position of the geometric center of the group" read with γ on the pin's state.
+* The reference velocity p_goal of eq 16 is 0, or with ``reference_speed`` > 0 (scenario
+  ``control.reference_speed``) the path's velocity at that speed: the unit direction of the path leg
+  that ends at the current waypoint, times the speed (0 at the held goal).
 * No path within the iteration budget is a reported state ("no_path"): the pin gets no navigation term
   and the operator retries every ``retry_ticks``.
 * An external operator may claim the group (``claim``); the RRT operator then yields and serves the
@@ -43,7 +48,7 @@ import numpy as np
 from pinswarm.arrival import arrival_radius
 from pinswarm.components.messages import Assignment, Event, GroupInfo, Reference, WorldState
 from pinswarm.geometry import Bounds, Circle, ObstacleSet
-from pinswarm.planning import PlanRequest, WaypointFollower, plan, refined
+from pinswarm.planning import PlanRequest, WaypointFollower, path_velocity, plan, refined
 from pinswarm.planning.progress import arc_lengths, lookahead_index, project_progress
 from pinswarm.seeding import child_seed
 
@@ -72,6 +77,8 @@ class OperatorConfig:
     d: float = 1.0  # lattice distance (the arrival radius)
     footprint: bool = True  # group-aware plans keep the group's footprint off obstacles (else r')
     dt: float = 0.02
+    advance_on: str = "pin"  # the paper's operator: "pin" (a minimal group's centre) or "centroid"
+    reference_speed: float = 0.0  # m/s: p_goal along the path (0: the paper's p_goal = 0)
 
 
 class Operator:
@@ -97,9 +104,11 @@ class Operator:
         self.block: tuple[float, float] | None = None  # the stretch a stuck group failed on
 
     @staticmethod
-    def tracked_point(info: GroupInfo, state: WorldState) -> np.ndarray:
+    def tracked_point(info: GroupInfo, state: WorldState, on: str = "pin") -> np.ndarray:
+        """The pin's position, or the group's centre (eq 13) in a minimal group, without a pin or with
+        ``on = "centroid"``."""
         members = np.asarray(info.members, dtype=np.int64)
-        if info.minimal or info.pin < 0:
+        if info.minimal or info.pin < 0 or on == "centroid":
             return state.q[members].mean(axis=0)
         return state.q[info.pin]
 
@@ -276,11 +285,13 @@ class Operator:
                 tick, self.op_id, info.gid, tuple(map(float, tracked)), (0.0, 0.0), -1, self.status
             ), events
         follower = WaypointFollower(self.waypoints, self.config.acceptance_radius)
-        self.index = follower.advance(self.index, tracked)
+        advancing = self.tracked_point(info, state, self.config.advance_on)
+        self.index = follower.advance(self.index, advancing)
         wp = self.waypoints[self.index]
         status = "arrived" if self.index == len(self.waypoints) - 1 else "ok"
+        p_ref = path_velocity(self.waypoints, self.index, self.config.reference_speed)
         return Reference(
-            tick, self.op_id, info.gid, (float(wp[0]), float(wp[1])), (0.0, 0.0), self.index, status
+            tick, self.op_id, info.gid, (float(wp[0]), float(wp[1])), p_ref, self.index, status
         ), events
 
     def _step_group_aware(

@@ -10,6 +10,19 @@
 * Output: ``results.json`` (sorted keys, no wall-clock content: same seed and code, same bytes; ``code``
   fingerprints the core's sources), PNG figures,
   ``report.md``; the wall time goes to ``timing.json`` and the terminal only.
+
+The study protocol. Every study module (``pin_selection``, ``navigation``, ``fragmentation``,
+``delay``, ``missions``) provides
+
+* ``Config`` — a frozen dataclass of what changes the numbers, with ``command(out)`` (the CLI line that
+  regenerates them) and ``announce()`` (the run's first line: what will run, defaults stated);
+* ``run(config, *, jobs, progress, out) -> StudyOutput`` — results, figure writers, report text;
+* ``headline(results) -> list[str]`` — the few lines the CLI prints (the CLI knows no result keys).
+
+A study of runs of the in-process engine describes them once in a :class:`Study` (how a task becomes a
+scenario, how a finished run is measured, which tasks may share a batch); it simulates tasks alone or
+batched, over worker processes, and derives the seeds of its bootstrap intervals. Its report lives in a
+module of its own (``<study>_report``).
 """
 
 from __future__ import annotations
@@ -33,6 +46,7 @@ __all__ = [
     "BLAS_ENV",
     "PAPER_MODEL",
     "PAPER_MODEL_NOTE",
+    "Study",
     "StudyOutput",
     "TaskError",
     "default_jobs",
@@ -216,6 +230,37 @@ def simulate_in_batch(tasks: list[Any], scenario_for: Callable, measure: Callabl
     scenarios = [scenario_for(t) for t in tasks]
     results = BatchedEngine(scenarios).run()
     return [measure(t, sc, r) for t, sc, r in zip(tasks, scenarios, results, strict=True)]
+
+
+@dataclass(frozen=True)
+class Study:
+    """The simulation side of a study: ``scenario_for(task) -> Scenario``, ``measure(task, scenario,
+    result) -> dict`` and ``batch_key(task)`` (tasks with equal keys may share one batched engine), all
+    module-level functions (the worker processes import them by name).
+    """
+
+    name: str
+    scenario_for: Callable[[Any], Any]
+    measure: Callable[[Any, Any, Any], dict]
+    batch_key: Callable[[Any], Hashable]
+
+    def simulate(self, task: Any) -> dict:
+        """Run one task alone and measure it."""
+        return simulate_alone(task, self.scenario_for, self.measure)
+
+    def simulate_batch(self, tasks: list[Any]) -> list[dict]:
+        """Run tasks that share a batch key together in a batched engine (same results as alone)."""
+        return simulate_in_batch(tasks, self.scenario_for, self.measure)
+
+    def run(self, tasks: Sequence[Any], *, jobs: int = 1, progress: bool = True) -> list[dict]:
+        """Every task's measures, in task order, batched and spread over ``jobs`` workers."""
+        return run_batches(
+            self.simulate_batch, tasks, key=self.batch_key, jobs=jobs, desc=self.name, progress=progress
+        )
+
+    def bootstrap_seed(self, seed: int, *names: Any) -> int:
+        """The seed of one bootstrap interval of this study: a child stream of the study seed."""
+        return child_seed(int(seed), "bootstrap", self.name, *names)
 
 
 def render_command(study: str, options: Sequence[tuple[str, Any]]) -> str:

@@ -24,17 +24,11 @@ import numpy as np
 from pinswarm.experiments import metrics, stats
 from pinswarm.experiments.common import (
     PAPER_MODEL,
-    PAPER_MODEL_NOTE,
+    Study,
     StudyOutput,
     fmt,
-    fmt_ci,
-    fmt_p,
     iteration_seed,
     render_command,
-    run_batches,
-    section,
-    simulate_alone,
-    simulate_in_batch,
 )
 
 STUDY = "delay"
@@ -104,16 +98,6 @@ def scenario_for(task: Task):
     return sc.replace(**changes)
 
 
-def simulate(task: Task) -> dict:
-    """Run one task alone and measure it."""
-    return simulate_alone(task, scenario_for, measure)
-
-
-def simulate_batch(tasks: list[Task]) -> list[dict]:
-    """Run tasks of one (delay, condition) together in a batched engine (the workers call it)."""
-    return simulate_in_batch(tasks, scenario_for, measure)
-
-
 def batch_key(task: Task) -> tuple:
     """Tasks that may share a batch: one scenario, delay, condition and duration."""
     return (task.scenario, task.delay, task.condition, task.duration)
@@ -161,6 +145,11 @@ def measure(task: Task, sc, res) -> dict:
     return out
 
 
+study = Study(STUDY, scenario_for, measure, batch_key)
+simulate = study.simulate
+simulate_batch = study.simulate_batch
+
+
 def build_tasks(config: Config) -> list[Task]:
     conds = CONDITIONS if config.ablation else CONDITIONS[:1]
     return [
@@ -180,15 +169,8 @@ def build_tasks(config: Config) -> list[Task]:
 
 
 def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
-    tasks = build_tasks(config)
-    rows = run_batches(simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress)
+    rows = study.run(build_tasks(config), jobs=jobs, progress=progress)
     return analyse(config, rows, out)
-
-
-def _bseed(seed: int, *names) -> int:
-    from pinswarm.seeding import child_seed
-
-    return child_seed(seed, "bootstrap", STUDY, *names)
 
 
 def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
@@ -216,7 +198,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
         for di, d in enumerate(delays):
             runs = table[c][d]
             entry = {
-                k: stats.describe([r[k] for r in runs], _bseed(config.seed, ci, di, j))
+                k: stats.describe([r[k] for r in runs], study.bootstrap_seed(config.seed, ci, di, j))
                 for j, k in enumerate(MEASURES)
             }
             entry["always_connected"] = stats.rate([r["connected_fraction"] == 1.0 for r in runs])
@@ -231,7 +213,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
                 k: stats.paired_comparison(
                     [r[k] for r in table[c][d]],
                     [r[k] for r in table[c][base_d]],
-                    _bseed(config.seed, 30, ci, di, j),
+                    study.bootstrap_seed(config.seed, 30, ci, di, j),
                     against=f"delay {base_d}",
                 )
                 for j, k in enumerate(("rms_error", "spread_mean", "vn_error_mean"))
@@ -243,7 +225,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
                 k: stats.paired_comparison(
                     [r[k] for r in table["cohesion"][d]],
                     [r[k] for r in table["no_cohesion"][d]],
-                    _bseed(config.seed, 40, di, j),
+                    study.bootstrap_seed(config.seed, 40, di, j),
                     against="no cohesion",
                 )
                 for j, k in enumerate(("rms_error", "spread_mean", "spread_max"))
@@ -294,7 +276,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
             {k: v for k, v in r.items() if k != "series"} for c in conds for d in delays for r in table[c][d]
         ],
     }
-    from pinswarm.experiments import plots
+    from pinswarm.experiments import delay_report, plots
 
     series = {d: table["cohesion"][d][0]["series"] for d in delays}
     output = StudyOutput(results=results)
@@ -314,122 +296,19 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
             f"Run 0 (seed {table['cohesion'][delays[0]][0]['seed']}) at every delay, cohesion on",
         ),
     }
-    output.report = report(results, conds, delays)
+    output.report = delay_report.report(results, conds, delays)
     return output
 
 
-def _ablation_reading(s: dict, lo: str, hi: str, n: int) -> list[str]:
-    off = s["no_cohesion"]
-    return [
-        "",
-        f"With the cohesion term off: connected at every tick in {off[lo]['always_connected']['k']}/{n} "
-        f"(c = {lo}) and {off[hi]['always_connected']['k']}/{n} (c = {hi}) runs, mean spread "
-        f"{fmt(off[lo]['spread_mean']['mean'], 3)} → {fmt(off[hi]['spread_mean']['mean'], 3)} m, largest "
-        f"spread {fmt(off[lo]['spread_max']['mean'], 3)} → {fmt(off[hi]['spread_max']['mean'], 3)} m, "
-        f"virtual-node estimate error {fmt(off[lo]['vn_error_mean']['mean'], 3)} → "
-        f"{fmt(off[hi]['vn_error_mean']['mean'], 3)} m.",
-    ]
-
-
-def report(res: dict, conds, delays) -> str:
-    cmd = res["command"]
-    pr = res["protocol"]
-    n = res["config"]["runs"]
-    s = res["summary"]
-    lines = [
-        "# delay — the virtual node and the cohesion term under communication delay",
-        "",
-        PAPER_MODEL_NOTE,
-        "",
-        "Every number on this page is regenerated by the command above its section.",
-        "",
-        *section("Protocol", cmd),
-        f"- {pr['scenario']}: {pr['n_agents']} agents, {pr['operators']} operator (one minimal group: the "
-        "pin "
-        "steers its virtual-node estimate, every agent gets the cohesion term), "
-        f"{fmt(pr['duration_s'], 0)} s, "
-        f"dt = {pr['dt_s']} s.",
-        f"- Link delay c ∈ {delays} ticks = "
-        + ", ".join(f"{fmt(v, 2)} s" for v in pr["delay_seconds"].values())
-        + f"; {pr['delay_mechanism']}.",
-        f"- {n} random starts, the same at every delay and condition (paired)."
-        + (f" Ablation: the cohesion term off ({pr['no_cohesion']})." if pr["no_cohesion"] else ""),
-        "",
-    ]
-    for c in conds:
-        lines += [
-            *section("Cohesion on (the method)" if c == "cohesion" else "Cohesion off (ablation)", cmd),
-            "Means with 95 % bootstrap intervals.",
-            "",
-            "| measure | " + " | ".join(f"c = {d}" for d in delays) + " |",
-            "|---|" + "---|" * len(delays),
-        ]
-        for k, label in MEASURES.items():
-            cells = [
-                f"{fmt(s[c][str(d)][k]['mean'], 3)} {fmt_ci(s[c][str(d)][k]['ci95'], 3)}" for d in delays
-            ]
-            lines.append(f"| {label} | " + " | ".join(cells) + " |")
-        cells = [f"{s[c][str(d)]['always_connected']['k']}/{n}" for d in delays]
-        lines.append("| runs connected at every tick | " + " | ".join(cells) + " |")
-        cells = [f"{s[c][str(d)]['diverged']['k']}/{n}" for d in delays]
-        lines.append("| runs that diverged (non-finite state) | " + " | ".join(cells) + " |")
-        lines.append("")
-    vb = res["paired_vs_lowest_delay"]["cohesion"]
-    lines += [
-        *section(f"Against the lowest delay (c = {delays[0]}), cohesion on", cmd),
-        "| delay | Δ RMS error [95 % CI] | p | Δ mean spread [95 % CI] | p |",
-        "|---|---|---|---|---|",
-    ]
-    for d in delays[1:]:
-        e, sp = vb[str(d)]["rms_error"], vb[str(d)]["spread_mean"]
+def headline(res: dict) -> list[str]:
+    """The terminal's summary of the study."""
+    lines: list[str] = []
+    s = res["summary"]["cohesion"]
+    for d, e in s.items():
         lines.append(
-            f"| c = {d} | {fmt(e['mean_difference'], 4)} {fmt_ci(e['ci95_difference'], 4)} | "
-            f"{fmt_p(e['p_value'])} "
-            f"| {fmt(sp['mean_difference'], 4)} {fmt_ci(sp['ci95_difference'], 4)} | {fmt_p(sp['p_value'])} |"
+            f"c = {d}: rms {fmt(e['rms_error']['mean'], 3)}, spread {fmt(e['spread_mean']['mean'], 3)}, "
+            f"max spread {fmt(e['spread_max']['mean'], 3)}, waypoints "
+            f"{fmt(e['waypoints_reached']['mean'], 2)}, "
+            f"connected {e['always_connected']['k']}/{e['always_connected']['n']}"
         )
-    if res["paired_cohesion_vs_none"]:
-        ab = res["paired_cohesion_vs_none"]
-        lines += [
-            "",
-            *section("Cohesion on − off, at each delay", cmd),
-            "| delay | Δ RMS error [95 % CI] | p | Δ mean spread [95 % CI] | p | Δ max spread [95 % CI] | "
-            "p |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for d in delays:
-            e, sp, mx = ab[str(d)]["rms_error"], ab[str(d)]["spread_mean"], ab[str(d)]["spread_max"]
-            lines.append(
-                f"| c = {d} | {fmt(e['mean_difference'], 4)} {fmt_ci(e['ci95_difference'], 4)} | "
-                f"{fmt_p(e['p_value'])} | {fmt(sp['mean_difference'], 4)} "
-                f"{fmt_ci(sp['ci95_difference'], 4)} | "
-                f"{fmt_p(sp['p_value'])} | {fmt(mx['mean_difference'], 4)} "
-                f"{fmt_ci(mx['ci95_difference'], 4)} | "
-                f"{fmt_p(mx['p_value'])} |"
-            )
-    lo, hi = str(delays[0]), str(delays[-1])
-    on = s["cohesion"]
-    lines += [
-        "",
-        *section("Reading", cmd),
-        f"From c = {lo} to c = {hi} ticks ({fmt(pr['delay_seconds'][delays[-1]], 2)} s per hop), with "
-        "cohesion on: "
-        f"RMS tracking error {fmt(on[lo]['rms_error']['mean'], 3)} → {fmt(on[hi]['rms_error']['mean'], 3)} "
-        "m, "
-        f"mean spread {fmt(on[lo]['spread_mean']['mean'], 3)} → {fmt(on[hi]['spread_mean']['mean'], 3)} m, "
-        f"largest spread {fmt(on[lo]['spread_max']['mean'], 3)} → {fmt(on[hi]['spread_max']['mean'], 3)} m, "
-        f"connected at every tick in {on[lo]['always_connected']['k']}/{n} → "
-        f"{on[hi]['always_connected']['k']}/{n} "
-        f"runs, centroid progress {fmt(on[lo]['progress']['mean'], 2)} → "
-        f"{fmt(on[hi]['progress']['mean'], 2)} m, "
-        f"waypoints reached {fmt(on[lo]['waypoints_reached']['mean'], 2)} → "
-        f"{fmt(on[hi]['waypoints_reached']['mean'], 2)}, diverged {on[hi]['diverged']['k']}/{n} at c = {hi}.",
-        *(_ablation_reading(s, lo, hi, n) if "no_cohesion" in s else []),
-        "",
-        "## Figures",
-        "",
-        "- `fig_delay.png` — every measure against the delay (mean and 95 % CI), cohesion on and off.",
-        "- `fig_delay_series.png` — run 0 at every delay: the centroid's progress towards the goal, the "
-        "spread and the virtual-node estimate error over time.",
-        "",
-    ]
-    return "\n".join(lines)
+    return lines

@@ -323,3 +323,20 @@ def measure(task: Task, scenario, res) -> dict:
         out["final_group"] = a["group"][-1]
         out["failed"] = ~final_live
     return out
+
+
+def headline(res: dict) -> list[str]:
+    """The terminal's summary: arrival and safety per model."""
+    from pinswarm.experiments.common import fmt, fmt_ci
+
+    lines: list[str] = []
+    overall = res["summary"]["overall"]
+    for m, b in overall.items():
+        r = b["rates"]
+        lines.append(
+            f"{m}: arrived {r['arrived']['k']}/{r['arrived']['n']} {fmt_ci(r['arrived']['ci95'], 2)}, "
+            f"safe runs {r['safe_run']['k']}/{r['safe_run']['n']}, collisions {r['collided']['k']}, "
+            f"penetrations {r['penetrated']['k']}, spurious splits "
+            f"{fmt(b['measures']['spurious_splits']['total'], 0)}"
+        )
+    return lines

@@ -1,7 +1,13 @@
-"""Study ``navigation``: the paper's §4.1 run (Figs 3-5) on the bundled ``paper-navigation`` scenario.
+"""Study ``navigation``: the paper's §4.1 run (Figs 3-5) on the bundled ``paper-navigation`` scenario, and
+the distribution of its outcome over seeds, starts and split rules. The report is
+:mod:`.navigation_report`.
 
-Run ``i`` uses the scenario seed ``seed + i`` (default ``seed``: the scenario's own, so run 0 is exactly
-``pinswarm simulate paper-navigation``). The figures come from run 0:
+Run ``i`` uses the scenario seed ``seed + i`` (default ``seed``: the scenario's own). Every seed is run
+from the scenario's lattice start and from a random connected start in the same region (the paper's
+agents start "in random positions"), under the literal paper model's split rule (``params.model =
+"paper"``) and the default safe model's (splits only near obstacles, after the start settles; stuck
+groups split; groups merge again). The figures come from run 0 from the scenario's own start under the
+paper model, which is exactly ``pinswarm simulate paper-navigation --set params.model=paper``:
 
 * ``fig3_snapshots.png`` — the swarm at the start, at each split and at the end: edges, groups, pins,
   virtual nodes (each minimal group's pin estimate, eq 14), obstacles and the planned paths in force;
@@ -9,7 +15,9 @@ Run ``i`` uses the scenario seed ``seed + i`` (default ``seed``: the scenario's 
 * ``fig5_minimal_group.png`` — the minimal group that came closest to an obstacle, over a window around
   that moment.
 
-With ``--runs`` > 1 the numbers of every run (splits, groups, arrival, clearance) are summarised.
+Per run: splits (and their times and sizes), the most groups at once, arrival (every live agent within
+the arrival radius of the goal) and its time, the closest approach to an obstacle, penetrations,
+stranded agents. The runs of one start and model share a batched engine.
 """
 
 from __future__ import annotations
@@ -19,19 +27,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from pinswarm.experiments import metrics, stats
-from pinswarm.experiments.common import (
-    PAPER_MODEL,
-    PAPER_MODEL_NOTE,
-    StudyOutput,
-    fmt,
-    fmt_ci,
-    render_command,
-    run_tasks,
-    section,
-)
+from pinswarm.experiments.common import Study, StudyOutput, fmt, render_command
 
 STUDY = "navigation"
 SCENARIO = "paper-navigation"
+STARTS = ("lattice", "random-connected")
+MODELS = ("paper", "safe")  # the literal split rule first: the figures' model
+MODEL_LABEL = {"paper": "literal paper model", "safe": "default (safe) model"}
+PAPER_SPLITS = 2  # Fig 4: "two moments where the network is redesigned"
+DEFAULT_RUNS = 20
 TRAIL_S = 12.0  # seconds of trail drawn behind each agent in the snapshots
 FIG5_HALF_WINDOW_S = 5.0
 FIG5_NEAR = 1.0  # m: a minimal group "passes" an obstacle when a member comes within r' + this
@@ -40,7 +44,7 @@ FIG5_SKIP_S = 2.0  # s: encounters in the first seconds of a minimal group (its 
 
 @dataclass(frozen=True)
 class Config:
-    runs: int = 1
+    runs: int = DEFAULT_RUNS
     seed: int | None = None  # None: the scenario's own seed
     duration: float | None = None
     scenario: str = SCENARIO
@@ -57,6 +61,14 @@ class Config:
             ],
         )
 
+    def announce(self) -> str:
+        starts = starts_of(self.scenario)
+        return (
+            f"{STUDY}: {self.runs} seeds (--runs, default {DEFAULT_RUNS}) x {len(starts)} starts "
+            f"({', '.join(starts)}) x {len(MODELS)} split rules ({', '.join(MODELS)}) = "
+            f"{self.runs * len(starts) * len(MODELS)} simulations"
+        )
+
 
 @dataclass(frozen=True)
 class Task:
@@ -65,30 +77,50 @@ class Task:
     seed: int
     duration: float | None
     keep: bool
+    start: str = "scenario"  # "scenario" (its own start), "lattice" or "random-connected"
+    model: str = "paper"
+
+
+def _base(name: str):
+    from pinswarm.scenario import load_scenario
+
+    return load_scenario(name)
+
+
+def starts_of(name: str) -> tuple[str, ...]:
+    """The starts a scenario is run from: lattice and random in its start region, or its own start
+    (explicit positions have no region)."""
+    return STARTS if "region" in _base(name).spec.get("agents", {}) else ("scenario",)
 
 
 def base_seed(config: Config) -> int:
     if config.seed is not None:
         return int(config.seed)
+    return int(_base(config.scenario).seed)
+
+
+def scenario_for(task: Task):
     from pinswarm.scenario import load_scenario
 
-    return int(load_scenario(config.scenario).seed)
-
-
-def _scenario(task: Task):
-    from pinswarm.scenario import load_scenario
-
-    overrides: dict = {"seed": task.seed, **PAPER_MODEL}
+    overrides: dict = {"seed": task.seed, "params.model": task.model}
     if task.duration is not None:
         overrides["world.duration"] = float(task.duration)
+    if task.start != "scenario":
+        overrides["agents.start"] = task.start
+        if task.start != "lattice":
+            overrides["agents.jitter"] = None
     return load_scenario(task.scenario, overrides=overrides)
 
 
-def simulate(task: Task) -> dict:
-    from pinswarm.engine import Engine
+_scenario = scenario_for
 
-    scenario = _scenario(task)
-    res = Engine(scenario).run()
+
+def batch_key(task: Task) -> tuple:
+    """Runs of one start and model share a batch."""
+    return (task.scenario, task.start, task.model, task.duration)
+
+
+def measure(task: Task, scenario, res) -> dict:
     a, ev = res.arrays, res.events
     s = res.summary
     splits = [e for e in ev if e["kind"] == "split"]
@@ -101,6 +133,8 @@ def simulate(task: Task) -> dict:
     out = {
         "i": task.i,
         "seed": task.seed,
+        "start": task.start,
+        "model": task.model,
         "splits": len(splits),
         "split_times": [e["tick"] * scenario.dt for e in splits],
         "split_sizes": [[len(e["members"]), len(e["new_members"])] for e in splits],
@@ -123,11 +157,27 @@ def simulate(task: Task) -> dict:
     return out
 
 
-def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
+study = Study(STUDY, scenario_for, measure, batch_key)
+simulate = study.simulate
+
+
+def build_tasks(config: Config) -> list[Task]:
+    """Run 0 of the scenario's own start under the paper model first (the figures' run), then every seed
+    from every start under every model."""
     seed0 = base_seed(config)
-    tasks = [Task(config.scenario, i, seed0 + i, config.duration, keep=(i == 0)) for i in range(config.runs)]
-    rows = run_tasks(simulate, tasks, jobs=jobs, desc=STUDY, progress=progress)
-    return analyse(config, seed0, rows, out)
+    own = _base(config.scenario).start
+    tasks = []
+    for start in starts_of(config.scenario):
+        for model in MODELS:
+            for i in range(config.runs):
+                keep = i == 0 and model == "paper" and start in (own, "scenario")
+                tasks.append(Task(config.scenario, i, seed0 + i, config.duration, keep, start, model))
+    return tasks
+
+
+def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
+    rows = study.run(build_tasks(config), jobs=jobs, progress=progress)
+    return analyse(config, base_seed(config), rows, out)
 
 
 # ------------------------------------------------------------------------------------ figure data
@@ -267,12 +317,47 @@ def fig5_data(a: dict, events: list[dict], scenario) -> dict | None:
 # -------------------------------------------------------------------------------------------- analysis
 
 
-def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> StudyOutput:
-    from pinswarm.experiments import plots
+def _summary(rows: list[dict], seed: int, key: tuple) -> dict:
+    """The distribution of one (start, model) cell's outcome over its seeds."""
+    bseed = study.bootstrap_seed
+    counts: dict[str, int] = {}
+    for r in rows:
+        k = str(min(r["splits"], 3)) if r["splits"] < 3 else "3+"
+        counts[k] = counts.get(k, 0) + 1
+    return {
+        "runs": len(rows),
+        "splits": stats.describe([r["splits"] for r in rows], bseed(seed, *key, 1)),
+        "splits_histogram": {k: counts.get(k, 0) for k in ("0", "1", "2", "3+")},
+        "runs_with_paper_splits": stats.rate([r["splits"] == PAPER_SPLITS for r in rows]),
+        "max_groups": stats.describe([r["max_groups"] for r in rows], bseed(seed, *key, 2)),
+        "arrived": stats.rate([r["arrived"] for r in rows]),
+        "arrival_time": stats.describe(
+            [np.nan if r["arrival_time"] is None else r["arrival_time"] for r in rows], bseed(seed, *key, 3)
+        ),
+        "obstacle_penetrations": stats.describe(
+            [r["obstacle_penetrations"] for r in rows], bseed(seed, *key, 4)
+        ),
+        "runs_with_penetration": stats.rate([r["obstacle_penetrations"] > 0 for r in rows]),
+        "runs_with_stranded": stats.rate([r["max_stranded"] > 0 for r in rows]),
+        "min_obstacle_clearance": stats.describe(
+            [np.nan if r["min_obstacle_clearance"] is None else r["min_obstacle_clearance"] for r in rows],
+            bseed(seed, *key, 5),
+        ),
+        "worst_obstacle_clearance": min(
+            (r["min_obstacle_clearance"] for r in rows if r["min_obstacle_clearance"] is not None),
+            default=None,
+        ),
+    }
 
-    first = rows[0]
+
+def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> StudyOutput:
+    from pinswarm.experiments import navigation_report, plots
+
+    first = next(r for r in rows if "arrays" in r)
     a, events = first.pop("arrays"), first.pop("events")
-    scenario = _scenario(Task(config.scenario, 0, seed0, config.duration, True))
+    scenario = scenario_for(
+        Task(config.scenario, 0, seed0, config.duration, True, first["start"], first["model"])
+    )
     sd = scenario.to_dict()
     splits = [e for e in events if e["kind"] == "split"]
     split_info = [
@@ -290,7 +375,20 @@ def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> St
         for e in splits
     ]
     f5 = fig5_data(a, events, scenario)
-    n = len(rows)
+    starts = starts_of(config.scenario)
+    cells = {
+        start: {
+            model: sorted(
+                (r for r in rows if r["start"] == start and r["model"] == model), key=lambda r: r["i"]
+            )
+            for model in MODELS
+        }
+        for start in starts
+    }
+    summary = {
+        start: {model: _summary(cells[start][model], seed0, (si, mi)) for mi, model in enumerate(MODELS)}
+        for si, start in enumerate(starts)
+    }
     results: dict = {
         "study": STUDY,
         "command": config.command(out),
@@ -299,13 +397,16 @@ def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> St
             "seed": seed0,
             "scenario": config.scenario,
             "duration": config.duration,
+            "starts": list(starts),
+            "models": list(MODELS),
         },
         "paper": {
             "source": "Cabral, Givigi, Jardine, §4.1, Figs 3-5",
             "n_agents": 10,
             "operators": 3,
             "n_min": 3,
-            "splits": 2,
+            "start": "random positions, connected within r",
+            "splits": PAPER_SPLITS,
             "fig5": "a minimal group of 4 agents (pin: agent 3) rearranges to pass an obstacle without "
             "splitting",
         },
@@ -314,6 +415,7 @@ def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> St
             "operators": scenario.operators,
             "n_min": scenario.n_min,
             "duration": scenario.duration,
+            "start": _base(config.scenario).start,
             "obstacles": sd["obstacles"],
             "goal": list(scenario.goal),
         },
@@ -325,24 +427,8 @@ def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> St
             else {k: f5[k] for k in ("group", "members", "pin", "closest_time", "min_clearance", "window")},
         },
         "runs": rows,
-        "summary": {
-            "splits": stats.describe([r["splits"] for r in rows], 1),
-            "runs_with_two_splits": stats.rate([r["splits"] == 2 for r in rows]),
-            "max_groups": stats.describe([r["max_groups"] for r in rows], 2),
-            "arrived": stats.rate([r["arrived"] for r in rows]),
-            "arrival_time": stats.describe(
-                [np.nan if r["arrival_time"] is None else r["arrival_time"] for r in rows], 3
-            ),
-            "obstacle_penetrations": stats.describe([r["obstacle_penetrations"] for r in rows], 4),
-            "runs_with_stranded": stats.rate([r["max_stranded"] > 0 for r in rows]),
-            "min_obstacle_clearance": stats.describe(
-                [
-                    np.nan if r["min_obstacle_clearance"] is None else r["min_obstacle_clearance"]
-                    for r in rows
-                ],
-                5,
-            ),
-        },
+        "summary": summary,
+        "paper_splits": paper_splits(summary),
     }
     snaps = fig3_snapshots(a, events, scenario)
     thr = scenario.params.connectivity_threshold
@@ -379,83 +465,33 @@ def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> St
             f"{f5['pin']}) passing an obstacle, {f5['window'][0]:.1f}–{f5['window'][1]:.1f} s (Fig 5)",
         ),
     }
-    output.report = report(results, n)
+    output.report = navigation_report.report(results)
     return output
 
 
-def report(res: dict, n: int) -> str:
-    cmd = res["command"]
+def paper_splits(summary: dict) -> dict:
+    """Which start (under each split rule) gives the paper's two splits, and how often."""
+    out = {}
+    for model in MODELS:
+        rates = {start: summary[start][model]["runs_with_paper_splits"] for start in summary}
+        best = max(rates, key=lambda s: (rates[s]["k"], -list(rates).index(s)))
+        out[model] = {"most_often": best if rates[best]["k"] else None, "rates": rates}
+    return out
+
+
+def headline(res: dict) -> list[str]:
+    """The terminal's summary: run 0, then each start and split rule over the seeds."""
     r0 = res["run0"]
-    sc = res["scenario"]
     lines = [
-        "# navigation — paper §4.1 (Figs 3–5)",
-        "",
-        PAPER_MODEL_NOTE,
-        "",
-        "Every number on this page is regenerated by the command above its section.",
-        "",
-        *section("Run 0 beside the paper", cmd),
-        "| | paper | here |",
-        "|---|---|---|",
-        f"| agents, operators, N_min | 10, 3, 3 | {sc['n_agents']}, {sc['operators']}, {sc['n_min']} |",
-        f"| splits | 2 (Fig 3c, 3e) | {r0['splits']} at "
-        + (
-            ", ".join(f"{s['time']:.2f} s ({s['sizes'][0]} \\| {s['sizes'][1]})" for s in r0["split_events"])
-            or "—"
-        )
-        + " |",
-        f"| most groups at once | 3 | {r0['max_groups']} |",
-        f"| smallest group | ≥ N_min | {r0['min_group_size']} |",
-        f"| all agents within 2 m of the goal | yes | {fmt(r0['arrived'])} at {fmt(r0['arrival_time'], 2)} "
-        "s |",
-        f"| obstacle penetrations (agent-ticks) | — | {r0['obstacle_penetrations']} |",
-        f"| min clearance to an obstacle | — | {fmt(r0['min_obstacle_clearance'], 3)} m |",
-        f"| most stranded agents (component without a pin) | — | {r0['max_stranded']} |",
-        f"| most network components | — | {r0['components_max']} |",
+        f"run 0 ({r0['start']}, {r0['model']} model): splits {r0['splits']} at "
+        f"{[round(t, 2) for t in r0['split_times']]} s, max groups {r0['max_groups']}, arrival "
+        f"{fmt(r0['arrival_time'], 2)} s, penetrations {r0['obstacle_penetrations']}"
     ]
-    f5 = r0["fig5_minimal_group"]
-    lines.append(
-        "| Fig 5: minimal group passing an obstacle | 4 agents, pin 3 | "
-        + (
-            "none came within r' + 1 m of an obstacle"
-            if f5 is None
-            else f"group {f5['group']}: {len(f5['members'])} agents {f5['members']}, pin {f5['pin']}, "
-            f"closest {fmt(f5['min_clearance'], 3)} m at {fmt(f5['closest_time'], 2)} s"
-        )
-        + " |"
-    )
-    if r0["splits"] != 2:
-        lines += [
-            "",
-            f"The paper's run splits twice; this one splits {r0['splits']} time(s). The obstacle "
-            "layout of `paper-navigation` is the scenario's (the paper gives no coordinates).",
-        ]
-    if n > 1:
-        s = res["summary"]
-        lines += [
-            "",
-            *section(f"{n} runs (seeds {res['config']['seed']}…{res['config']['seed'] + n - 1})", cmd),
-            "| measure | value [95 % CI] |",
-            "|---|---|",
-            f"| splits (mean) | {fmt(s['splits']['mean'], 2)} {fmt_ci(s['splits']['ci95'], 2)} |",
-            f"| runs with exactly two splits | {s['runs_with_two_splits']['k']}/{n} "
-            f"{fmt_ci(s['runs_with_two_splits']['ci95'], 2)} |",
-            f"| most groups (mean) | {fmt(s['max_groups']['mean'], 2)} |",
-            f"| goal reached | {s['arrived']['k']}/{n} {fmt_ci(s['arrived']['ci95'], 2)} |",
-            f"| arrival time (mean, arrived runs) | {fmt(s['arrival_time']['mean'], 2)} s |",
-            f"| runs with stranded agents | {s['runs_with_stranded']['k']}/{n} |",
-            f"| obstacle penetrations (mean agent-ticks) | {fmt(s['obstacle_penetrations']['mean'], 2)} |",
-        ]
-    lines += [
-        "",
-        "## Figures (run 0)",
-        "",
-        "- `fig3_snapshots.png` — start, every split, end: edges, groups (colours), pins (stars), virtual "
-        "nodes (the pin's own estimate, crosses), obstacles (grey; dotted: r' inflation), planned paths "
-        "(dashed), broken edges (red dotted), the last 12 s of trail (Fig 3).",
-        "- `fig4_connectivity_metric.png` — m_i of every agent, the threshold, the splits (red), and the "
-        "time a minimal group exists (green) (Fig 4).",
-        "- `fig5_minimal_group.png` — the minimal group that came closest to an obstacle (Fig 5).",
-        "",
-    ]
-    return "\n".join(lines)
+    for start, by_model in res["summary"].items():
+        for model, s in by_model.items():
+            two = s["runs_with_paper_splits"]
+            lines.append(
+                f"{start}, {model}: two splits in {two['k']}/{two['n']}, arrived {s['arrived']['k']}/"
+                f"{s['arrived']['n']}, min clearance {fmt(s['worst_obstacle_clearance'], 3)} m"
+            )
+    return lines

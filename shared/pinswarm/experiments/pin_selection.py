@@ -1,22 +1,30 @@
-"""Study ``pin-selection``: the paper's §4.2 protocol (Table 2, Figs 6-8), with a degree baseline,
-paired statistics and a sensitivity analysis of the choices the paper leaves open.
+"""Study ``pin-selection``: the paper's §4.2 protocol (Table 2, Figs 6-8) under both readings of it, with a
+degree baseline, paired statistics with a multiplicity correction, and a sensitivity analysis of the
+choices the paper leaves open. The report is :mod:`.pin_selection_report`.
 
 Protocol (bundled scenario ``paper-pin-selection``): iteration ``i`` uses the scenario seed
 ``iteration_seed(seed, "pin-selection", i)``, which draws a random connected start of 9 agents in the
-start region; from that same start the group is run once per method (``gramian``, ``random``,
-``degree``). One operator makes the 9-agent group minimal (N_min = 9), so the pin steers its estimate of
-the group's centre (eq 16) along waypoints 1 m apart and every member gets the cohesion term (eq 15);
-30 s. The random pin is drawn by the monitor from the scenario seed's child stream, so it differs per
-iteration.
+start region; from that same start the group is run once per reading and method (``gramian``,
+``random``, ``degree``) along 30 waypoints 1 m apart; 30 s. The random pin is drawn by the monitor from
+the scenario seed's child stream, so it differs per iteration.
+
+§4.2 never gives its operator count, and the two readings differ in whether the pin can matter at all:
+
+* ``pinned`` (the lead): §4's "#operators = 3", so N_min = 3 and the 9-agent group is not minimal
+  (splitting off for the 30 s); γ acts on the pin's own state (eq 16, second case: classical pinning),
+  no agent gets the cohesion term (eq 15), the waypoints define the desired position of the group's
+  centre and advance on the centre (``control.waypoint_advance = "centroid"``).
+* ``minimal``: one operator, N_min = 9, one minimal group: the pin steers its estimate of the centre
+  (eq 16, first case) and every agent gets the cohesion term; the waypoint advances on that centre.
+  The centroid then obeys q̄'' = (c₁ᵞ(w − q̂) − c₂ᵞ p̂)/N whoever the pin is (docs/experiments.md).
 
 Measures per run: ``rms_error`` = RMS over the run of ‖centroid − current waypoint‖ (Table 2);
 ``pin_effort`` = mean ‖u_pin‖ (Fig 7); ``distance_travelled`` = path length averaged over the agents
 (Fig 8).
 
-Sensitivity (on the first ``sensitivity_runs`` iterations): the Gramian horizon T of eq 12, the start
-region, the acceptance radius that advances the waypoint, the run length and the link delay. Each
-variant is compared, paired, with the random pin under the same variant (T does not change the random
-pin, so its random runs are the main ones).
+Verdicts: every Gramian-vs-random Wilcoxon p-value of the study (both readings, every sensitivity
+variant, three measures each) is one family, adjusted with ``scipy.stats.false_discovery_control``
+(Benjamini-Hochberg); an ordering "holds" only where its adjusted p is below 0.05.
 """
 
 from __future__ import annotations
@@ -29,17 +37,13 @@ import numpy as np
 from pinswarm.experiments import metrics, stats
 from pinswarm.experiments.common import (
     PAPER_MODEL,
-    PAPER_MODEL_NOTE,
+    Study,
     StudyOutput,
     fmt,
     fmt_ci,
     fmt_p,
     iteration_seed,
     render_command,
-    run_batches,
-    section,
-    simulate_alone,
-    simulate_in_batch,
 )
 
 STUDY = "pin-selection"
@@ -62,13 +66,28 @@ PAPER = {
     "agents less",
     "ordering": "gramian below random on all three measures",
 }
+ALPHA = 0.05  # level of the FDR-adjusted p-values
 
-# Sensitivity variants: name -> (parameter, value, scenario overrides, methods to run).
-HORIZONS = (2, 3, 5, 20, 100)
-REGIONS = (2.0, 5.0)  # side of the square start region [0, a]^2 (paper protocol: 3 m)
-RADII = (0.25, 1.0)  # acceptance radius (paper protocol: 0.5 m)
-DURATION_FACTORS = (0.5, 2.0)  # run length relative to the protocol's (paper: 30 s -> 15 s, 60 s)
-DELAYS = (0, 5)  # link delay in ticks (protocol: 1 tick = dt, the scenario default)
+# The readings of §4.2, the lead first: scenario overrides and the methods each runs.
+READINGS = ("pinned", "minimal")
+PAPER_OPERATORS = 3  # §4: "#operators = 3"
+READING_OVERRIDES: dict[str, dict] = {
+    "pinned": {
+        "control.operators": PAPER_OPERATORS,
+        "control.split": False,
+        "control.waypoint_advance": "centroid",
+    },
+    "minimal": {"control.operators": 1, "control.split": False, "control.waypoint_advance": "pin"},
+}
+READING_METHODS = {"pinned": METHODS, "minimal": METHODS[:2]}
+MAIN = "main"  # the variant name of the protocol runs
+
+# Sensitivity variants (on the first ``sensitivity_runs`` iterations).
+DEFAULT_SENSITIVITY_RUNS = 20
+HORIZONS = (2, 5, 100)  # Gramian horizon T (protocol: |S|)
+REGIONS = (2.0, 5.0)  # side of the square start region [0, a]^2 (protocol: 3 m)
+RADII = (0.25, 1.0)  # acceptance radius (protocol: 0.5 m)
+DURATION_FACTORS = (0.5, 2.0)  # run length relative to the protocol's (30 s -> 15 s, 60 s)
 DELAY_KEY = "@delay_ticks"  # pseudo-override applied with Scenario.replace(delay_ticks=...)
 
 
@@ -77,7 +96,7 @@ class Config:
     runs: int = 100
     seed: int = 0
     duration: float | None = None  # None: the scenario's 30 s
-    sensitivity_runs: int = 30
+    sensitivity_runs: int = DEFAULT_SENSITIVITY_RUNS
     scenario: str = SCENARIO
 
     def command(self, out: str | None = None) -> str:
@@ -93,10 +112,24 @@ class Config:
             ],
         )
 
+    def announce(self) -> str:
+        n_sens = min(self.sensitivity_runs, self.runs)
+        sweep = (
+            f"sensitivity sweep on the first {n_sens} iterations of each variant"
+            if n_sens
+            else "no sensitivity sweep"
+        )
+        return (
+            f"{STUDY}: {self.runs} iterations under both readings ({', '.join(READINGS)}); {sweep} "
+            f"(--sensitivity-runs, default {DEFAULT_SENSITIVITY_RUNS}; 0 skips it); "
+            f"{len(build_tasks(self))} simulations"
+        )
+
 
 @dataclass(frozen=True)
 class Task:
-    """One simulation: iteration ``i`` (scenario seed ``seed``) with ``method`` under ``variant``."""
+    """One simulation: iteration ``i`` (scenario seed ``seed``) of ``reading`` with ``method`` under
+    ``variant``."""
 
     scenario: str
     variant: str
@@ -105,30 +138,59 @@ class Task:
     method: str
     overrides: tuple[tuple[str, object], ...] = ()
     series: bool = False
+    reading: str = "minimal"
 
 
-def variants(sensitivity_runs: int, duration: float) -> list[tuple[str, str, object, dict, tuple[str, ...]]]:
-    """The sensitivity variants: (name, parameter, value, overrides, methods); ``duration`` is the
-    protocol's run length."""
-    if sensitivity_runs <= 0:
+@dataclass(frozen=True)
+class Variant:
+    """One changed choice of the sensitivity analysis, run under ``reading`` with ``methods``."""
+
+    name: str
+    reading: str
+    parameter: str
+    value: object
+    overrides: dict
+    methods: tuple[str, ...]
+
+
+def nominal_speed(scenario) -> float:
+    """The path's nominal speed: its length over the run's duration (30 m in 30 s: 1 m/s)."""
+    wps = np.vstack([np.asarray(scenario.initial_q).mean(axis=0), np.asarray(scenario.explicit_waypoints)])
+    return float(np.linalg.norm(np.diff(wps, axis=0), axis=1).sum() / scenario.duration)
+
+
+def variants(config: Config) -> list[Variant]:
+    """The sensitivity variants: one choice changed from the lead reading's protocol (and the link delay
+    of the minimal reading, the only way its pin can matter)."""
+    if min(config.sensitivity_runs, config.runs) <= 0:
         return []
-    out = []
-    for T in HORIZONS:
-        out.append((f"T={T}", "gramian_horizon", T, {"control.gramian_horizon": T}, ("gramian",)))
+    duration = protocol_duration(config)
+    speed = round(nominal_speed(_load(config.scenario, {})), 3)  # the scenario's own run length
+    gr = METHODS[:2]
+    lead = READINGS[0]
+    out = [
+        Variant("waypoint advances on the pin", lead, "waypoint_advance", "pin",
+                {"control.waypoint_advance": "pin"}, gr),
+        Variant(f"p_goal = path velocity at {speed:g} m/s", lead, "reference_speed", speed,
+                {"control.reference_speed": speed}, gr),
+    ]  # fmt: skip
+    out += [
+        Variant(f"acceptance={r:g}", lead, "acceptance_radius", r, {"control.acceptance_radius": r}, gr)
+        for r in RADII
+    ]
+    out += [
+        Variant(f"T={t}", lead, "gramian_horizon", t, {"control.gramian_horizon": t}, ("gramian",))
+        for t in HORIZONS
+    ]
     for a in REGIONS:
         region = {"xmin": 0.0, "xmax": a, "ymin": 0.0, "ymax": a}
-        out.append(
-            (f"region={a:g}x{a:g}", "start_region", a, {"agents.region": region}, ("gramian", "random"))
-        )
-    for rad in RADII:
-        out.append(
-            (f"acceptance={rad:g}", "acceptance_radius", rad, {"control.acceptance_radius": rad}, METHODS[:2])
-        )
+        out.append(Variant(f"region={a:g}x{a:g}", lead, "start_region", a, {"agents.region": region}, gr))
     for factor in DURATION_FACTORS:
         dur = float(factor * duration)
-        out.append((f"duration={dur:g}s", "duration", dur, {"world.duration": dur}, METHODS[:2]))
-    for c in DELAYS:
-        out.append((f"delay={c} ticks", "comm_delay_ticks", c, {DELAY_KEY: c}, METHODS[:2]))
+        out.append(Variant(f"duration={dur:g}s", lead, "duration", dur, {"world.duration": dur}, gr))
+    out.append(
+        Variant("minimal reading, delay=0 ticks", "minimal", "comm_delay_ticks", 0, {DELAY_KEY: 0}, gr)
+    )
     return out
 
 
@@ -136,36 +198,34 @@ def fingerprint(q: np.ndarray) -> str:
     return hashlib.sha1(np.ascontiguousarray(q, dtype=np.float64).tobytes()).hexdigest()[:16]
 
 
-def scenario_for(task: Task):
-    """The scenario of one task: the study's scenario with the task's seed, method and overrides."""
+def _load(name: str, overrides: dict):
     from pinswarm.scenario import load_scenario
 
-    overrides = {
-        "seed": task.seed,
-        "control.pin_selection": task.method,
-        **PAPER_MODEL,
-        **dict(task.overrides),
-    }
+    overrides = dict(overrides)
     delay_ticks = overrides.pop(DELAY_KEY, None)
-    scenario = load_scenario(task.scenario, overrides=overrides)
+    scenario = load_scenario(name, overrides=overrides)
     if delay_ticks is not None:
         scenario = scenario.replace(delay_ticks=int(delay_ticks))
     return scenario
 
 
-def simulate(task: Task) -> dict:
-    """Run one task alone and measure it."""
-    return simulate_alone(task, scenario_for, measure)
-
-
-def simulate_batch(tasks: list[Task]) -> list[dict]:
-    """Run tasks of one variant together in a batched engine (module-level: the workers call it)."""
-    return simulate_in_batch(tasks, scenario_for, measure)
+def scenario_for(task: Task):
+    """The scenario of one task: the study's scenario with the task's seed, reading, method, overrides."""
+    return _load(
+        task.scenario,
+        {
+            "seed": task.seed,
+            "control.pin_selection": task.method,
+            **PAPER_MODEL,
+            **READING_OVERRIDES[task.reading],
+            **dict(task.overrides),
+        },
+    )
 
 
 def batch_key(task: Task) -> tuple:
-    """Tasks that may share a batch: the same scenario and variant (one variant, one set of overrides)."""
-    return (task.scenario, task.variant)
+    """Tasks that may share a batch: the same scenario, reading and variant (one set of overrides)."""
+    return (task.scenario, task.reading, task.variant)
 
 
 def measure(task: Task, scenario, result) -> dict:
@@ -181,6 +241,7 @@ def measure(task: Task, scenario, result) -> dict:
     q0 = np.asarray(scenario.initial_q)
     adj = adjacency_matrix(np.arange(len(q0)), proximity_edges(q0, scenario.params.r))
     out = {
+        "reading": task.reading,
         "variant": task.variant,
         "i": task.i,
         "seed": task.seed,
@@ -198,6 +259,11 @@ def measure(task: Task, scenario, result) -> dict:
     if task.series:
         out["series"] = {"t": a["t"], "error": err, "effort": eff}
     return out
+
+
+study = Study(STUDY, scenario_for, measure, batch_key)
+simulate = study.simulate
+simulate_batch = study.simulate_batch
 
 
 def _waypoint_index(arrays: dict, scenario) -> int:
@@ -226,28 +292,36 @@ def build_tasks(config: Config) -> list[Task]:
     if config.duration is not None:
         base = (("world.duration", float(config.duration)),)
     tasks = [
-        Task(config.scenario, "paper", i, s, m, base, series=True)
+        Task(config.scenario, MAIN, i, s, m, base, series=True, reading=reading)
+        for reading in READINGS
         for i, s in enumerate(seeds)
-        for m in METHODS
+        for m in READING_METHODS[reading]
     ]
     n_sens = min(config.sensitivity_runs, config.runs)
-    for name, _param, _value, ov, methods in variants(n_sens, protocol_duration(config)):
-        extra = base + tuple(sorted(ov.items()))
-        tasks += [Task(config.scenario, name, i, seeds[i], m, extra) for i in range(n_sens) for m in methods]
+    for v in variants(config):
+        extra = base + tuple(sorted(v.overrides.items()))
+        tasks += [
+            Task(config.scenario, v.name, i, seeds[i], m, extra, reading=v.reading)
+            for i in range(n_sens)
+            for m in v.methods
+        ]
     return tasks
 
 
 def run(config: Config, *, jobs: int = 1, progress: bool = True, out: str | None = None) -> StudyOutput:
-    tasks = build_tasks(config)
-    rows = run_batches(simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress)
+    rows = study.run(build_tasks(config), jobs=jobs, progress=progress)
     return analyse(config, rows, out=out)
 
 
 # ------------------------------------------------------------------------------------------- analysis
 
 
-def _table(rows: list[dict], variant: str, method: str, n: int) -> list[dict]:
-    sel = {r["i"]: r for r in rows if r["variant"] == variant and r["method"] == method}
+def _table(rows: list[dict], reading: str, variant: str, method: str, n: int) -> list[dict]:
+    sel = {
+        r["i"]: r
+        for r in rows
+        if r["reading"] == reading and r["variant"] == variant and r["method"] == method
+    }
     return [sel[i] for i in range(n)]
 
 
@@ -259,131 +333,291 @@ def _check_same_start(by_method: dict[str, list[dict]]) -> None:
                 raise AssertionError(f"iteration {a['i']}: method {m} did not start from the same positions")
 
 
-def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOutput:
-    seed = config.seed
-    n = config.runs
-    main = {m: _table(rows, "paper", m, n) for m in METHODS}
+def _compare(a: list[dict], b: list[dict], meas: str, seed: int, against: str, **kw) -> dict:
+    return stats.paired_comparison([r[meas] for r in a], [r[meas] for r in b], seed, against=against, **kw)
+
+
+def analyse_reading(config: Config, reading: str, rows: list[dict]) -> dict:
+    """Table 2, Figs 6-8 and the paired tests of one reading (before the FDR correction)."""
+    seed, n = config.seed, config.runs
+    ri = READINGS.index(reading)
+    methods = READING_METHODS[reading]
+    main = {m: _table(rows, reading, MAIN, m, n) for m in methods}
     _check_same_start(main)
+    bseed = study.bootstrap_seed
+    out: dict = {"protocol": protocol(config, reading), "methods": {}}
+    for mi, m in enumerate(methods):
+        out["methods"][m] = {
+            k: stats.describe([r[k] for r in main[m]], bseed(seed, ri, mi, j))
+            for j, k in enumerate((*MEASURES, "pin_degree", "pin_offset", "waypoints_reached", "progress"))
+        }
+    g, r = main["gramian"], main["random"]
+    out["paired"] = {k: _compare(g, r, k, bseed(seed, ri, 10, j), "random") for j, k in enumerate(MEASURES)}
+    if "degree" in main:
+        out["paired_degree"] = {
+            k: _compare(g, main["degree"], k, bseed(seed, ri, 11, j), "degree")
+            for j, k in enumerate(MEASURES)
+        }
+    out["paired_progress"] = _compare(g, r, "progress", bseed(seed, ri, 13), "random", lower_is_better=False)
+    out["same_pin"] = {
+        m: int(sum(a["pin"] == b["pin"] for a, b in zip(g, main[m], strict=True))) for m in methods[1:]
+    }
+    out["gap_vs_offset"] = gap_vs_offset(g, r)
+    out["figure_iteration"] = example_iteration(g, r)
+    return out
+
+
+def gap_vs_offset(g: list[dict], r: list[dict]) -> dict:
+    """Spearman ρ between the RMS gap (random − gramian) and the pins' offset gap (random − gramian pin
+    distance from the start centroid), over the iterations whose pins differ."""
+    from scipy.stats import spearmanr
+
+    pairs = [
+        (b["rms_error"] - a["rms_error"], b["pin_offset"] - a["pin_offset"])
+        for a, b in zip(g, r, strict=True)
+        if a["pin"] != b["pin"]
+    ]
+    if len(pairs) < 3:
+        return {"n": len(pairs), "spearman_rho": None, "p_value": None}
+    x, y = np.asarray(pairs).T
+    res = spearmanr(x, y)
+    return {"n": len(pairs), "spearman_rho": float(res.statistic), "p_value": float(res.pvalue)}
+
+
+def sensitivity(config: Config, rows: list[dict], main_random: dict[str, list[dict]]) -> dict:
+    """The Gramian-vs-random comparison under each variant (first ``sensitivity_runs`` iterations)."""
+    n_sens = min(config.sensitivity_runs, config.runs)
+    out: dict = {"runs": n_sens, "lead_reading": READINGS[0], "variants": []}
+    for vi, v in enumerate(variants(config)):
+        runs = {m: _table(rows, v.reading, v.name, m, n_sens) for m in v.methods}
+        if "random" not in runs:  # T does not change the random pin: reuse the protocol's random runs
+            runs["random"] = main_random[v.reading][:n_sens]
+        _check_same_start(runs)
+        entry = {
+            "name": v.name,
+            "reading": v.reading,
+            "parameter": v.parameter,
+            "value": v.value,
+            "runs": n_sens,
+            "measures": {},
+        }
+        if v.parameter == "gramian_horizon":
+            base = _table(rows, v.reading, MAIN, "gramian", n_sens)
+            entry["same_pin_as_protocol_T"] = int(
+                sum(a["pin"] == b["pin"] for a, b in zip(runs["gramian"], base, strict=True))
+            )
+        for k, meas in enumerate(MEASURES):
+            g = [r[meas] for r in runs["gramian"]]
+            r_ = [r[meas] for r in runs["random"]]
+            c = stats.paired_comparison(g, r_, study.bootstrap_seed(config.seed, 20, vi, k), against="random")
+            c["max_abs_difference"] = float(np.max(np.abs(np.subtract(g, r_))))
+            c["gramian_mean"] = float(np.mean(g))
+            c["random_mean"] = float(np.mean(r_))
+            entry["measures"][meas] = c
+        out["variants"].append(entry)
+    return out
+
+
+def verdict(c: dict, alpha: float = ALPHA) -> str:
+    """The verdict on "Gramian below random" of one comparison from its paired mean difference and its
+    FDR-adjusted p-value ``q_value``."""
+    d, q = c["mean_difference"], c.get("q_value")
+    if d is None or (c["wins"] == 0 and c["losses"] == 0):
+        return "no difference"
+    significant = q is not None and q < alpha
+    if d < 0:
+        return "holds" if significant else "same direction, not significant"
+    return "opposite, significant" if significant else "opposite"
+
+
+def correct(readings: dict[str, dict], sens: dict) -> dict:
+    """Adjust every Gramian-vs-random p-value of the study as one family (Benjamini-Hochberg) and attach
+    ``q_value``, ``verdict`` and the flags the figures read to each comparison."""
+    family: list[tuple[str, dict]] = []
+    for reading, res in readings.items():
+        family += [(f"{reading} / {meas}", res["paired"][meas]) for meas in MEASURES]
+    for v in sens["variants"]:
+        family += [(f"{v['name']} / {meas}", v["measures"][meas]) for meas in MEASURES]
+    qs = stats.fdr_adjust([c["p_value"] for _, c in family])
+    for (_, c), q in zip(family, qs, strict=True):
+        c["q_value"] = q
+        c["verdict"] = verdict(c)
+        d = c["mean_difference"] or 0.0
+        c["gramian_below_random"] = bool(d < 0)
+        c["significant"] = c["verdict"] == "holds"
+        c["significantly_above"] = c["verdict"] == "opposite, significant"
+    for res in readings.values():
+        res["ordering"] = ordering(res["paired"])
+    for v in sens["variants"]:
+        v["holds"] = all(v["measures"][m]["verdict"] == "holds" for m in MEASURES)
+    return {
+        "method": "Benjamini-Hochberg (scipy.stats.false_discovery_control, method='bh')",
+        "alpha": ALPHA,
+        "tests": len(family),
+        "family": [name for name, _ in family],
+    }
+
+
+def ordering(paired: dict) -> dict:
+    """Does the paper's ordering (Gramian below random) hold, per measure and on all three?
+
+    Per measure: the ``verdict`` (see :func:`verdict`; "holds" only when the FDR-adjusted p < 0.05) and
+    the ``direction`` of the paired mean difference gramian − random (``below``, ``above``, ``equal``).
+    """
+    per = {}
+    for meas, c in paired.items():
+        diff = c["mean_difference"]
+        direction = "equal" if not diff else ("below" if diff < 0 else "above")
+        per[meas] = {"direction": direction, "verdict": c.get("verdict") or verdict(c)}
+    return {
+        "per_measure": per,
+        "same_direction": all(v["direction"] == "below" for v in per.values()),
+        "holds": all(v["verdict"] == "holds" for v in per.values()),
+    }
+
+
+def example_iteration(g: list[dict], r: list[dict]) -> int:
+    """The figure iteration: the first whose Gramian and random pins differ (else 0)."""
+    for i, (a, b) in enumerate(zip(g, r, strict=True)):
+        if a["pin"] != b["pin"]:
+            return i
+    return 0
+
+
+def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOutput:
+    from pinswarm.experiments import pin_selection_report, plots
+
+    n = config.runs
+    readings = {reading: analyse_reading(config, reading, rows) for reading in READINGS}
+    main_random = {reading: _table(rows, reading, MAIN, "random", n) for reading in READINGS}
+    sens = sensitivity(config, rows, main_random)
+    fdr = correct(readings, sens)
+    first = _table(rows, READINGS[0], MAIN, "gramian", n)
     results: dict = {
         "study": STUDY,
         "command": config.command(out),
         "config": {
             "runs": n,
-            "seed": seed,
+            "seed": config.seed,
             "scenario": config.scenario,
             "duration": config.duration,
             "sensitivity_runs": min(config.sensitivity_runs, n),
         },
-        "protocol": protocol(config),
+        "lead_reading": READINGS[0],
+        "readings": readings,
         "iterations": [
             {
                 "i": i,
-                "seed": main["gramian"][i]["seed"],
-                "start": main["gramian"][i]["start"],
-                "pins": {m: main[m][i]["pin"] for m in METHODS},
+                "seed": first[i]["seed"],
+                "start": first[i]["start"],
+                "pins": {
+                    reading: {
+                        m: _table(rows, reading, MAIN, m, n)[i]["pin"] for m in READING_METHODS[reading]
+                    }
+                    for reading in READINGS
+                },
             }
             for i in range(n)
         ],
+        "sensitivity": sens,
+        "fdr": fdr,
         "paper": PAPER,
     }
-    for mi, m in enumerate(METHODS):
-        results[m] = {
-            meas: stats.describe([r[meas] for r in main[m]], seed=_bseed(seed, mi, k))
-            for k, meas in enumerate(MEASURES)
-        }
-        results[m]["pin_degree"] = stats.describe([r["pin_degree"] for r in main[m]], _bseed(seed, mi, 7))
-        results[m]["pin_offset"] = stats.describe([r["pin_offset"] for r in main[m]], _bseed(seed, mi, 8))
-        results[m]["waypoints_reached"] = stats.describe(
-            [r["waypoints_reached"] for r in main[m]], _bseed(seed, mi, 9)
-        )
-        results[m]["progress"] = stats.describe([r["progress"] for r in main[m]], _bseed(seed, mi, 12))
-    results["paired"] = {
-        meas: stats.paired_comparison(
-            [r[meas] for r in main["gramian"]],
-            [r[meas] for r in main["random"]],
-            _bseed(seed, 10, k),
-            against="random",
-        )
-        for k, meas in enumerate(MEASURES)
-    }
-    results["paired_degree"] = {
-        meas: stats.paired_comparison(
-            [r[meas] for r in main["gramian"]],
-            [r[meas] for r in main["degree"]],
-            _bseed(seed, 11, k),
-            against="degree",
-        )
-        for k, meas in enumerate(MEASURES)
-    }
-    results["paired_progress"] = stats.paired_comparison(
-        [r["progress"] for r in main["gramian"]],
-        [r["progress"] for r in main["random"]],
-        _bseed(seed, 13),
-        against="random",
-        lower_is_better=False,
-    )
-    results["same_pin"] = {
-        "random": int(
-            sum(a["pin"] == b["pin"] for a, b in zip(main["gramian"], main["random"], strict=True))
-        ),
-        "degree": int(
-            sum(a["pin"] == b["pin"] for a, b in zip(main["gramian"], main["degree"], strict=True))
-        ),
-    }
-    results["ordering"] = ordering(results["paired"])
-    results["sensitivity"] = sensitivity(config, rows, main)
-    example = example_iteration(main)
-    results["figure_iteration"] = example
     output = StudyOutput(results=results)
-    from pinswarm.experiments import plots
-
-    series = {m: main[m][example]["series"] for m in METHODS}
-    pins = {m: main[m][example]["pin"] for m in METHODS}
-    title_it = f"iteration {example} (seed {main['gramian'][example]['seed']})"
-    output.figures = {
-        "fig6_tracking_error.png": lambda p: plots.tracking_error_figure(p, series, pins, title_it),
-        "fig7_pin_effort.png": lambda p: plots.pin_effort_figure(
-            p, series, pins, title_it, {m: results[m]["pin_effort"]["per_run"] for m in METHODS}
-        ),
-        "fig8_distance_travelled.png": lambda p: plots.distance_boxplot(
-            p, {m: results[m]["distance_travelled"]["per_run"] for m in METHODS}, n
-        ),
-        "fig_paired_differences.png": lambda p: plots.paired_differences_figure(
-            p,
-            {
-                meas: np.subtract(results["gramian"][meas]["per_run"], results["random"][meas]["per_run"])
-                for meas in MEASURES
-            },
-            results["paired"],
-            MEASURE_LABEL,
-        ),
-    }
-    if results["sensitivity"]["variants"]:
-        output.figures["fig_sensitivity.png"] = lambda p: plots.sensitivity_figure(
-            p, results["sensitivity"], MEASURES, MEASURE_LABEL
+    for reading in READINGS:
+        res = readings[reading]
+        methods = READING_METHODS[reading]
+        main = {m: _table(rows, reading, MAIN, m, n) for m in methods}
+        ex = res["figure_iteration"]
+        series = {m: main[m][ex]["series"] for m in methods}
+        pins = {m: main[m][ex]["pin"] for m in methods}
+        title = f"{reading} reading, iteration {ex} (seed {main['gramian'][ex]['seed']})"
+        per_run = {meas: {m: res["methods"][m][meas]["per_run"] for m in methods} for meas in MEASURES}
+        diffs = {meas: np.subtract(per_run[meas]["gramian"], per_run[meas]["random"]) for meas in MEASURES}
+        output.figures |= {
+            f"{reading}_fig6_tracking_error.png": _writer(plots.tracking_error_figure, series, pins, title),
+            f"{reading}_fig7_pin_effort.png": _writer(
+                plots.pin_effort_figure, series, pins, title, per_run["pin_effort"]
+            ),
+            f"{reading}_fig8_distance_travelled.png": _writer(
+                plots.distance_boxplot, per_run["distance_travelled"], n
+            ),
+            f"{reading}_paired_differences.png": _writer(
+                plots.paired_differences_figure, diffs, res["paired"], MEASURE_LABEL
+            ),
+        }
+    if sens["variants"]:
+        output.figures["fig_sensitivity.png"] = _writer(
+            plots.sensitivity_figure, sens, MEASURES, MEASURE_LABEL
         )
-    output.report = report(results)
+    output.report = pin_selection_report.report(results)
     return output
 
 
-def _bseed(seed: int, *names: int) -> int:
-    from pinswarm.seeding import child_seed
+def _writer(func, *args):
+    """A figure writer ``path -> None`` with its data bound now (not at call time)."""
+    return lambda path: func(path, *args)
 
-    return child_seed(seed, "bootstrap", STUDY, *names)
+
+def headline(res: dict) -> list[str]:
+    """The terminal's summary: each reading's Table 2 measures and verdicts."""
+    lines = []
+    for reading in READINGS:
+        r = res["readings"][reading]
+        for meas in MEASURES:
+            c = r["paired"][meas]
+            lines.append(
+                f"{reading} {meas}: gramian {fmt(r['methods']['gramian'][meas]['mean'])} random "
+                f"{fmt(r['methods']['random'][meas]['mean'])}; Δ(g−r) {fmt(c['mean_difference'])} "
+                f"{fmt_ci(c['ci95_difference'])} p {fmt_p(c['p_value'])} q {fmt_p(c['q_value'])}: "
+                f"{c['verdict']}"
+            )
+        o = r["ordering"]
+        lines.append(
+            f"{reading}: paper ordering (gramian below random on all three) "
+            + ("holds" if o["holds"] else "does not hold")
+            + (" (same direction, not all significant)" if o["same_direction"] and not o["holds"] else "")
+        )
+    return lines
 
 
-def protocol(config: Config) -> dict:
-    from pinswarm.scenario import load_scenario
+READING_TEXT = {
+    "pinned": {
+        "navigation_term": "γ on the pin's own state (eq 16, second case: classical pinning)",
+        "cohesion_term": "none (eq 15 applies to minimal groups only)",
+    },
+    "minimal": {
+        "navigation_term": "γ on the pin's estimate of the group centre (eq 16, first case)",
+        "cohesion_term": "every agent, towards its own centre estimate (eq 15)",
+    },
+}
 
-    sc = load_scenario(config.scenario, overrides={"seed": iteration_seed(config.seed, STUDY, 0)})
+
+def protocol(config: Config, reading: str) -> dict:
+    """What one reading ran: every choice, the ones the paper leaves open included."""
+    duration = protocol_duration(config)
+    sc = _load(
+        config.scenario,
+        {
+            "seed": iteration_seed(config.seed, STUDY, 0),
+            **READING_OVERRIDES[reading],
+            "world.duration": duration,
+        },
+    )
     region = sc.spec["agents"].get("region")
     wps = np.asarray(sc.explicit_waypoints) - np.asarray(sc.initial_q).mean(axis=0)
     steps = np.linalg.norm(np.diff(np.vstack([[0.0, 0.0], wps]), axis=0), axis=1)
     return {
+        "reading": reading,
         "n_agents": sc.n_agents,
         "operators": sc.operators,
         "n_min": sc.n_min,
         "minimal_group": bool(sc.n_agents < 2 * sc.n_min),
+        "split": sc.split,
+        **READING_TEXT[reading],
+        "waypoint_advance": sc.waypoint_rule,
+        "reference_velocity": "p_goal = 0" if sc.reference_speed == 0 else f"{sc.reference_speed} m/s",
+        "methods": list(READING_METHODS[reading]),
         "start": sc.start,
         "start_region": region,
         "connected_start_range_r": sc.params.r,
@@ -400,7 +634,7 @@ def protocol(config: Config) -> dict:
             "spacing": float(steps.mean()),
             "shape": "straight line along +x",
         },
-        "duration_s": config.duration if config.duration is not None else sc.duration,
+        "duration_s": duration,
         "dt_s": sc.dt,
         "comm_delay_ticks": sc.delay_ticks,
         "obstacles": sc.obstacles.n_circles + sc.obstacles.n_walls,
@@ -409,309 +643,3 @@ def protocol(config: Config) -> dict:
         "pin_effort": "‖u_pin‖ (the pin's whole eq 17 input), mean over every tick",
         "distance_travelled": "per-agent path length (sum of per-tick displacements), mean over agents",
     }
-
-
-def ordering(paired: dict) -> dict:
-    """Does the paper's ordering (Gramian below random) hold, per measure and overall?
-
-    Per measure: ``direction`` of the paired mean difference gramian − random (``below``, ``above``,
-    ``equal``) and ``significant`` (its bootstrap interval excludes 0 and the Wilcoxon p < 0.05).
-    """
-    per = {}
-    for meas, c in paired.items():
-        diff = c["mean_difference"]
-        direction = "equal" if not diff else ("below" if diff < 0 else "above")
-        lo, hi = c["ci95_difference"]
-        significant = direction != "equal" and (hi < 0 or lo > 0) and c["p_value"] < 0.05
-        per[meas] = {
-            "direction": direction,
-            "gramian_below_random": direction == "below",
-            "significant": bool(significant),
-        }
-    return {
-        "per_measure": per,
-        "holds": all(v["gramian_below_random"] for v in per.values()),
-        "holds_significantly": all(v["gramian_below_random"] and v["significant"] for v in per.values()),
-    }
-
-
-def example_iteration(main: dict[str, list[dict]]) -> int:
-    """The figure iteration: the first whose Gramian and random pins differ (else 0)."""
-    for i, (g, r) in enumerate(zip(main["gramian"], main["random"], strict=True)):
-        if g["pin"] != r["pin"]:
-            return i
-    return 0
-
-
-def sensitivity(config: Config, rows: list[dict], main: dict[str, list[dict]]) -> dict:
-    n_sens = min(config.sensitivity_runs, config.runs)
-    out: dict = {"runs": n_sens, "variants": []}
-    if n_sens <= 0:
-        return out
-    baseline = {m: main[m][:n_sens] for m in METHODS}
-    entries = [("paper protocol (T = |S|, 3x3 m, 0.5 m)", "paper", None, baseline)]
-    for name, param, value, _ov, methods in variants(n_sens, protocol_duration(config)):
-        runs = {m: _table(rows, name, m, n_sens) for m in methods}
-        if "random" not in runs:  # T does not change the random pin: reuse the main random runs
-            runs["random"] = baseline["random"]
-        entries.append((name, param, value, runs))
-    for vi, (name, param, value, runs) in enumerate(entries):
-        entry = {"name": name, "parameter": param, "value": value, "measures": {}}
-        if param == "gramian_horizon":
-            entry["same_pin_as_paper_T"] = int(
-                sum(a["pin"] == b["pin"] for a, b in zip(runs["gramian"], baseline["gramian"], strict=True))
-            )
-        for k, meas in enumerate(MEASURES):
-            g = [r[meas] for r in runs["gramian"]]
-            r_ = [r[meas] for r in runs["random"]]
-            c = stats.paired_comparison(g, r_, _bseed(config.seed, 20, vi, k), against="random")
-            c["max_abs_difference"] = float(np.max(np.abs(np.subtract(g, r_))))
-            c["gramian_mean"] = float(np.mean(g))
-            c["random_mean"] = float(np.mean(r_))
-            c["gramian_below_random"] = bool(c["mean_difference"] < 0)
-            c["significant"] = bool(
-                c["mean_difference"] < 0 and c["ci95_difference"][1] < 0 and c["p_value"] < 0.05
-            )
-            c["significantly_above"] = bool(
-                c["mean_difference"] > 0 and c["ci95_difference"][0] > 0 and c["p_value"] < 0.05
-            )
-            entry["measures"][meas] = c
-        entry["holds"] = all(v["gramian_below_random"] for v in entry["measures"].values())
-        out["variants"].append(entry)
-    return out
-
-
-# --------------------------------------------------------------------------------------------- report
-
-
-def report(res: dict) -> str:
-    cmd = res["command"]
-    pr = res["protocol"]
-    n = res["config"]["runs"]
-    lines = [
-        "# pin-selection — paper §4.2 (Table 2, Figs 6–8)",
-        "",
-        PAPER_MODEL_NOTE,
-        "",
-        "Every number on this page is regenerated by the command above its section",
-        "(`--jobs` changes only the wall time, never a number).",
-        "",
-        *section("Protocol, and the choices the paper leaves open", cmd),
-        "| choice | used here | paper |",
-        "|---|---|---|",
-        f"| agents, operators | {pr['n_agents']}, {pr['operators']} (N_min = {pr['n_min']}: one minimal "
-        "group; "
-        "the pin steers the virtual node, eq 16, and every agent gets the cohesion term, eq 15) | 9, not "
-        "stated |",
-        f"| start | uniform random in {_region(pr['start_region'])}, redrawn until the r = "
-        f"{pr['connected_start_range_r']} m proximity graph is connected | random, connected (region not "
-        "given) |",
-        f"| Gramian horizon T (eq 12) | {_cell(pr['gramian_horizon_T'])}; {pr['gramian_adjacency']} | not "
-        "given |",
-        f"| acceptance radius | {fmt(pr['acceptance_radius'], 2)} m: the next waypoint is served once the "
-        "centroid is this close | not given |",
-        f"| waypoint path | {pr['waypoints']['count']} waypoints, {pr['waypoints']['shape']}, "
-        f"{fmt(pr['waypoints']['spacing'], 2)} m apart, the first 1 m from the start centroid | waypoints "
-        "1 m "
-        "apart (path not given) |",
-        f"| duration, dt, Δt | {fmt(pr['duration_s'], 1)} s, {pr['dt_s']} s, {pr['comm_delay_ticks']} tick | "
-        "30 s, not given, not given |",
-        f"| iterations | {n}; gramian, random and degree from the same start each time | 100, gramian and "
-        "random |",
-        f"| tracking error | {pr['error']} | centroid to target, RMS |",
-        f"| pin effort | {pr['pin_effort']} | ‖u_i‖ of the pin (Fig 7) |",
-        f"| distance travelled | {pr['distance_travelled']} | q̄ᵗ (Fig 8) |",
-        "",
-        *section("Results beside Table 2", cmd),
-        "Means over the iterations with 95 % bootstrap intervals (10 000 resamples, seeded); Δ is the paired "
-        "mean of gramian − random; p is the two-sided Wilcoxon signed-rank test; the win rate is the share "
-        "of iterations where the Gramian pin is strictly lower (wins/ties/losses in brackets).",
-        "",
-        "| measure | paper random | paper gramian | random | gramian | degree | Δ gramian − random [95 % CI] "
-        "| p | gramian win rate |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for meas in MEASURES:
-        paper = res["paper"][meas]
-        pr_r, pr_g = (
-            (fmt(paper["random"]), fmt(paper["gramian"])) if isinstance(paper, dict) else ("—", "lower")
-        )
-        c = res["paired"][meas]
-        lines.append(
-            f"| {MEASURE_LABEL[meas]} | {pr_r} | {pr_g} | {_mean_ci(res['random'][meas])} | "
-            f"{_mean_ci(res['gramian'][meas])} | {_mean_ci(res['degree'][meas])} | "
-            f"{fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])} | {fmt_p(c['p_value'])} | "
-            f"{fmt(c['win_rate'], 2)} ({c['wins']}/{c['ties']}/{c['losses']}) |"
-        )
-    lines += [
-        "",
-        "Medians (random / gramian / degree): "
-        + "; ".join(
-            f"{meas} {fmt(res['random'][meas]['median'])} / {fmt(res['gramian'][meas]['median'])} / "
-            f"{fmt(res['degree'][meas]['median'])}"
-            for meas in MEASURES
-        )
-        + ".",
-        f"The random pin equals the Gramian pin in {res['same_pin']['random']} of {n} iterations (identical "
-        f"runs, counted as ties); the degree pin equals it in {res['same_pin']['degree']}.",
-        f"Pin degree in the start graph (mean): gramian {fmt(res['gramian']['pin_degree']['mean'], 2)}, "
-        "random "
-        f"{fmt(res['random']['pin_degree']['mean'], 2)}, degree "
-        f"{fmt(res['degree']['pin_degree']['mean'], 2)}; "
-        f"pin distance from the start centroid: gramian {fmt(res['gramian']['pin_offset']['mean'], 3)} m, "
-        "random "
-        f"{fmt(res['random']['pin_offset']['mean'], 3)} m.",
-        "",
-        "Gramian against the degree baseline (paired, same test):",
-        "",
-        "| measure | Δ gramian − degree [95 % CI] | p | gramian win rate |",
-        "|---|---|---|---|",
-    ]
-    for meas in MEASURES:
-        c = res["paired_degree"][meas]
-        lines.append(
-            f"| {MEASURE_LABEL[meas]} | {fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])} | "
-            f"{fmt_p(c['p_value'])} | {fmt(c['win_rate'], 2)} ({c['wins']}/{c['ties']}/{c['losses']}) |"
-        )
-    o = res["ordering"]
-    pg, pr_, pp = res["gramian"]["progress"], res["random"]["progress"], res["paired_progress"]
-    verdict = []
-    for meas in MEASURES:
-        v = o["per_measure"][meas]
-        c = res["paired"][meas]
-        sig = "significant" if v["significant"] else "not significant"
-        if v["direction"] == "equal":
-            text = "Gramian equal to random in every iteration"
-        else:
-            word = "below" if v["direction"] == "below" else "ABOVE"
-            text = f"Gramian {word} random, {sig} at 5 %"
-        verdict.append(
-            f"{MEASURE_LABEL[meas]}: {text} (Δ {fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])}, "
-            f"p = {fmt_p(c['p_value'])}, Gramian lower in {c['wins']} of {c['n']} iterations, ties "
-            f"{c['ties']})"
-        )
-    holds = (
-        "**holds**"
-        + (
-            " (significantly on every measure)"
-            if o["holds_significantly"]
-            else " in the means, but not significantly on every measure"
-        )
-        if o["holds"]
-        else "**does not hold**"
-    )
-    lines += [
-        "",
-        *section("Does the paper's ordering hold?", cmd),
-        f"The paper's ordering — Gramian below random on all three measures — {holds} under this protocol.",
-        "",
-        *[f"- {v}." for v in verdict],
-        "",
-        f"Absolute tracking errors are not comparable with Table 2: here the error is measured against the "
-        "waypoint in force, which is served until the centroid is within "
-        f"{fmt(pr['acceptance_radius'], 2)} m "
-        "and then jumps 1 m further, so it cycles between about the acceptance radius and the radius + 1 m. "
-        "The paper does not say how its target advanced. Because the error is a sawtooth with one tooth "
-        "per waypoint, its RMS over a fixed window also depends on where in a tooth the window ends, so "
-        "how far the centroid got is the cleaner measure of speed: centroid progress towards the goal, "
-        f"gramian {fmt(pg['mean'])} m, random {fmt(pr_['mean'])} m, degree "
-        f"{fmt(res['degree']['progress']['mean'])} m; paired Δ gramian − random "
-        f"{fmt(pp['mean_difference'])} {fmt_ci(pp['ci95_difference'])} m, p = {fmt_p(pp['p_value'])}, "
-        f"Gramian further in {pp['wins']} of {pp['n']} iterations (ties {pp['ties']}): "
-        + _speed_verdict(pp)
-        + ".",
-        "",
-        "Why the tracking errors nearly coincide: in a minimal group the α-forces are pairwise "
-        "antisymmetric and the cohesion term (eq 15) sums to zero over the group when every agent uses the "
-        "same centre, so the centroid obeys q̄'' = (c₁ᵞ(waypoint − q̂) − c₂ᵞ p̂)/N, where (q̂, p̂) is the "
-        "pin's own virtual-node estimate (eq 16). Without delay that estimate is the exact centre and the "
-        "centroid's path does not depend on which agent is the pin at all"
-        + _zero_delay_note(res)
-        + "; with a delay the pin's estimate lags by its hop distances to the "
-        "others, which is the only way the pin choice moves the centroid. Pin effort and distance travelled "
-        "do depend on the pin: they measure the internal motion of the group.",
-    ]
-    sens = res["sensitivity"]
-    if sens["variants"]:
-        lines += [
-            "",
-            *section(f"Sensitivity (first {sens['runs']} iterations; one choice changed at a time)", cmd),
-            "Δ = paired mean gramian − random with its 95 % bootstrap interval; ✓ marks Δ < 0 (Gramian "
-            "lower), ✓✓ a significant Δ < 0 (interval below 0 and Wilcoxon p < 0.05), = no difference in "
-            "any run, ✗ Δ > 0, ✗✗ a significant Δ > 0.",
-            "",
-            "| variant | " + " | ".join(MEASURE_LABEL[m] for m in MEASURES) + " | ordering holds |",
-            "|---|" + "---|" * (len(MEASURES) + 1),
-        ]
-        for v in sens["variants"]:
-            cells = []
-            for meas in MEASURES:
-                c = v["measures"][meas]
-                if c["significant"]:
-                    mark = "✓✓"
-                elif c["gramian_below_random"]:
-                    mark = "✓"
-                elif c["mean_difference"] == 0:
-                    mark = "="
-                else:
-                    mark = "✗✗" if c.get("significantly_above") else "✗"
-                cells.append(f"{mark} {fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])}")
-            name = v["name"]
-            if "same_pin_as_paper_T" in v:
-                name += f" (same pin as T = |S| in {v['same_pin_as_paper_T']}/{sens['runs']})"
-            lines.append(f"| {_cell(name)} | " + " | ".join(cells) + f" | {'yes' if v['holds'] else 'no'} |")
-        lines += [
-            "",
-            "T = 2 makes trace W_j = 1 + degree, so the Gramian rule becomes the degree rule; large T "
-            "ranks the "
-            "nodes by the leading eigenvector of A (eigenvector centrality).",
-        ]
-    lines += [
-        "",
-        "## Figures",
-        "",
-        f"- `fig6_tracking_error.png` — tracking error over time, iteration {res['figure_iteration']} (the "
-        "first iteration whose Gramian and random pins differ), whole run and the last 10 s (Fig 6).",
-        "- `fig7_pin_effort.png` — ‖u_pin‖ over time for the same iteration, and the per-run mean effort "
-        "of every iteration (Fig 7).",
-        f"- `fig8_distance_travelled.png` — boxplot of the mean distance travelled over the {n} iterations "
-        "(Fig 8).",
-        "- `fig_paired_differences.png` — per-iteration gramian − random differences of each measure.",
-    ]
-    if sens["variants"]:
-        lines.append("- `fig_sensitivity.png` — the paired differences under each sensitivity variant.")
-    lines.append("")
-    return "\n".join(lines)
-
-
-def _speed_verdict(pp: dict) -> str:
-    diff, (lo, hi) = pp["mean_difference"], pp["ci95_difference"]
-    if not diff:
-        return "the groups got equally far"
-    sig = (lo > 0 or hi < 0) and pp["p_value"] < 0.05
-    word = "further (faster)" if diff > 0 else "less far (slower)"
-    return f"the Gramian-pinned group got {'significantly ' if sig else ''}{word}, by {fmt(abs(diff))} m"
-
-
-def _zero_delay_note(res: dict) -> str:
-    for v in res["sensitivity"]["variants"]:
-        if v["parameter"] == "comm_delay_ticks" and v["value"] == 0:
-            worst = v["measures"]["rms_error"]["max_abs_difference"]
-            return f" (the `delay=0 ticks` variant below: largest |Δ RMS error| over its runs {fmt(worst)} m)"
-    return ""
-
-
-def _cell(text: object) -> str:
-    """Text for a Markdown table cell (a bare ``|`` would end the cell)."""
-    return str(text).replace("|", "\\|")
-
-
-def _region(region: dict | None) -> str:
-    if not region:
-        return "the scenario's start"
-    w, h = region["xmax"] - region["xmin"], region["ymax"] - region["ymin"]
-    return f"a {w:g} × {h:g} m square"
-
-
-def _mean_ci(d: dict) -> str:
-    return f"{fmt(d['mean'])} {fmt_ci(d['ci95'])}"

@@ -3,11 +3,12 @@
 Every function is deterministic: the bootstrap draws from a ``numpy.random.Generator`` built from the seed
 passed in, and the tests are scipy's exact/asymptotic formulas.
 
-* :func:`bootstrap_ci` — percentile bootstrap interval of a statistic (default the mean).
+* :func:`bootstrap_ci` — BCa bootstrap interval of a statistic (default the mean), scipy's.
 * :func:`describe` — ``{"n", "mean", "median", "std", "ci95", "per_run"}`` of one measure.
 * :func:`paired_comparison` — paired differences ``a - b``: Wilcoxon signed-rank p-value, the win rate of
   ``a`` (``a < b``: lower is better), ties, the mean difference and its bootstrap interval.
-* :func:`wilson_interval` — Wilson score interval of a binomial proportion.
+* :func:`wilson_interval` — Wilson score interval of a binomial proportion (scipy's ``binomtest``).
+* :func:`fdr_adjust` — Benjamini-Hochberg adjusted p-values (``scipy.stats.false_discovery_control``).
 * :func:`rate` — a proportion with its Wilson interval.
 * :func:`mcnemar_exact` — exact (binomial) McNemar test of two paired binary outcomes.
 * :func:`paired_rate_difference` — difference of two paired proportions, paired bootstrap interval, McNemar.
@@ -30,6 +31,7 @@ __all__ = [
     "TIE_TOL",
     "bootstrap_ci",
     "describe",
+    "fdr_adjust",
     "mcnemar_exact",
     "paired_comparison",
     "paired_rate_difference",
@@ -52,25 +54,46 @@ def bootstrap_ci(
     level: float = LEVEL,
     statistic: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[float, float]:
-    """Percentile bootstrap interval of ``statistic`` (default: the mean) over the finite ``values``.
+    """Bias-corrected and accelerated (BCa) bootstrap interval of ``statistic`` (default: the mean) over
+    the finite ``values``: ``scipy.stats.bootstrap(method="BCa")`` with ``n_boot`` resamples drawn from
+    ``numpy.random.default_rng(seed)``.
 
-    ``n_boot`` resamples of size n with replacement are drawn with ``numpy.random.default_rng(seed)``;
-    ``statistic`` gets the (n_boot, n) resample matrix and returns (n_boot,) values. The interval is the
-    ``(1 - level)/2`` and ``(1 + level)/2`` quantiles (numpy's linear interpolation). An empty input gives
-    ``(nan, nan)``; a single value gives ``(x, x)``.
+    ``statistic`` takes an array and an ``axis`` keyword (vectorised, like ``np.mean``). An empty input
+    gives ``(nan, nan)``; a constant input (a single value included) gives ``(x, x)``, where BCa is
+    undefined.
     """
     x = _finite(values)
     if x.size == 0:
         return (math.nan, math.nan)
     if not 0.0 < level < 1.0:
         raise ValueError(f"level must lie in (0, 1), got {level}")
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, x.size, size=(int(n_boot), x.size))
-    samples = x[idx]
-    stat = samples.mean(axis=1) if statistic is None else np.asarray(statistic(samples), dtype=float)
-    alpha = (1.0 - level) / 2.0
-    lo, hi = np.quantile(stat, [alpha, 1.0 - alpha])
-    return (float(lo), float(hi))
+    if np.all(x == x[0]):
+        value = float(x[0]) if statistic is None else float(statistic(x, axis=-1))
+        return (value, value)
+    res = sps.bootstrap(
+        (x,),
+        np.mean if statistic is None else statistic,
+        n_resamples=int(n_boot),
+        confidence_level=level,
+        method="BCa",
+        vectorized=True,
+        batch=2000,
+        rng=np.random.default_rng(seed),
+    )
+    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    if not (math.isfinite(lo) and math.isfinite(hi)):  # BCa degenerate (e.g. all but one value equal)
+        res = sps.bootstrap(
+            (x,),
+            np.mean if statistic is None else statistic,
+            n_resamples=int(n_boot),
+            confidence_level=level,
+            method="percentile",
+            vectorized=True,
+            batch=2000,
+            rng=np.random.default_rng(seed),
+        )
+        lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return (lo, hi)
 
 
 def describe(values: Sequence[float] | np.ndarray, seed: int, *, per_run: bool = True) -> dict:
@@ -157,17 +180,14 @@ def paired_comparison(
 
 
 def wilson_interval(k: int, n: int, level: float = LEVEL) -> tuple[float, float]:
-    """Wilson score interval of the proportion k / n (``(nan, nan)`` for n = 0)."""
+    """Wilson score interval of the proportion k / n (``(nan, nan)`` for n = 0):
+    ``scipy.stats.binomtest(k, n).proportion_ci(method="wilson")``."""
     if n <= 0:
         return (math.nan, math.nan)
     if not 0 <= k <= n:
         raise ValueError(f"need 0 <= k <= n, got k={k}, n={n}")
-    z = float(sps.norm.ppf(0.5 + level / 2.0))
-    p = k / n
-    denom = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    ci = sps.binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="wilson")
+    return (float(ci.low), float(ci.high))
 
 
 def rate(flags: Sequence[bool] | np.ndarray) -> dict:
@@ -208,3 +228,16 @@ def paired_rate_difference(
         "only_b": only_b,
         "mcnemar_p": mcnemar_exact(only_a, only_b),
     }
+
+
+def fdr_adjust(p_values: Sequence[float | None]) -> list[float | None]:
+    """Benjamini-Hochberg adjusted p-values (q-values) of a family of tests,
+    ``scipy.stats.false_discovery_control(method="bh")``; ``None`` entries (no test) stay ``None`` and
+    are not counted in the family."""
+    idx = [i for i, p in enumerate(p_values) if p is not None]
+    out: list[float | None] = [None] * len(p_values)
+    if idx:
+        q = sps.false_discovery_control([float(p_values[i]) for i in idx], method="bh")
+        for i, v in zip(idx, np.atleast_1d(q), strict=True):
+            out[i] = float(v)
+    return out

@@ -9,7 +9,7 @@ recovery in :mod:`.recovery`; the waypoint follower in :mod:`.follower`; the bac
 """
 
 from .collision import CollisionChecker, points_valid, segments_valid
-from .follower import DEFAULT_ACCEPTANCE_RADIUS, WaypointFollower
+from .follower import DEFAULT_ACCEPTANCE_RADIUS, WaypointFollower, path_velocity
 from .path import path_length, resample, shortcut, shortcut_indices, tighten
 from .planner import (
     BACKENDS,
@@ -40,6 +40,7 @@ __all__ = [
     "SearchResult",
     "WaypointFollower",
     "path_length",
+    "path_velocity",
     "plan",
     "refined",
     "points_valid",

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["DEFAULT_ACCEPTANCE_RADIUS", "WaypointFollower"]
+__all__ = ["DEFAULT_ACCEPTANCE_RADIUS", "WaypointFollower", "path_velocity"]
 
 DEFAULT_ACCEPTANCE_RADIUS = 0.5
 
@@ -68,3 +68,22 @@ class WaypointFollower:
     def is_final(self, index: int) -> bool:
         """True when ``index`` is the held last waypoint."""
         return int(index) >= self.last_index
+
+
+def path_velocity(waypoints: np.ndarray, index: int, speed: float) -> tuple[float, float]:
+    """The reference velocity p_goal (eq 16) at waypoint ``index`` of a path travelled at ``speed``.
+
+    The unit direction of the leg that ends at the current waypoint (the first leg's for index 0) times
+    ``speed``; ``(0, 0)`` at the held last waypoint, for a one-point path and for ``speed = 0`` (the
+    paper's p_goal = 0).
+    """
+    w = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    i = int(index)
+    if speed == 0.0 or len(w) < 2 or i >= len(w) - 1:
+        return (0.0, 0.0)
+    a, b = (w[i - 1], w[i]) if i >= 1 else (w[0], w[1])
+    dx, dy = float(b[0] - a[0]), float(b[1] - a[1])
+    norm = (dx * dx + dy * dy) ** 0.5
+    if norm == 0.0:
+        return (0.0, 0.0)
+    return (float(speed) * dx / norm, float(speed) * dy / norm)

@@ -83,6 +83,17 @@ Top level
                                plans at r'.
     ``informed``               bool, default false -- true gives every agent the navigation term
                                (plain-flocking baseline).
+    ``waypoint_advance``       which point must reach a waypoint before the next is served:
+                               ``"auto"`` (default: ``"progress"`` under the safe model with a planned
+                               path, else ``"pin"``), ``"pin"`` (the paper's operator: the pin, or the
+                               centre of a minimal group, whose virtual node the pin steers), ``"centroid"``
+                               (the paper's operator, testing the group's centre: §4.2's waypoints "define
+                               the desired position of the geometric center") or ``"progress"`` (the
+                               group-aware operator of the safe model: the group's progress along its
+                               path; needs a planned path, not ``[waypoints]``).
+    ``reference_speed``        number >= 0 (m/s), default 0 -- the reference velocity p_goal of eq 16:
+                               0 as in the paper, or the path's direction at this speed (the paper's
+                               operator only: not with ``waypoint_advance`` resolving to ``"progress"``).
 
 ``[params]``
     Any field of :class:`pinswarm.params.Params` (Table 1 and errata); an unknown name or a bad value is
@@ -141,6 +152,7 @@ PLANNERS = ("rrt", "rrtconnect", "rrtstar")
 START_MODES = ("random-connected", "lattice")
 PLAN_CLEARANCES = ("footprint", "r_prime")
 WAYPOINT_ORIGINS = ("absolute", "centroid")
+WAYPOINT_ADVANCES = ("auto", "pin", "centroid", "progress")
 
 _TOP_KEYS = (
     "format seed scenario agents obstacles goal world control params faults waypoints resolved"
@@ -149,7 +161,7 @@ _AGENT_KEYS = ("count", "positions", "region", "start", "jitter", "max_attempts"
 _WORLD_KEYS = ("bounds", "dt", "duration", "comm_delay", "record_every")
 _CONTROL_KEYS = (
     "operators pin_selection gramian_horizon split split_debounce acceptance_radius waypoint_spacing "
-    "planner planner_max_iterations planner_refine plan_clearance informed"
+    "planner planner_max_iterations planner_refine plan_clearance informed waypoint_advance reference_speed"
 ).split()
 _RESOLVED_KEYS = ("n_agents", "n_ticks", "delay_ticks", "split_debounce_ticks", "n_min", "faults")
 _RESOLVED_INFO = ("start", "source")
@@ -387,6 +399,8 @@ class Scenario:
     source: str
     start: str = "explicit"  # how initial_q was made: explicit | random-connected | lattice
     plan_clearance: str = "footprint"
+    waypoint_advance: str = "auto"
+    reference_speed: float = 0.0
     spec: dict = field(default_factory=dict, repr=False)
 
     # Derived values.
@@ -398,6 +412,13 @@ class Scenario:
     @property
     def split_debounce(self) -> float:
         return self.split_debounce_ticks * self.dt
+
+    @property
+    def waypoint_rule(self) -> str:
+        """``control.waypoint_advance`` resolved: ``"pin"``, ``"centroid"`` or ``"progress"``."""
+        if self.waypoint_advance != "auto":
+            return self.waypoint_advance
+        return "progress" if self.params.safe and self.explicit_waypoints is None else "pin"
 
     @property
     def n_min(self) -> int:
@@ -449,6 +470,8 @@ class Scenario:
                 "planner_refine": bool(self.planner_refine),
                 "plan_clearance": self.plan_clearance,
                 "informed": bool(self.informed),
+                "waypoint_advance": self.waypoint_advance,
+                "reference_speed": float(self.reference_speed),
             },
             "params": self.params.to_dict(),
             "faults": {"agent": [{"id": int(a), "at": float(t * self.dt)} for a, t in self.faults]},
@@ -781,6 +804,10 @@ def parse_scenario(
         plan_clearance=_str(
             control.get("plan_clearance", "footprint"), "control.plan_clearance", PLAN_CLEARANCES
         ),
+        waypoint_advance=_str(
+            control.get("waypoint_advance", "auto"), "control.waypoint_advance", WAYPOINT_ADVANCES
+        ),
+        reference_speed=_float(control.get("reference_speed", 0.0), "control.reference_speed", ge=0.0),
         params=params,
         faults=tuple(sorted(((a, t) for a, t in faults.items()), key=lambda at: (at[1], at[0]))),
         explicit_waypoints=None if waypoints is None else _frozen(waypoints),
@@ -789,6 +816,16 @@ def parse_scenario(
         spec=spec,
     )
 
+    if scenario.waypoint_advance == "progress" and waypoints is not None:
+        raise ScenarioError(
+            "control.waypoint_advance", "'progress' follows a planned path; [waypoints] are served as given"
+        )
+    if scenario.reference_speed > 0 and scenario.waypoint_rule == "progress":
+        raise ScenarioError(
+            "control.reference_speed",
+            "applies to the paper's operator (waypoint_advance 'pin' or 'centroid'), not to the group-aware "
+            "one (waypoint_advance 'progress', the safe model's default with a planned path)",
+        )
     if "resolved" in root:
         recorded = _table(root["resolved"], "resolved", _RESOLVED_KEYS + _RESOLVED_INFO)
         actual = scenario.to_dict()["resolved"]
