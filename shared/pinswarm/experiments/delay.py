@@ -73,6 +73,14 @@ class Config:
             ],
         )
 
+    def announce(self) -> str:
+        conds = len(CONDITIONS) if self.ablation else 1
+        return (
+            f"{STUDY}: {self.runs} starts x {len(self.delays)} delays x {conds} condition(s) = "
+            f"{self.runs * len(self.delays) * conds} simulations"
+            + ("" if self.ablation else " (--no-ablation)")
+        )
+
 
 @dataclass(frozen=True)
 class Task:

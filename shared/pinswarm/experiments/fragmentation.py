@@ -76,6 +76,12 @@ class Config:
             [("--runs", self.runs), ("--seed", self.seed), ("--duration", self.duration), ("--out", out)],
         )
 
+    def announce(self) -> str:
+        return (
+            f"{STUDY}: {self.runs} obstacle fields x {len(METHODS)} methods ({', '.join(METHODS)}) = "
+            f"{self.runs * len(METHODS)} simulations"
+        )
+
 
 @dataclass(frozen=True)
 class Task:

@@ -33,7 +33,7 @@ def _run0(res: dict) -> list[str]:
         + " |",
         f"| most groups at once | 3 | {r0['max_groups']} |",
         f"| smallest group | ≥ N_min | {r0['min_group_size']} |",
-        f"| goal reached | yes | "
+        "| goal reached | yes | "
         + (f"yes, at {fmt(r0['arrival_time'], 2)} s |" if r0["arrived"] else "no |"),
         f"| obstacle penetrations (agent-ticks) | — | {r0['obstacle_penetrations']} |",
         f"| min clearance to an obstacle | — | {fmt(r0['min_obstacle_clearance'], 3)} m |",
