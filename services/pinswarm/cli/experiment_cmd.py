@@ -20,7 +20,8 @@ from pinswarm.cli.errors import UsageError
 STUDY_HELP = {
     "pin-selection": "§4.2 / Table 2 / Figs 6-8 under both readings (pinned, minimal): Gramian vs random "
     "(vs degree) pins from the same random starts, FDR-corrected verdicts, a sensitivity sweep",
-    "navigation": "§4.1 / Figs 3-5: the paper-navigation run: snapshots, connectivity metric, minimal group",
+    "navigation": "§4.1 / Figs 3-5: the paper-navigation run (snapshots, connectivity metric, minimal group) "
+    "and its splits, arrival and clearance over seeds, lattice and random starts, both split rules",
     "fragmentation": "active splitting vs plain pinning vs informed flocking over random obstacle fields",
     "delay": "minimal-group cohesion and tracking under link delays (virtual node, cohesion term)",
     "missions": "mission benchmark on generated maps (circles, corridors, gaps, U traps, slaloms, mixed): "
@@ -136,8 +137,14 @@ def register(sub) -> None:
     s.set_defaults(handler=run, study_name="pin-selection")
 
     s = studies.add_parser("navigation", help=STUDY_HELP["navigation"], description=STUDY_HELP["navigation"])
+    from pinswarm.experiments.navigation import DEFAULT_RUNS
+
     _common(
-        s, runs=1, seed_default=None, seed_help="seed of run 0; run i uses seed + i (default: the scenario's)"
+        s,
+        runs=DEFAULT_RUNS,
+        seed_default=None,
+        seed_help="seed of run 0; run i uses seed + i (default: the scenario's); each seed runs from the "
+        "lattice and a random start under both split rules",
     )
     s.add_argument("--scenario", default="paper-navigation", help="scenario (default paper-navigation)")
     s.set_defaults(handler=run, study_name="navigation")

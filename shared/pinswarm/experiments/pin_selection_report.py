@@ -188,7 +188,7 @@ def _sensitivity_section(sens: dict, readings: dict, n: int) -> list[str]:
     for v in sens["variants"]:
         label = v["name"]
         if "same_pin_as_protocol_T" in v:
-            label += f" (same pin as T = \\|S\\| in {v['same_pin_as_protocol_T']}/{v['runs']})"
+            label += f" (same pin as T = |S| in {v['same_pin_as_protocol_T']}/{v['runs']})"
         lines.append(f"| {_cell(label)} | {v['reading']} | {v['runs']} | {cells(v['measures'])} |")
     acc = {v["value"]: v for v in sens["variants"] if v["parameter"] == "acceptance_radius"}
     if acc:
