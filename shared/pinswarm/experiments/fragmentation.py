@@ -31,17 +31,13 @@ import numpy as np
 from pinswarm.experiments import metrics, stats
 from pinswarm.experiments.common import (
     PAPER_MODEL,
-    PAPER_MODEL_NOTE,
+    Study,
     StudyOutput,
     fmt,
     fmt_ci,
     fmt_p,
     iteration_seed,
     render_command,
-    run_batches,
-    section,
-    simulate_alone,
-    simulate_in_batch,
 )
 
 STUDY = "fragmentation"
@@ -89,6 +85,12 @@ class Config:
                 ("--scenario", None if self.scenario == BASE_SCENARIO else self.scenario),
                 ("--out", out),
             ],
+        )
+
+    def announce(self) -> str:
+        return (
+            f"{STUDY}: {self.runs} obstacle fields x {len(METHODS)} methods ({', '.join(METHODS)}) = "
+            f"{self.runs * len(METHODS)} simulations"
         )
 
 
@@ -193,16 +195,6 @@ def scenario_for(task: Task):
     return parse_scenario(spec, source=f"<fragmentation:{task.i}>")
 
 
-def simulate(task: Task) -> dict:
-    """Run one task alone and measure it."""
-    return simulate_alone(task, scenario_for, measure)
-
-
-def simulate_batch(tasks: list[Task]) -> list[dict]:
-    """Run tasks of one method together in a batched engine, each in its own obstacle field."""
-    return simulate_in_batch(tasks, scenario_for, measure)
-
-
 def batch_key(task: Task) -> tuple:
     """Tasks that may share a batch: one method (split and informed flags) and one duration."""
     return (task.method, task.duration)
@@ -263,6 +255,11 @@ def fingerprint(q) -> str:
     return fp(np.asarray(q))
 
 
+study = Study(STUDY, scenario_for, measure, batch_key)
+simulate = study.simulate
+simulate_batch = study.simulate_batch
+
+
 def build_tasks(config: Config) -> list[Task]:
     return [
         Task(
@@ -287,10 +284,7 @@ def run(
     out: str | None = None,
     cluster: str | None = None,
 ) -> StudyOutput:
-    tasks = build_tasks(config)
-    rows = run_batches(
-        simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress, cluster=cluster
-    )
+    rows = study.run(build_tasks(config), jobs=jobs, progress=progress, cluster=cluster)
     return analyse(config, rows, out)
 
 
@@ -311,12 +305,6 @@ MEASURES = (
     "splits",
     "informed_agents",
 )
-
-
-def _bseed(seed: int, *names) -> int:
-    from pinswarm.seeding import child_seed
-
-    return child_seed(seed, "bootstrap", STUDY, *names)
 
 
 def _num(v) -> float:
@@ -353,7 +341,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
             "label": LABELS[m],
             "rates": {k: stats.rate([r[k] for r in by[m]]) for k in RATES},
             "measures": {
-                k: stats.describe([_num(r[k]) for r in by[m]], _bseed(config.seed, mi, j))
+                k: stats.describe([_num(r[k]) for r in by[m]], study.bootstrap_seed(config.seed, mi, j))
                 for j, k in enumerate(MEASURES)
             },
         }
@@ -362,7 +350,9 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
         key = f"proposed_vs_{other}"
         paired[key] = {
             k: stats.paired_rate_difference(
-                [r[k] for r in by["proposed"]], [r[k] for r in by[other]], _bseed(config.seed, 10, ci, j)
+                [r[k] for r in by["proposed"]],
+                [r[k] for r in by[other]],
+                study.bootstrap_seed(config.seed, 10, ci, j),
             )
             for j, k in enumerate(RATES)
         }
@@ -370,7 +360,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
             paired[key][k] = stats.paired_comparison(
                 [_num(r[k]) for r in by["proposed"]],
                 [_num(r[k]) for r in by[other]],
-                _bseed(config.seed, 11, ci, j),
+                study.bootstrap_seed(config.seed, 11, ci, j),
                 against=other,
             )
     from pinswarm.arrival import arrival_radius
@@ -423,7 +413,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
         "verdict": verdict(paired["proposed_vs_plain"]["stranded_any"]),
     }
     output = StudyOutput(results=results)
-    from pinswarm.experiments import plots
+    from pinswarm.experiments import fragmentation_report, plots
 
     bounds = _base(config.scenario).to_dict()["world"]["bounds"]
     r_prime = _base(config.scenario).params.r_prime
@@ -440,7 +430,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
             r_prime,
             "Final positions and trajectories on the first fields (colour = group)",
         )
-    output.report = report(results)
+    output.report = fragmentation_report.report(results)
     return output
 
 
@@ -464,120 +454,19 @@ def verdict(d: dict) -> dict:
     }
 
 
-def report(res: dict) -> str:
-    cmd = res["command"]
-    n = res["config"]["runs"]
-    pr = res["protocol"]
-    lines = [
-        "# fragmentation — does active splitting reduce fragmentation?",
-        "",
-        PAPER_MODEL_NOTE,
-        "",
-        "Every number on this page is regenerated by the command above its section.",
-        "",
-        *section("Protocol", cmd),
-        f"- {n} runs; run i draws an obstacle field ({pr['field']['circles'][0]}–{pr['field']['circles'][1]} "
-        f"circles, radius {pr['field']['radius_m'][0]}–{pr['field']['radius_m'][1]} m, centres in x "
-        f"{pr['field']['centre_x']}, y {pr['field']['centre_y']}, clear of the start region by "
-        f"{pr['field']['start_margin_m']} m and of the goal by {pr['field']['goal_margin_m']} m, redrawn "
-        f"until the planner finds a path) and a random connected start of {pr['n_agents']} agents in "
-        f"{pr['base_scenario']}'s start region; the goal is {pr['base_scenario']}'s; "
-        f"{fmt(pr['duration_s'], 0)} s; {pr['operators']} operators (N_min = {pr['n_min']}).",
-        "- The three methods run the same field from the same start: "
-        + "; ".join(
-            f"**{m}** = {v['label']} (split = {v['split']}, informed = {v['informed']})"
-            for m, v in pr["methods"].items()
+def headline(res: dict) -> list[str]:
+    """The terminal's summary of the study."""
+    lines: list[str] = []
+    for m in ("proposed", "plain", "informed"):
+        r = res[m]["rates"]
+        lines.append(
+            f"{m}: stranded runs {fmt(r['stranded_any']['rate'], 2)} "
+            f"{fmt_ci(r['stranded_any']['ci95'], 2)}, "
+            f"arrived {fmt(r['arrived']['rate'], 2)}, penetrated {fmt(r['penetrated']['rate'], 2)}"
         )
-        + ".",
-        f"- Stranded: {pr['stranded']}. Arrival: {pr['arrival']}. A lattice around a pin parked on the "
-        "goal can leave its edge agents beyond the arrival radius, so the looser "
-        f"'within {NEAR_GOAL:g} m at the end' rate is given too.",
-        "",
-        *section("Results", cmd),
-        "Rates with 95 % Wilson intervals; means with 95 % bootstrap intervals.",
-        "",
-        "| measure | " + " | ".join(LABELS[m] for m in METHODS) + " |",
-        "|---|" + "---|" * len(METHODS),
-    ]
-    rate_names = {
-        "stranded_any": "runs with stranded agents (any time)",
-        "stranded_final": "runs with stranded agents at the end",
-        "arrived": "goal reached by every agent (all within the arrival radius at some tick)",
-        "near_goal_final": f"every agent within {NEAR_GOAL:g} m of the goal at the end",
-        "penetrated": "runs with an obstacle penetration",
-        "fragmented": "runs where a group fell apart unplanned",
-    }
-    for k, name in rate_names.items():
-        cells = []
-        for m in METHODS:
-            r = res[m]["rates"][k]
-            cells.append(f"{r['k']}/{r['n']} = {fmt(r['rate'], 2)} {fmt_ci(r['ci95'], 2)}")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    measure_names = {
-        "stranded_agent_seconds": "stranded agent-seconds (mean)",
-        "max_stranded": "most stranded agents at once (mean)",
-        "components_max": "most network components (mean)",
-        "components_final": "network components at the end (mean)",
-        "physical_components_final": "proximity-graph components at the end (mean)",
-        "arrival_time": "arrival time, arrived runs [s] (mean)",
-        "max_final_distance_to_goal": "farthest agent from the goal at the end [m] (mean)",
-        "obstacle_penetrations": "obstacle penetrations, agent-ticks (mean)",
-        "min_obstacle_clearance": "min clearance to an obstacle [m] (mean)",
-        "operators_used": "operators used (most groups at once, mean)",
-        "splits": "splits (mean)",
-        "informed_agents": "agents receiving the reference (most at once, mean)",
-    }
-    for k, name in measure_names.items():
-        cells = []
-        for m in METHODS:
-            d = res[m]["measures"][k]
-            cells.append(
-                f"{fmt(d['mean'], 3)} {fmt_ci(d['ci95'], 3)}" + (f" (n = {d['n']})" if d["n"] != n else "")
-            )
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += [
-        "",
-        *section("Paired comparisons (same field, same start)", cmd),
-        "Rate differences: proposed − other, with a paired bootstrap 95 % interval and McNemar's exact test "
-        "(only-proposed / only-other counts the discordant runs). Continuous measures: paired mean "
-        "difference, bootstrap interval, Wilcoxon signed-rank p.",
-        "",
-        "| comparison | measure | difference [95 % CI] | discordant (only proposed / only other) | p |",
-        "|---|---|---|---|---|",
-    ]
-    for key, comp in res["paired"].items():
-        for k in RATES:
-            d = comp[k]
-            lines.append(
-                f"| {key.replace('_', ' ')} | {rate_names[k]} | {fmt(d['difference'], 3)} "
-                f"{fmt_ci(d['ci95'], 3)} "
-                f"| {d['only_a']} / {d['only_b']} | {fmt_p(d['mcnemar_p'])} |"
-            )
-        for k in ("stranded_agent_seconds", "max_stranded", "components_max"):
-            d = comp[k]
-            lines.append(
-                f"| {key.replace('_', ' ')} | {measure_names[k]} | {fmt(d['mean_difference'], 3)} "
-                f"{fmt_ci(d['ci95_difference'], 3)} | wins {d['wins']}, ties {d['ties']}, losses "
-                f"{d['losses']} "
-                f"| {fmt_p(d['p_value'])} |"
-            )
     v = res["verdict"]
-    lines += [
-        "",
-        *section("Verdict", cmd),
-        f"Does active splitting reduce the share of runs with stranded agents compared with plain pinning? "
-        f"**{v['active_splitting_reduces_stranded_runs']}** — difference {fmt(v['difference'], 3)} "
-        f"{fmt_ci(v['ci95'], 3)}, McNemar p = {fmt_p(v['mcnemar_p'])}.",
-        "",
-        "Stranded agents under informed flocking still know the goal (every agent gets the reference), so "
-        "for that method the count measures disconnection from the pin, not loss of the agents.",
-        "",
-        "## Figures",
-        "",
-        "- `fig_fragmentation.png` — the rates with 95 % intervals, the most network components and the "
-        "stranded agent-seconds per method.",
-        "- `fig_fragmentation_examples.png` — trajectories and final positions of the three methods on the "
-        "first fields.",
-        "",
-    ]
-    return "\n".join(lines)
+    lines.append(
+        f"active splitting reduces stranded runs vs plain: {v['active_splitting_reduces_stranded_runs']} "
+        f"(Δ {fmt(v['difference'], 3)} {fmt_ci(v['ci95'], 3)}, McNemar p {fmt_p(v['mcnemar_p'])})"
+    )
+    return lines

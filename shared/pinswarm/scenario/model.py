@@ -54,6 +54,8 @@ PLUGIN_PATTERN = r"^[A-Za-z0-9_./-]{1,256}$"
 START_MODES = ("random-connected", "lattice")
 PLAN_CLEARANCES = ("footprint", "r_prime")
 WAYPOINT_ORIGINS = ("absolute", "centroid")
+WAYPOINT_ADVANCES = ("auto", "pin", "centroid", "progress")
+SPEED_MAX = 100.0  # m/s: a reference speed (eq 16's p_goal)
 
 
 # ------------------------------------------------------------------------------------------------ types
@@ -224,6 +226,14 @@ class Control(Table):
     planner_refine: Bool = False
     plan_clearance: Literal[PLAN_CLEARANCES] = "footprint"
     informed: Bool = False
+    waypoint_advance: Literal[WAYPOINT_ADVANCES] = Field(
+        default="auto",
+        description="which point must reach a waypoint before the next is served: auto (progress under "
+        "the safe model with a planned path, else pin), pin, centroid or progress",
+    )
+    reference_speed: Num(
+        ge=0.0, le=SPEED_MAX, description="eq 16's p_goal along the path (m/s; 0 as in the paper)"
+    ) = 0.0
     terms: Annotated[
         list[
             Annotated[

@@ -59,6 +59,7 @@ MAX_PAIRS = 20_000_000
 #: count x max_attempts budget of a generated start (each attempt draws and tests every agent).
 START_BUDGET = 20_000_000
 
+WAYPOINT_ADVANCES = M.WAYPOINT_ADVANCES
 _RESOLVED_KEYS = ("n_agents", "n_ticks", "delay_ticks", "split_debounce_ticks", "n_min", "faults")
 _RESOLVED_INFO = ("start", "source")
 
@@ -164,6 +165,8 @@ class Scenario:
     plan_clearance: str = "footprint"
     plugins: tuple[str, ...] = ()  # modules imported before validation (absolute paths for .py files)
     terms: tuple[str, ...] = ()  # extra controller terms (pinswarm.components.terms), in order
+    waypoint_advance: str = "auto"
+    reference_speed: float = 0.0
     spec: dict = field(default_factory=dict, repr=False)
 
     # Derived values.
@@ -175,6 +178,13 @@ class Scenario:
     @property
     def split_debounce(self) -> float:
         return self.split_debounce_ticks * self.dt
+
+    @property
+    def waypoint_rule(self) -> str:
+        """``control.waypoint_advance`` resolved: ``"pin"``, ``"centroid"`` or ``"progress"``."""
+        if self.waypoint_advance != "auto":
+            return self.waypoint_advance
+        return "progress" if self.params.safe and self.explicit_waypoints is None else "pin"
 
     @property
     def n_min(self) -> int:
@@ -632,6 +642,18 @@ def parse_scenario(
         spec=spec,
     )
 
+    if scenario.waypoint_advance == "progress" and waypoints is not None:
+        errs.add(
+            "control.waypoint_advance", "'progress' follows a planned path; [waypoints] are served as given"
+        )
+    if scenario.reference_speed > 0 and scenario.waypoint_rule == "progress":
+        errs.add(
+            "control.reference_speed",
+            "applies to the paper's operator (waypoint_advance 'pin' or 'centroid'), not to the group-aware "
+            "one (waypoint_advance 'progress', the safe model's default with a planned path)",
+        )
+    if errs:
+        raise ScenarioError.of(errs.items)
     if doc.resolved is not None:
         actual = scenario.to_dict()["resolved"]
         recorded = doc.resolved.model_dump(exclude_unset=True)
