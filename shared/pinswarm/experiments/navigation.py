@@ -494,8 +494,13 @@ def headline(res: dict) -> list[str]:
     r0 = res["run0"]
     lines = [
         f"run 0 ({r0['start']}, {r0['model']} model): splits {r0['splits']} at "
-        f"{[round(t, 2) for t in r0['split_times']]} s, max groups {r0['max_groups']}, arrival "
-        f"{fmt(r0['arrival_time'], 2)} s, penetrations {r0['obstacle_penetrations']}"
+        f"{[round(t, 2) for t in r0['split_times']]} s, max groups {r0['max_groups']}, "
+        + (
+            f"arrived at {fmt(r0['arrival_time'], 2)} s"
+            if r0["arrival_time"] is not None
+            else f"did NOT arrive ({fmt(r0.get('distance_left'), 2)} m left, group centre to goal)"
+        )
+        + f", penetrations {r0['obstacle_penetrations']} agent-ticks"
     ]
     for start, by_model in res["summary"].items():
         for model, s in by_model.items():

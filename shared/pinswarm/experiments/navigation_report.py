@@ -94,9 +94,22 @@ def _distribution(res: dict) -> list[str]:
 
 
 def report(res: dict) -> str:
+    from pinswarm.experiments.navigation import SCENARIO
+
+    name = res["scenario"].get("name", res["config"]["scenario"])
+    own = res["config"]["scenario"] != SCENARIO  # the user's scenario, not the paper's §4.1 layout
     lines = [
-        "# navigation — paper §4.1 (Figs 3–5)",
+        f"# navigation — {name}" if own else "# navigation — paper §4.1 (Figs 3–5)",
         "",
+        *(
+            [
+                f"This run is the scenario `{name}`, not the paper's §4.1 layout (`{SCENARIO}`): the paper "
+                "column is the paper's own run, for reference only.",
+                "",
+            ]
+            if own
+            else []
+        ),
         PAPER_MODEL_NOTE.replace("Runs use", "Run 0 and the figures use")
         + " The distribution below also runs the default (safe) model's split rule.",
         "",
@@ -106,9 +119,9 @@ def report(res: dict) -> str:
         res["command"],
         "```",
         "",
-        "The paper's agents start \"in random positions\"; the bundled scenario's own start is "
-        f"`{res['scenario']['start']}`. Its obstacle layout is the scenario's (the paper gives no "
-        "coordinates).",
+        "The paper's agents start \"in random positions\"; the scenario's own start is "
+        f"`{res['scenario']['start']}`."
+        + ("" if own else " Its obstacle layout is the scenario's (the paper gives no coordinates)."),
         "",
         *_run0(res),
         *_distribution(res),
