@@ -11,9 +11,9 @@ import signal
 
 import numpy as np
 import pytest
-from distributed.helpers import COMPARED, free_port, kill_leftovers, manifest
 
 from pinswarm.record import load_run
+from tests.distributed.helpers import COMPARED, free_port, kill_leftovers, manifest
 
 from .helpers import assert_prefix, cli, start, wait_for_chunks
 
