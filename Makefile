@@ -14,9 +14,10 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-## Set up and run the default scenario (paper-navigation) in-process; the record lands in runs/demo.
+## Set up and run the default scenario (paper-navigation) in-process; the record lands in runs/demo
+## (--force: a second `make demo` replaces the record of the first).
 demo: $(STAMP)
-	$(VENV)/bin/pinswarm simulate paper-navigation --out runs/demo --rerun
+	$(VENV)/bin/pinswarm simulate paper-navigation --out runs/demo --force --rerun
 
 ## Lint, then the whole test suite.
 test: $(STAMP)
