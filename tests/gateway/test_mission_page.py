@@ -272,7 +272,9 @@ def test_start_form_uploads_a_scenario_shows_progress_and_a_group_with_no_route(
         ".some((e) => e.textContent === 'no route')",
         timeout=30_000,
     )
-    assert "no_route" in page.locator("#events").inner_text()
+    page.wait_for_function(
+        "() => document.getElementById('events').innerText.includes('no_route')", timeout=30_000
+    )
     shot(page, tmp_path, "mission-page-no-route.png")
     assert errors == []
     page.close()

@@ -72,7 +72,7 @@ def test_check_and_simulate_with_the_plugin(scenario_file, tmp_path):
 
 def test_up_uses_the_plugin_in_every_process_bit_for_bit(scenario_file, tmp_path):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from distributed.helpers import assert_same_record, free_port, kill_leftovers
+    from tests.distributed.helpers import assert_same_record, free_port, kill_leftovers
 
     sim, up = tmp_path / "sim", tmp_path / "up"
     assert cli("simulate", str(scenario_file), "--out", str(sim), "--quiet").returncode == 0
@@ -86,7 +86,7 @@ def test_up_uses_the_plugin_in_every_process_bit_for_bit(scenario_file, tmp_path
 
 def test_controller_term_through_simulate_and_up(tmp_path):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from distributed.helpers import assert_same_record, free_port, kill_leftovers
+    from tests.distributed.helpers import assert_same_record, free_port, kill_leftovers
 
     plain = SCENARIO.format(plugin=PLUGIN)
     with_term = plain.replace(f'plugins = ["{PLUGIN}"]', f'plugins = ["{PLUGIN}", "{TERM}"]').replace(

@@ -71,7 +71,7 @@ def add_upload_route(app: FastAPI, admin_dependency, errors) -> None:
     @app.post(
         f"{API_PREFIX}/scenarios/parse",
         response_model=ParsedScenario,
-        responses=errors(401, 403, 422),
+        responses=errors(401, 403, 413, 422),
         tags=["missions"],
     )
     def parse_scenario_text(body: ScenarioText, who: admin_dependency):
