@@ -60,11 +60,17 @@ def test_two_runs_cannot_write_one_folder(tmp_path):
     first = start("simulate", "paper-navigation", "--out", str(out), "--quiet")
     try:
         wait_for_chunks(out, 1, first)
-        second = cli("simulate", "paper-navigation", "--out", str(out), "--force", *SHORT)
-        assert second.returncode == 2, second.stderr
-        assert f"pid {first.pid}" in second.stderr and "--out" in second.stderr
-        up = cli("up", "paper-navigation", "--out", str(out), "--force", "--duration", "1")
-        assert up.returncode == 2 and "another run" in up.stderr, up.stderr
+        # Hold the first run still (it keeps its lock) so that it cannot end before the others try, however
+        # fast the machine is.
+        os.kill(first.pid, signal.SIGSTOP)
+        try:
+            second = cli("simulate", "paper-navigation", "--out", str(out), "--force", *SHORT)
+            assert second.returncode == 2, second.stderr
+            assert f"pid {first.pid}" in second.stderr and "--out" in second.stderr
+            up = cli("up", "paper-navigation", "--out", str(out), "--force", "--duration", "1")
+            assert up.returncode == 2 and "another run" in up.stderr, up.stderr
+        finally:
+            os.kill(first.pid, signal.SIGCONT)
         assert first.wait(timeout=600) == 0, first.stderr.read()
     finally:
         if first.poll() is None:
