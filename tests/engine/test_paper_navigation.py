@@ -15,6 +15,7 @@ from pinswarm.model import (
     gamma_term,
     sum_by_owner,
 )
+from pinswarm.planning import drive
 from pinswarm.record import load_run
 from pinswarm.scenario import parse_scenario
 
@@ -66,7 +67,7 @@ def test_every_agent_ends_within_the_arrival_radius_of_the_goal(nav_run):
     s = doc["summary"]
     assert s["arrival_radius"] == pytest.approx(max(2.0, 0.6 * 10**0.5 + 0.5))
     assert max(s["final_distance_to_goal"]) <= s["arrival_radius"]
-    assert s["final_groups"] == 1 and s["merges"] == 1  # the two groups met at the goal and merged
+    assert s["final_groups"] == 1 and s["merges"] >= 1  # the split groups met again and merged
 
 
 def test_one_pin_per_group_and_minimal_flag_consistent(nav_run):
@@ -105,6 +106,7 @@ def test_recorded_u_nominal_is_exactly_eq_17_for_agents_without_delayed_terms(na
     assert params.model == "safe"
     q, p, u = arrays["q"], arrays["p"], arrays["u_nominal"]
     n = q.shape[1]
+    waypoints = {tuple(np.round(w, 12)) for e in doc["events"] if e["kind"] == "plan" for w in e["waypoints"]}
     checked = 0
     for k in range(0, len(arrays["t"]), 7):
         broken = _broken_edges_in_force(doc["events"], k)
@@ -130,7 +132,10 @@ def test_recorded_u_nominal_is_exactly_eq_17_for_agents_without_delayed_terms(na
             if arrays["pin"][k, i]:
                 ref = arrays["q_ref"][k, i]
                 assert np.isfinite(ref).all()
-                ug = gamma_term(qk[i : i + 1], pk[i : i + 1], ref[None], np.zeros((1, 2)), params)[0]
+                # p_ref: 0 for a plan's waypoint; the pin's velocity as its operator saw it on the tick
+                # before under the centre drive (pinswarm.planning.drive)
+                p_ref = np.zeros(2) if tuple(np.round(ref, 12)) in waypoints else p[max(k - 1, 0), i]
+                ug = gamma_term(qk[i : i + 1], pk[i : i + 1], ref[None], p_ref[None], params)[0]
             np.testing.assert_allclose(u[k, i], ua + ub + ug, rtol=0, atol=1e-9)
             checked += 1
     assert checked > 1000
@@ -147,25 +152,26 @@ def test_applied_u_is_the_filtered_nominal_input(nav_run):
     assert not np.array_equal(u[mode == 2], nominal[mode == 2])
 
 
-def test_references_are_waypoints_of_the_logged_plans(nav_run):
-    # A reference is a waypoint of a logged plan, except at the goal, where the group-aware operator
-    # leads the pin to goal + (pin - group centre) as observed on the tick before, once the centre is
-    # within the arrival radius.
+def test_references_are_waypoints_of_the_logged_plans_or_the_centre_drive(nav_run):
+    # A minimal group's reference is a waypoint of a logged plan. A non-minimal group's pin is served the
+    # centre drive's reference (pinswarm.planning.drive): its own position, observed on the tick before,
+    # plus F / c1 with |F| <= F_SHARE * u_max.
     _, arrays, doc = nav_run
+    params = parse_scenario(doc["scenario"]).params
     waypoints = {tuple(np.round(w, 12)) for e in doc["events"] if e["kind"] == "plan" for w in e["waypoints"]}
-    goal = np.asarray(doc["scenario"]["goal"]["position"])
     rows, agents = np.nonzero(np.isfinite(arrays["q_ref"][..., 0]))
     assert len(rows) > 0
-    at_goal = 0
+    driven = 0
     for k, i in zip(rows[::50], agents[::50], strict=True):
         ref = arrays["q_ref"][k, i]
         if tuple(np.round(ref, 12)) in waypoints:
+            # served on the assignment in force at k - 1, or at k
+            assert arrays["minimal"][max(k - 1, 0) : k + 1, i].any()
             continue
-        members = arrays["group"][k - 1] == arrays["group"][k - 1, i]
-        expected = goal + arrays["q"][k - 1, i] - arrays["q"][k - 1][members].mean(axis=0)
-        np.testing.assert_allclose(ref, expected, rtol=0, atol=1e-9)
-        at_goal += 1
-    assert at_goal > 0
+        offset = np.hypot(*(ref - arrays["q"][max(k - 1, 0), i]))
+        assert offset <= drive.F_SHARE * params.u_max / params.c1_gamma + 1e-9
+        driven += 1
+    assert driven > 0
 
 
 def test_same_seed_same_files_byte_for_byte(nav_run, tmp_path):

@@ -136,7 +136,7 @@ def test_paper_navigation_still_splits_and_arrives_under_the_safe_default():
     res = _same_goal("safe")
     s = res.summary
     assert [e["reason"] for e in res.events if e["kind"] == "split"] == ["stretched"]
-    assert s["splits"] >= 1 and s["min_group_size"] == 3
+    assert s["splits"] >= 1 and s["min_group_size"] >= 3  # never below N_min = 3
     assert s["arrival_time"] is not None
     assert s["min_obstacle_clearance"] >= 0.1 - TOLERANCE
 

@@ -31,9 +31,12 @@ Group-aware operators (``OperatorConfig.group_aware``, on under the safe model; 
 * a group whose progress grows by less than ``STUCK_PROGRESS`` in ``STUCK_SECONDS`` is stuck: event
   ``stuck``, and the operator replans from the centre with the stretch just failed blocked (a circle
   of ``BLOCK_RADIUS`` around the waypoint it was led to), falling back to an unblocked plan;
-* at the last waypoint (the goal), once the group's centre is within the arrival radius of it, the pin
-  of a non-minimal group is led to goal + (pin - centre), so that the group's centre comes to rest on
-  the goal (a minimal group steers its centre already);
+* a non-minimal group's pin is served the centre drive's reference (:mod:`pinswarm.planning.drive`,
+  ``OperatorConfig.drive``): the one for which its eq 16 term is the force that takes the group's centre
+  towards the served waypoint at a speed it can turn and brake from, and to rest on the goal (a minimal
+  group steers its centre already);
+* without the drive, at the last waypoint (the goal), once the group's centre is within the arrival
+  radius of it, the pin of a non-minimal group is led to goal + (pin - centre);
 * a goal with no route is reported once (event ``no_route``); the operator then backs off, doubling
   the wait between attempts up to ``MAX_RETRY_TICKS``;
 * members cut off from the rest of the group (typically behind a wall whose end the group rounded) are
@@ -51,7 +54,7 @@ from pinswarm.arrival import arrival_radius
 from pinswarm.components.messages import Assignment, Event, GroupInfo, Reference, WorldState
 from pinswarm.components.rejoin import RejoinGuide
 from pinswarm.geometry import Bounds, Circle, ObstacleSet
-from pinswarm.planning import PlanRequest, WaypointFollower, path_velocity, plan, refined
+from pinswarm.planning import PlanRequest, WaypointFollower, drive, path_velocity, plan, refined
 from pinswarm.planning.progress import arc_lengths, lookahead_index, project_progress
 from pinswarm.seeding import child_seed
 
@@ -83,6 +86,9 @@ class OperatorConfig:
     sense_range: float = 1.3  # r: members within it of one another are in one piece (rejoin)
     advance_on: str = "pin"  # the paper's operator: "pin" (a minimal group's centre) or "centroid"
     reference_speed: float = 0.0  # m/s: p_goal along the path (0: the paper's p_goal = 0)
+    drive: bool = True  # group-aware: serve the centre drive's reference (pinswarm.planning.drive)
+    c1_gamma: float = 1.0  # eq 16's c1 (the centre drive encodes its force through it)
+    u_max: float = 3.0  # the safety layer's input bound (the centre drive's force budget)
 
 
 class Operator:
@@ -373,13 +379,29 @@ class Operator:
         self.index = max(self.index, lookahead_index(self.arc, self.progress, lookahead))
         wp = self.waypoints[self.index]
         final = self.index == len(self.waypoints) - 1
+        status = "arrived" if final else "ok"
+        if cfg.drive and not info.minimal and info.pin >= 0:
+            q_ref, p_ref = self._drive(state, info, members, centre, radius, wp, final)
+            return Reference(tick, self.op_id, info.gid, q_ref, p_ref, self.index, status, rejoin), events
         near_goal = np.hypot(*(centre - wp)) <= arrival_radius(len(members), cfg.d)
         if final and near_goal and not info.minimal and info.pin >= 0:
             # At the goal the group's centre, not its pin, should come to rest on it (only once the
             # centre is within the arrival radius: a pin that leads a moving group must not drag the
             # reference along).
             wp = wp + (state.q[info.pin] - centre)
-        status = "arrived" if final else "ok"
         return Reference(
             tick, self.op_id, info.gid, (float(wp[0]), float(wp[1])), (0.0, 0.0), self.index, status, rejoin
         ), events
+
+    def _drive(self, state: WorldState, info: GroupInfo, members, centre, radius, target, final):
+        """The centre drive's reference for the pin (:mod:`pinswarm.planning.drive`)."""
+        cfg = self.config
+        n = len(members)
+        v_centre = state.p[members].mean(axis=0)
+        a = drive.group_deceleration(n, cfg.u_max)
+        v_limit = drive.speed_limit(self.waypoints, self.arc, self.progress, a, max(radius, cfg.d))
+        v_des = drive.desired_velocity(centre, target, v_limit, a, final)
+        force = drive.drive_force(n, v_centre, v_des, drive.F_SHARE * cfg.u_max)
+        return drive.pin_reference(
+            force, cfg.c1_gamma, False, n, state.q[info.pin], state.p[info.pin], centre, v_centre
+        )

@@ -126,6 +126,9 @@ def operator_config(scenario: Scenario) -> OperatorConfig:
         d=scenario.params.d,
         dt=scenario.dt,
         sense_range=scenario.params.r,
+        drive=scenario.params.gamma_form == "eq16",
+        c1_gamma=scenario.params.c1_gamma,
+        u_max=scenario.params.u_max,
     )
 
 
