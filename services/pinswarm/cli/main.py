@@ -21,6 +21,7 @@ COMMANDS = (
     "view_cmd",
     "bench_cmd",
     "serve_cmd",
+    "deploy_cmd",
     "mission_cmd",
 )
 

@@ -30,11 +30,25 @@ def add_deploy_arguments(p) -> None:
     p.add_argument("--host", default=None, metavar="NAME", help="this host's name in the --deploy file")
 
 
+def link_security(launcher) -> str:
+    """One line on how this host's links are secured (printed at start)."""
+    if launcher.tls:
+        return (
+            f"links between hosts: mutual TLS on {launcher.host.router} (certificates of "
+            f"{launcher.bundle.folder}); this host's services on loopback {launcher.endpoint()}; every "
+            "session authenticated, writes held to the router ACL"
+        )
+    return (
+        f"links on loopback only ({launcher.host.router}): no TLS (no link leaves this machine); every "
+        "session authenticated, writes held to the router ACL"
+    )
+
+
 def run_host(args, scenario, pace) -> int:
     from pinswarm.cli.run_report import report_run
     from pinswarm.record import load_run
     from pinswarm.services.deployment import DeploymentError, load_deployment
-    from pinswarm.services.host_launch import AliveWatch, HostLauncher
+    from pinswarm.services.host_launch import HostLauncher
 
     if args.host is None:
         raise UsageError("--host: required with --deploy (which host of the file this is)")
@@ -86,10 +100,11 @@ def run_host(args, scenario, pace) -> int:
                 f"shards {mine if mine else 'none'}; {len(launcher.children)} processes",
                 file=sys.stderr,
             )
+            print(f"pinswarm up: {link_security(launcher)}", file=sys.stderr)
             try:
-                launcher.watch = AliveWatch(launcher.host.router, dep.run_id)
+                launcher.open_watch()
             except Exception as exc:  # zenoh.ZError: this host's router is not there
-                error = f"cannot reach this host's router {launcher.host.router}: {exc}"
+                error = f"cannot reach this host's router {launcher.endpoint()}: {exc}"
             else:
                 error = launcher.wait_for_hosts(launcher.watch)
         if error is None and launcher.is_world_host:

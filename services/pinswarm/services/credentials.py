@@ -14,7 +14,10 @@ operator-<o>   ``operator/<o>/ref``, ``alive/operator-<o>``
 agent-<s>      ``agents/<s>/cmd`` (its own shard's commands only), ``alive/agent-<s>``
 recorder       ``alive/recorder``
 gateway        ``control/**`` (only the gateway sends control)
-router         everything (a linked router forwards the other host's traffic)
+launcher       nothing (``pinswarm up --deploy`` watches the liveliness tokens)
+router         everything (a linked router of ``--topology two-hosts``, on loopback)
+router-<h>     what host ``<h>``'s principals may write (a deployment's router links, known by their
+               TLS certificate's common name: :func:`peer_router`)
 =============  ================================================================================
 
 Every principal may subscribe to (and receive) any ``pinswarm/**`` key; nothing on the bus is secret,
@@ -71,6 +74,8 @@ def writable_keys(principal: str, run: str = "*") -> list[str]:
         own = ["monitor/assign"]
     elif principal == "recorder":
         own = []
+    elif principal == "launcher":
+        return []
     elif principal.startswith("operator-") and principal[9:].isdigit():
         own = [f"operator/{int(principal[9:])}/ref"]
     elif principal.startswith("agent-") and principal[6:].isdigit():
@@ -80,8 +85,22 @@ def writable_keys(principal: str, run: str = "*") -> list[str]:
     return [f"{root}/{k}" for k in own] + [f"{root}/alive/{principal}"]
 
 
-def access_control(principals: list[str], run: str = "*", router_ids: list[str] = ()) -> dict:
+def peer_router(name: str, principals: list[str], run: str, **subject) -> dict:
+    """A linked router of a deployment, for :func:`access_control`: its subject (``cert_common_names``,
+    ``usernames`` or ``zids``, as zenoh's ACL subjects) and the keys it may write, those of ``principals``
+    (the principals whose traffic it forwards: its own host's, or for the world host's router, those of
+    every other host)."""
+    keys = sorted({k for p in principals for k in writable_keys(p, run)})
+    return {"id": name, "keys": keys, **subject}
+
+
+def access_control(
+    principals: list[str], run: str = "*", router_ids: list[str] = (), peers: list[dict] = ()
+) -> dict:
     """zenoh's ``access_control`` section: default deny, reads for all, writes per principal.
+
+    ``peers``: linked routers of a deployment (:func:`peer_router`), each allowed to write (and to reply
+    to liveliness queries on) only the keys of the principals behind it.
 
     ``router_ids``: the ZIDs of the routers this one dials. A router that *opened* the link to another
     did not authenticate it (user/password authenticates the opener only), so on that side the link is
@@ -104,18 +123,29 @@ def access_control(principals: list[str], run: str = "*", router_ids: list[str] 
         },
     ]
     subjects, policies = [], []
+
+    def grant(name: str, subject: dict, messages: list[str], keys: list[str]) -> None:
+        own = []
+        if keys:  # a principal that writes nothing (the launcher's watch) reads only
+            rules.append(
+                {
+                    "id": f"write-{name}",
+                    "messages": messages,
+                    "flows": ["ingress"],
+                    "permission": "allow",
+                    "key_exprs": keys,
+                }
+            )
+            own = [f"write-{name}"]
+        subjects.append({"id": name, **subject})
+        policies.append({"rules": ["read", "deliver", *own], "subjects": [name]})
+
     for p in principals:
-        rules.append(
-            {
-                "id": f"write-{p}",
-                "messages": ALL_MESSAGES if p == ROUTER else WRITE_MESSAGES,
-                "flows": ["ingress"],
-                "permission": "allow",
-                "key_exprs": writable_keys(p, run),
-            }
-        )
-        subjects.append({"id": p, "usernames": [p]})
-        policies.append({"rules": ["read", "deliver", f"write-{p}"], "subjects": [p]})
+        messages = ALL_MESSAGES if p == ROUTER else WRITE_MESSAGES
+        grant(p, {"usernames": [p]}, messages, writable_keys(p, run))
+    for peer in peers:
+        subject = {k: v for k, v in peer.items() if k not in ("id", "keys")}
+        grant(peer["id"], subject, [*WRITE_MESSAGES, "reply"], peer["keys"])
     if router_ids and ROUTER in principals:
         subjects.append({"id": "linked-routers", "zids": list(router_ids)})
         policies.append({"rules": ["read", "deliver", f"write-{ROUTER}"], "subjects": ["linked-routers"]})
@@ -136,7 +166,7 @@ def run_principals(n_operators: int, n_shards: int, *, recorder: bool = True, ga
     return names
 
 
-def _write_private(path: Path, text: str) -> Path:
+def write_private(path: Path, text: str) -> Path:
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     with os.fdopen(fd, "w") as fh:
         fh.write(text)
@@ -173,7 +203,7 @@ class ZenohCredentials:
         path = self._written.get(principal)
         if path is None:
             body = {"user": principal, "password": self.passwords[principal]}
-            path = _write_private(self.folder / f"{principal}.json", json.dumps(body))
+            path = write_private(self.folder / f"{principal}.json", json.dumps(body))
             self._written[principal] = path
         return path
 
@@ -188,23 +218,31 @@ class ZenohCredentials:
         credentials it presents to the routers it dials (``dials``, indices; only those are trusted by ZID:
         a client claiming a ZID cannot get a router's rights from a router it does not dial)."""
         key = f"@router-{index}-{tuple(dials)}"
-        path = self._written.get(key)
-        if path is None:
-            dictionary = self.folder / "users.txt"
-            if not dictionary.exists():
-                _write_private(dictionary, "".join(f"{u}:{pw}\n" for u, pw in self.passwords.items()))
-            body = {
-                "id": self.router_id(index),
-                "user": ROUTER,
-                "password": self.passwords[ROUTER],
-                "dictionary_file": str(dictionary),
-                "access_control": access_control(
-                    self.principals, self.run, [self.router_id(i) for i in dials]
-                ),
-            }
-            path = _write_private(self.folder / f"router-{index}.json", json.dumps(body))
-            self._written[key] = path
-        return path
+        if key not in self._written:
+            acl = access_control(self.principals, self.run, [self.router_id(i) for i in dials])
+            body = {"id": self.router_id(index), "user": ROUTER, "password": self.passwords[ROUTER]}
+            self._written[key] = self._router_file(f"router-{index}", body, acl)
+        return self._written[key]
+
+    def host_router_identity(
+        self, user: str, password: str, peers: list[dict], tls: dict | None = None, zid: str | None = None
+    ) -> Path:
+        """The identity file of a deployment host's router (``pinswarm up --deploy``): the credentials it
+        dials the world host's router with (``user``, ``password``), its ZID, the dictionary of this
+        host's principals and of the routers that dial it (in :attr:`passwords`), an ACL granting the
+        linked routers ``peers`` (:func:`peer_router`), and its TLS material (``transport.link.tls``)."""
+        body = {"user": user, "password": password, **({"id": zid} if zid else {})}
+        if tls is not None:
+            body["tls"] = tls
+        acl = access_control(self.principals, self.run, peers=peers)
+        return self._router_file("router-host", body, acl)
+
+    def _router_file(self, stem: str, body: dict, acl: dict) -> Path:
+        dictionary = self.folder / "users.txt"
+        if not dictionary.exists():
+            write_private(dictionary, "".join(f"{u}:{pw}\n" for u, pw in self.passwords.items()))
+        body = {**body, "dictionary_file": str(dictionary), "access_control": acl}
+        return write_private(self.folder / f"{stem}.json", json.dumps(body))
 
     def remove(self) -> None:
         shutil.rmtree(self.folder, ignore_errors=True)
@@ -242,4 +280,6 @@ def apply_identity(cfg: zenoh.Config, path: str | os.PathLike) -> zenoh.Config:
         cfg.insert_json5("id", json.dumps(str(doc["id"])))
     if "access_control" in doc:
         cfg.insert_json5("access_control", json.dumps(doc["access_control"]))
+    if "tls" in doc:
+        cfg.insert_json5("transport/link/tls", json.dumps(doc["tls"]))
     return cfg

@@ -4,19 +4,23 @@
 run_id = "demo-1"            # every host uses it: it namespaces the run's keys
 agents_per_process = 1       # K: agent shard s holds agents [s*K, (s+1)*K)
 start_timeout = 60           # s: how long the hosts wait for each other before it is an error
+certs = "certs"              # what `pinswarm deploy certs` writes (relative to this file; the default)
 
 [hosts.control]
-router = "tcp/10.0.0.1:7447" # this host's router listens here; the others connect to it
+router = "tls/10.0.0.1:7447" # this host's router listens here; the others connect to it
 services = ["world", "monitor", "operators", "recorder"]
 
 [hosts.a]
-router = "tcp/10.0.0.2:7447"
+router = "tls/10.0.0.2:7447"
 shards = 5                   # a count: the next 5 shards not given by ranges, in host order
 
 [hosts.b]
-router = "tcp/10.0.0.3:7447"
+router = "tls/10.0.0.3:7447"
 shard_ranges = ["5-9"]       # explicit shards (inclusive ranges)
 ```
+
+Links between hosts are TLS with mutual authentication (``tls/`` endpoints, :mod:`pinswarm.services.certs`);
+plaintext ``tcp/`` endpoints are accepted only on loopback addresses (several "hosts" on one machine).
 
 :func:`load_deployment` validates the file alone (a :class:`DeploymentError` names the field);
 :func:`assign_shards` maps the scenario's shards to hosts and checks every shard runs exactly once.
@@ -35,7 +39,7 @@ from pinswarm.protocol import check_run_id
 
 SERVICES = ("world", "monitor", "operators", "recorder")
 CONTROL = ("world", "monitor", "operators")  # always together, on the world host
-_ENDPOINT = re.compile(r"^tcp/(\d{1,3}(?:\.\d{1,3}){3}|[A-Za-z0-9][A-Za-z0-9.-]*):(\d{1,5})$")
+_ENDPOINT = re.compile(r"^(tcp|tls)/(\d{1,3}(?:\.\d{1,3}){3}|[A-Za-z0-9][A-Za-z0-9.-]*):(\d{1,5})$")
 _HOST_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,62}$")
 _RANGE = re.compile(r"^\s*(\d+)\s*(?:-\s*(\d+)\s*)?$")
 
@@ -51,14 +55,18 @@ class DeploymentError(ValueError):
 @dataclass(frozen=True)
 class Host:
     name: str
-    router: str  # tcp/ADDRESS:PORT, where this host's router listens
+    router: str  # tls/ADDRESS:PORT (or tcp/ on loopback), where this host's router listens
     services: tuple[str, ...] = ()
     shard_count: int = 0
     shard_ranges: tuple[tuple[int, int], ...] = ()  # inclusive
 
     @property
+    def protocol(self) -> str:
+        return self.router.split("/", 1)[0]
+
+    @property
     def address(self) -> str:
-        return self.router[len("tcp/") :].rsplit(":", 1)[0]
+        return self.router.split("/", 1)[1].rsplit(":", 1)[0]
 
     @property
     def port(self) -> int:
@@ -72,6 +80,7 @@ class Deployment:
     agents_per_process: int = 1
     start_timeout: float = 60.0
     source: str = ""
+    certs: Path | None = None  # the folder of `pinswarm deploy certs` (host h reads certs/h/)
     world_host: str = field(init=False, default="")
 
     def __post_init__(self):
@@ -88,10 +97,28 @@ class Deployment:
 
 def _endpoint(value, where: str) -> str:
     if not isinstance(value, str) or not (m := _ENDPOINT.match(value)):
-        raise DeploymentError(where, f"must be a zenoh endpoint tcp/ADDRESS:PORT, got {value!r}")
-    if not 0 < int(m.group(2)) < 65536:
-        raise DeploymentError(where, f"port must be 1..65535, got {m.group(2)}")
+        raise DeploymentError(where, f"must be a zenoh endpoint tls/ADDRESS:PORT, got {value!r}")
+    if not 0 < int(m.group(3)) < 65536:
+        raise DeploymentError(where, f"port must be 1..65535, got {m.group(3)}")
+    if m.group(1) == "tcp" and not is_loopback(m.group(2)):
+        raise DeploymentError(
+            where,
+            f"links between hosts must be TLS: write tls/{m.group(2)}:{m.group(3)} (plaintext tcp/ only on "
+            "loopback addresses), and make the certificates with `pinswarm deploy certs`",
+        )
     return value
+
+
+def is_loopback(address: str) -> bool:
+    """True for 127.0.0.0/8, ::1 and localhost (a link that never leaves the machine)."""
+    import ipaddress
+
+    if address == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(address).is_loopback
+    except ValueError:
+        return False
 
 
 def _ranges(value, where: str) -> tuple[tuple[int, int], ...]:
@@ -141,9 +168,10 @@ def _host(name: str, doc, where: str) -> Host:
 
 def parse_deployment(doc: dict, source: str = "") -> Deployment:
     """A validated :class:`Deployment` from the parsed TOML document."""
-    unknown = sorted(set(doc) - {"run_id", "agents_per_process", "start_timeout", "hosts"})
+    fields = {"run_id", "agents_per_process", "start_timeout", "certs", "hosts"}
+    unknown = sorted(set(doc) - fields)
     if unknown:
-        raise DeploymentError(unknown[0], "unknown field (run_id, agents_per_process, start_timeout, hosts)")
+        raise DeploymentError(unknown[0], f"unknown field ({', '.join(sorted(fields))})")
     if "run_id" not in doc:
         raise DeploymentError("run_id", "missing: every host of the run uses the same run id")
     try:
@@ -181,7 +209,14 @@ def parse_deployment(doc: dict, source: str = "") -> Deployment:
                     f"hosts.{h.name}.services",
                     f"{service} must run with the world, on host {world.name} (the world host)",
                 )
-    return Deployment(run_id, hosts, k, float(timeout), source)
+    certs = doc.get("certs")
+    if certs is not None and (not isinstance(certs, str) or not certs.strip()):
+        raise DeploymentError("certs", f"must be the path of a folder, got {certs!r}")
+    protocols = {h.protocol for h in hosts.values()}
+    if len(protocols) > 1:
+        raise DeploymentError("hosts", "every router endpoint must use the same protocol (tls/ or tcp/)")
+    base = Path(source).parent if source else Path.cwd()
+    return Deployment(run_id, hosts, k, float(timeout), source, (base / (certs or "certs")).resolve())
 
 
 def load_deployment(path: str | Path) -> Deployment:

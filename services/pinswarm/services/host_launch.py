@@ -3,6 +3,15 @@
 The host starts its router (listening on its endpoint from the deployment file; every host but the world
 host connects it to the world host's router) and the services the file puts there. Then:
 
+Security (docs/threat-model.md, "Several hosts"): the router's ``tls/`` endpoint, the only one that leaves
+the host, is mutual TLS with the host's certificate from the bundle of ``pinswarm deploy certs``
+(:mod:`pinswarm.services.certs`); the host's own services connect to a second, loopback-only ``tcp/``
+listener of the same router. Every session authenticates (user/password): the services with identity files
+drawn per run on this host, exactly as ``pinswarm up`` (:mod:`pinswarm.services.credentials`), the router
+that dials the world host's with its password from the bundle. The router's ACL holds each local service
+to its own keys and each linked router to the keys of the principals behind it (known by its
+certificate's common name): host ``a``'s router may write only host ``a``'s agents' commands and tokens.
+
 - the world host waits (at most ``start_timeout``) until every service of every host has declared its
   liveliness token, names the hosts whose services are missing if some never come, and otherwise
   supervises the run as ``pinswarm up`` does (a host that dies mid-run is shards the world fails over);
@@ -21,8 +30,10 @@ import time
 from dataclasses import dataclass, field
 
 from pinswarm.protocol import Keys
-from pinswarm.services.deployment import Deployment, assign_shards
-from pinswarm.services.launcher import DEPLOY, Launcher
+from pinswarm.services.certs import HostBundle, load_host_bundle
+from pinswarm.services.credentials import ZenohCredentials, peer_router
+from pinswarm.services.deployment import Deployment, DeploymentError, assign_shards, is_loopback
+from pinswarm.services.launcher import DEPLOY, Launcher, free_port, wait_port
 
 
 def wait_endpoint(address: str, port: int, timeout: float = 15.0) -> None:
@@ -39,15 +50,15 @@ def wait_endpoint(address: str, port: int, timeout: float = 15.0) -> None:
 class AliveWatch:
     """The run's liveliness tokens seen through this host's router (service names, live set)."""
 
-    def __init__(self, endpoint: str, run_id: str):
+    def __init__(self, endpoint: str, run_id: str, identity_file=None):
         import zenoh
 
-        from pinswarm.services.bus import zenoh_config
+        from pinswarm.services.bus import session_config
 
         self.keys = Keys(run_id)
         self.alive: set[str] = set()
         self.lock = threading.Lock()
-        self.session = zenoh.open(zenoh_config("client", connect=[endpoint]))
+        self.session = zenoh.open(session_config("client", connect=[endpoint], identity_file=identity_file))
         self.sub = self.session.liveliness().declare_subscriber(
             self.keys.alive(Keys.ANY), self._on, history=True
         )
@@ -85,67 +96,106 @@ class HostLauncher(Launcher):
     host_name: str = ""
     shards_by_host: dict[str, list[int]] = field(default_factory=dict)
     watch: AliveWatch | None = None
+    bundle: HostBundle | None = None
 
     def __post_init__(self):
         dep = self.deployment
         self.host = dep.host(self.host_name)
         self.run_id = dep.run_id
         self.agents_per_process = dep.agents_per_process
+        self.rerun = any("recorder" in h.services for h in dep.hosts.values())
         super().__post_init__()
+        from pinswarm.services.certs import BundleError
         from pinswarm.services.common import shard_ids
 
         n_shards = len(shard_ids(self.scenario.n_agents, dep.agents_per_process))
         self.shards_by_host = assign_shards(dep, n_shards)
         self.is_world_host = self.host_name == dep.world_host
+        try:
+            self.bundle = load_host_bundle(dep.certs, self.host_name)
+        except BundleError as exc:
+            raise DeploymentError("certs", str(exc)) from None
+        self.local_port: int | None = None
+
+    @property
+    def tls(self) -> bool:
+        """True when the links between hosts are TLS (``tls/`` endpoints; ``tcp/`` only on loopback)."""
+        return self.host.protocol == "tls"
 
     # ------------------------------------------------------------------ processes
     def endpoint(self, which: int = 0) -> str:
-        return self.host.router
+        """Where this host's own processes connect: the router's loopback listener."""
+        return f"tcp/127.0.0.1:{self.local_port}" if self.local_port else self.host.router
+
+    def runs_here(self, name: str) -> bool:
+        return name in self.expected_by_host()[self.host_name]
+
+    def service_endpoint(self, name: str) -> str:
+        return self.endpoint()
+
+    def world_args(self) -> list[str]:
+        # The launcher names the missing hosts first; the world's own bound is a backstop.
+        return ["--start-timeout", str(self.deployment.start_timeout + 30)]
+
+    def local_principals(self) -> list[str]:
+        return sorted(self.expected_by_host()[self.host_name]) + ["launcher"]
+
+    def router_peers(self) -> list[dict]:
+        """The linked routers this host's router trusts, each with the keys it may write: on the world
+        host, every other host's router (its host's principals); elsewhere, the world host's router (the
+        principals of every other host, whose traffic it forwards)."""
+        dep, expected = self.deployment, self.expected_by_host()
+        hub = dep.world_host
+        if self.is_world_host:
+            others = [h for h in dep.hosts if h != hub]
+        else:
+            others = [hub]
+        peers = []
+        for h in others:
+            behind = (
+                expected[h]
+                if self.is_world_host
+                else set().union(*(n for name, n in expected.items() if name != self.host_name))
+            )
+            if self.tls:
+                subject = {"cert_common_names": [f"router-{h}"]}
+            elif self.is_world_host:  # plaintext on loopback: the dialler by its user name
+                subject = {"usernames": [f"router-{h}"]}
+            else:  # ... and the world host's router, dialled on loopback, by its ZID
+                subject = {"zids": [self.bundle.world_router_id]}
+            peers.append(peer_router(f"router-{h}", sorted(behind), self.run_id, **subject))
+        return peers
 
     def start_routers(self) -> None:
-        self.ports = [self.host.port]
+        if not self.tls and not is_loopback(self.host.address):  # deployment.py refuses it; a backstop
+            raise DeploymentError(f"hosts.{self.host_name}.router", "plaintext between hosts")
+        self.local_port = free_port() if self.tls else None
+        self.ports = [self.local_port or self.host.port]
+        self.credentials = ZenohCredentials(
+            self.local_principals(), run=self.run_id, passwords=dict(self.bundle.dialled_by)
+        )
+        self._own_credentials = True
+        identity = self.credentials.host_router_identity(
+            self.bundle.user,
+            self.bundle.password,
+            self.router_peers(),
+            tls=self.bundle.tls if self.tls else None,
+            zid=self.bundle.zid,
+        )
         argv = ["pinswarm.services.router", "--listen", self.host.router]
-        argv += ["--zenoh-config", str(DEPLOY / "router.json5")]
+        if self.local_port:
+            argv += ["--listen", self.endpoint()]
+        argv += ["--zenoh-config", str(DEPLOY / "router.json5"), "--zenoh-identity", str(identity)]
         if not self.is_world_host:
             argv += ["--connect", self.deployment.hosts[self.deployment.world_host].router]
         self.routers.append(self._spawn("router-0", argv))
         wait_endpoint(self.host.address, self.host.port)
+        if self.local_port:
+            wait_port(self.local_port)
 
-    def start_services(self) -> None:
-        from pinswarm.record import dumps_json
-
-        self.work.mkdir(parents=True, exist_ok=True)
-        sc_path = self.work / "scenario.json"
-        sc_path.write_text(dumps_json(self.scenario.to_dict()))
-        ep = self.host.router
-        common = ["--connect", ep, "--run", self.run_id, "--scenario", str(sc_path)]
-        common += ["--agents-per-process", str(self.agents_per_process), "--status-dir", str(self.work)]
-        if (DEPLOY / "client.json5").exists():
-            common += ["--zenoh-config", str(DEPLOY / "client.json5")]
-        services = self.host.services
-        recorder_anywhere = any("recorder" in h.services for h in self.deployment.hosts.values())
-        if "recorder" in services:
-            argv = ["pinswarm.services.recorder", *common, "--out", str(self.out)]
-            self.children.append(self._spawn("recorder", argv))
-        if "world" in services:
-            world = ["pinswarm.services.world", *common, "--out", str(self.out)]
-            world += ["--tick-timeout", str(self.tick_timeout)]
-            # The launcher names the missing hosts first; the world's own bound is a backstop.
-            world += ["--start-timeout", str(self.deployment.start_timeout + 30)]
-            if self.pace_factor:
-                world += ["--pace-factor", str(self.pace_factor)]
-            if recorder_anywhere:
-                world += ["--publish-rows"]
-            self.children.append(self._spawn("world", world))
-        if "monitor" in services:
-            self.children.append(self._spawn("monitor", ["pinswarm.services.monitor", *common]))
-        if "operators" in services:
-            for op in range(self.scenario.operators):
-                argv = ["pinswarm.services.operator", *common, "--op", str(op)]
-                self.children.append(self._spawn(f"operator-{op}", argv))
-        for s in self.shards_by_host[self.host_name]:
-            argv = ["pinswarm.services.agent", *common, "--shard", str(s)]
-            self.children.append(self._spawn(f"agent-{s}", argv))
+    def open_watch(self) -> AliveWatch:
+        self.watch = AliveWatch(self.endpoint(), self.run_id, self.credentials.identity("launcher"))
+        return self.watch
 
     # ------------------------------------------------------------------ coordination
     def expected_by_host(self) -> dict[str, set[str]]:

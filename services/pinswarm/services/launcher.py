@@ -151,43 +151,51 @@ class Launcher:
             self.routers.append(self._spawn(f"router-{i}", argv))
             wait_port(port)
 
+    # One builder of service command lines, for `pinswarm up` and for a host of `pinswarm up --deploy`
+    # (pinswarm.services.host_launch): which services run here and where they connect are the hooks.
+    def planned_services(self) -> list[tuple[str, str, list[str]]]:
+        """Every service process of the run, in start order: (name, module, its own arguments)."""
+        world = ["--out", str(self.out), "--tick-timeout", str(self.tick_timeout), *self.world_args()]
+        if self.pace_factor:
+            world += ["--pace-factor", str(self.pace_factor)]
+        plan = []
+        if self.rerun:
+            world += ["--publish-rows"]
+            plan.append(("recorder", "recorder", ["--out", str(self.out)]))
+        plan += [("world", "world", world), ("monitor", "monitor", [])]
+        plan += [(f"operator-{op}", "operator", ["--op", str(op)]) for op in range(self.scenario.operators)]
+        for s in shard_ids(self.scenario.n_agents, self.agents_per_process):
+            plan.append((f"agent-{s}", "agent", ["--shard", str(s)]))
+        return plan
+
+    def world_args(self) -> list[str]:
+        return []
+
+    def runs_here(self, name: str) -> bool:
+        return True
+
+    def service_endpoint(self, name: str) -> str:
+        """World, monitor, operators, recorder: router B with two routers; agents: router A."""
+        return self.endpoint(0) if name.startswith("agent-") else self.endpoint(len(self.ports) - 1)
+
+    def service_argv(self, name: str, module: str, extra: list[str], sc_path: Path) -> list[str]:
+        """The command line (after ``python -m``) of service ``name``, with its identity file."""
+        argv = [f"pinswarm.services.{module}", "--connect", self.service_endpoint(name)]
+        argv += ["--run", self.run_id, "--scenario", str(sc_path)]
+        argv += ["--agents-per-process", str(self.agents_per_process), "--status-dir", str(self.work)]
+        if (DEPLOY / "client.json5").exists():
+            argv += ["--zenoh-config", str(DEPLOY / "client.json5")]
+        if self.credentials is not None:
+            argv += ["--zenoh-identity", str(self.credentials.identity(name))]
+        return [*argv, *extra]
+
     def start_services(self) -> None:
         self.work.mkdir(parents=True, exist_ok=True)
         sc_path = self.work / "scenario.json"
         sc_path.write_text(dumps_json(self.scenario.to_dict()))
-        control_ep = self.endpoint(len(self.ports) - 1)  # world, monitor, operators: router B if two
-        agent_ep = self.endpoint(0)
-        common = [
-            "--run",
-            self.run_id,
-            "--scenario",
-            str(sc_path),
-            "--agents-per-process",
-            str(self.agents_per_process),
-            "--status-dir",
-            str(self.work),
-        ]
-        if (DEPLOY / "client.json5").exists():
-            common += ["--zenoh-config", str(DEPLOY / "client.json5")]
-
-        def service(name: str, module: str, endpoint: str, *extra: str) -> None:
-            argv = [f"pinswarm.services.{module}", "--connect", endpoint, *common, *extra]
-            if self.credentials is not None:
-                argv += ["--zenoh-identity", str(self.credentials.identity(name))]
-            self.children.append(self._spawn(name, argv))
-
-        world = ["--out", str(self.out), "--tick-timeout", str(self.tick_timeout)]
-        if self.pace_factor:
-            world += ["--pace-factor", str(self.pace_factor)]
-        if self.rerun:
-            world += ["--publish-rows"]
-            service("recorder", "recorder", control_ep, "--out", str(self.out))
-        service("world", "world", control_ep, *world)
-        service("monitor", "monitor", control_ep)
-        for op in range(self.scenario.operators):
-            service(f"operator-{op}", "operator", control_ep, "--op", str(op))
-        for s in shard_ids(self.scenario.n_agents, self.agents_per_process):
-            service(f"agent-{s}", "agent", agent_ep, "--shard", str(s))
+        for name, module, extra in self.planned_services():
+            if self.runs_here(name):
+                self.children.append(self._spawn(name, self.service_argv(name, module, extra, sc_path)))
 
     def child(self, name: str) -> Child:
         return next(c for c in self.children + self.routers if c.name == name)

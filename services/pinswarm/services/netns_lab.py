@@ -91,16 +91,31 @@ def start_host(ns: str, host: str, scenario: str, deploy: Path, out: Path, *extr
         return subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
 
 
-def three_host_deployment(path: Path, run_id: str, *, agents_per_process: int = 3, start_timeout=240) -> Path:
+def three_host_deployment(
+    path: Path, run_id: str, *, agents_per_process: int = 3, start_timeout=240, protocol: str = "tls"
+) -> Path:
     """control (10.77.0.1: world, monitor, operators), a (10.77.0.2: shards 0, 1 by count), b (10.77.0.3:
-    shards 2, 3 by range): a scenario of 4 shards, e.g. paper-navigation (10 agents) with K = 3."""
+    shards 2, 3 by range): a scenario of 4 shards, e.g. paper-navigation (10 agents) with K = 3. With
+    ``protocol="tls"`` the certificates are made beside the file (``pinswarm deploy certs``)."""
     path.write_text(
         f'run_id = "{run_id}"\nagents_per_process = {agents_per_process}\nstart_timeout = {start_timeout}\n'
-        f'[hosts.control]\nrouter = "tcp/{SUBNET}.1:7447"\nservices = ["world", "monitor", "operators"]\n'
-        f'[hosts.a]\nrouter = "tcp/{SUBNET}.2:7447"\nshards = 2\n'
-        f'[hosts.b]\nrouter = "tcp/{SUBNET}.3:7447"\nshard_ranges = ["2-3"]\n'
+        f'[hosts.control]\nrouter = "{protocol}/{SUBNET}.1:7447"\n'
+        'services = ["world", "monitor", "operators"]\n'
+        f'[hosts.a]\nrouter = "{protocol}/{SUBNET}.2:7447"\nshards = 2\n'
+        f'[hosts.b]\nrouter = "{protocol}/{SUBNET}.3:7447"\nshard_ranges = ["2-3"]\n'
     )
+    make_certs(path)
     return path
+
+
+def make_certs(deploy: Path) -> Path:
+    """The deployment's certificates and router secrets in its ``certs`` folder (as ``deploy certs``)."""
+    from pinswarm.services.certs import write_bundle
+    from pinswarm.services.deployment import load_deployment
+
+    dep = load_deployment(deploy)
+    write_bundle(dep, dep.certs)
+    return dep.certs
 
 
 THREE_HOSTS = {"control": 1, "a": 2, "b": 3}
