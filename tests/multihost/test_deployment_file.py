@@ -9,9 +9,9 @@ GOOD = {
     "run_id": "d-1",
     "agents_per_process": 2,
     "hosts": {
-        "control": {"router": "tcp/10.77.0.1:7447", "services": ["world", "monitor", "operators"]},
-        "a": {"router": "tcp/10.77.0.2:7447", "shards": 2},
-        "b": {"router": "tcp/10.77.0.3:7447", "shard_ranges": ["3-4"]},
+        "control": {"router": "tls/10.77.0.1:7447", "services": ["world", "monitor", "operators"]},
+        "a": {"router": "tls/10.77.0.2:7447", "shards": 2},
+        "b": {"router": "tls/10.77.0.3:7447", "shard_ranges": ["3-4"]},
     },
 }
 
@@ -49,7 +49,10 @@ def test_good_file_and_shard_map():
         ("agents_per_process", 0, "agents_per_process"),
         ("start_timeout", -1, "start_timeout"),
         ("hosts.a.router", "udp/1.2.3.4:1", "hosts.a.router"),
-        ("hosts.a.router", "tcp/10.77.0.1:7447", "hosts.a.router"),  # same as control's
+        ("hosts.a.router", "tls/10.77.0.1:7447", "hosts.a.router"),  # same as control's
+        ("hosts.a.router", "tcp/10.77.0.2:7447", "hosts.a.router"),  # plaintext between hosts
+        ("hosts.a.router", "tcp/127.0.0.1:7447", "hosts"),  # tcp/ and tls/ mixed
+        ("certs", 3, "certs"),
         ("hosts.a.router", None, "hosts.a.router"),
         ("hosts.a.shards", -2, "hosts.a.shards"),
         ("hosts.a.services", ["world"], "hosts.a.services"),
@@ -118,3 +121,33 @@ def test_cli_missing_deploy_file_exits_2(tmp_path, capsys):
         )
     assert exc.value.code == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+def test_plaintext_only_on_loopback_and_certs_beside_the_file(tmp_path):
+    doc = {
+        "run_id": "lo",
+        "hosts": {
+            "c": {"router": "tcp/127.0.0.1:7000", "services": ["world", "monitor", "operators"]},
+            "a": {"router": "tcp/127.0.0.2:7001"},
+        },
+    }
+    dep = parse_deployment(doc, str(tmp_path / "d.toml"))
+    assert dep.hosts["a"].protocol == "tcp" and dep.certs == (tmp_path / "certs").resolve()
+    with pytest.raises(DeploymentError, match="links between hosts must be TLS"):
+        parse_deployment({**doc, "hosts": {**doc["hosts"], "a": {"router": "tcp/192.168.1.2:7001"}}})
+
+
+def test_cli_missing_certificates_exit_2_naming_the_folder(tmp_path, capsys):
+    path = tmp_path / "d.toml"
+    path.write_text(
+        "run_id='x'\nagents_per_process=10\n[hosts.a]\nrouter='tls/127.0.0.1:1'\n"
+        "services=['world','monitor','operators']\nshards=1\n"
+    )
+    code = main(
+        ["up", "paper-navigation", "--deploy", str(path), "--host", "a", "--out", str(tmp_path / "o")]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert (
+        "certs" in err and str(tmp_path / "certs" / "a" / "ca.pem") in err and "pinswarm deploy certs" in err
+    )
