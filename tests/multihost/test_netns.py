@@ -2,9 +2,13 @@
 
 The test makes a LAN namespace holding a bridge and three host namespaces joined to it by veth pairs
 (10.77.0.1-3/24, addresses it assigns), writes a deployment file (control: world, monitor, operators;
-a and b: agent shards), and starts ``pinswarm up --deploy FILE --host NAME`` inside each with
-``ip netns exec``. Checked: the run equals ``pinswarm simulate`` bit for bit; every process of host b
-killed mid-run gives a completed run with the failover logged and no process left in any namespace.
+a and b: agent shards) with ``tls/`` endpoints and its certificates (``pinswarm deploy certs``), and
+starts ``pinswarm up --deploy FILE --host NAME`` inside each with ``ip netns exec``. Checked, over mutual
+TLS between the hosts: the run equals ``pinswarm simulate`` bit for bit; every process of host b killed
+mid-run gives a completed run with the failover logged and no process left in any namespace; a client
+without a valid certificate, a plaintext client and a plaintext peer are refused by another host's
+router; an agent of shard 1 whose credentials are stolen cannot publish shard 2's commands (its router
+refuses them) and the run stays identical to ``simulate``.
 Everything it made is removed at the end, also on failure; no traffic leaves its namespaces.
 
 Needs root (``ip netns``): skipped with a message elsewhere, a failure in CI (``CI=true``).
@@ -12,8 +16,10 @@ Needs root (``ip netns``): skipped with a message elsewhere, a failure in CI (``
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -21,6 +27,7 @@ import pytest
 
 from pinswarm.record import load_run
 from pinswarm.scenario import load_scenario
+from pinswarm.services.certs import load_host_bundle
 from pinswarm.services.netns_lab import (
     PINSWARM,
     THREE_HOSTS,
@@ -32,6 +39,10 @@ from pinswarm.services.netns_lab import (
     three_host_deployment,
 )
 from tests.distributed.helpers import assert_same_record
+from tests.multihost.tls_helpers import foreign_identity
+
+PROBE = str(Path(__file__).with_name("probe.py"))
+ALLOWED, FORGED = 444_444, 777_777  # envelope ticks no run reaches
 
 
 @pytest.fixture
@@ -78,6 +89,88 @@ def test_run_across_namespaces_equals_simulate(lan, tmp_path):
     )
     assert_same_record(sim, tmp_path / "out-control")
     assert "ticks over 3 hosts" in (tmp_path / "control.log").read_text()
+    assert "links between hosts: mutual TLS on tls/10.77.0.2:7447" in (tmp_path / "a.log").read_text()
+    assert all(not ns_pids(ns) for ns in lan.values()), "processes left in a namespace"
+
+
+def _service_argv(out: Path, service: str, timeout: float = 240) -> dict[str, str]:
+    """A running service's ``--connect`` and ``--zenoh-identity``, read from /proc as a thief would."""
+    manifest = out / ".pinswarm" / "processes.json"
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not manifest.exists():
+        time.sleep(0.2)
+    pid = json.loads(manifest.read_text())["pids"][service]
+    argv = Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
+    return {flag: argv[argv.index(flag) + 1] for flag in ("--connect", "--zenoh-identity")}
+
+
+def _probe(ns: str, *argv: str, timeout: float = 120) -> dict:
+    r = subprocess.run(
+        ["ip", "netns", "exec", ns, sys.executable, PROBE, *argv],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_strangers_are_refused_and_a_stolen_agent_identity_cannot_command_another_shard(lan, tmp_path):
+    deploy = three_host_deployment(tmp_path / "deploy.toml", f"nsf-{os.getpid()}")
+    run_id = f"nsf-{os.getpid()}"
+    args = ["--duration", "10", "--pace", "realtime"]
+    procs = {h: _start(lan[h], h, deploy, tmp_path / f"out-{h}", *args) for h in ("a", "b", "control")}
+    stop, ready = tmp_path / "observer.stop", tmp_path / "observer.ready"
+    observer = None
+    try:
+        monitor = _service_argv(tmp_path / "out-control", "monitor")
+        observer = subprocess.Popen(  # on the world host, with the monitor's credentials: reads only
+            ["ip", "netns", "exec", lan["control"], sys.executable, PROBE, "observe"]
+            + ["--connect", monitor["--connect"], "--identity", monitor["--zenoh-identity"], "--run", run_id]
+            + ["--ticks", f"{ALLOWED},{FORGED}", "--ready", str(ready), "--stop", str(stop)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not ready.exists():
+            assert observer.poll() is None, observer.stderr.read()
+            time.sleep(0.1)
+        # strangers on host b's side of the LAN, at the world host's TLS endpoint
+        b = load_host_bundle(deploy.parent / "certs", "b")
+        cert, key = foreign_identity(tmp_path / "impostor", "10.77.0.3")
+        refusals = _probe(
+            lan["b"],
+            "refuse",
+            *("--endpoint", "tls/10.77.0.1:7447", "--bundle", str(b.folder), "--user", b.user),
+            *("--password", b.password, "--impostor-cert", str(cert), "--impostor-key", str(key)),
+        )
+        # agent-1's identity, stolen on host a, replaying shard 2's command (and, allowed, its own)
+        agent = _service_argv(tmp_path / "out-a", "agent-1")
+        forged = _probe(
+            lan["a"],
+            "forge",
+            *("--identity", agent["--zenoh-identity"], "--connect", agent["--connect"], "--run", run_id),
+            *("--own", "1", "--other", "2", "--allowed", str(ALLOWED), "--forged", str(FORGED)),
+        )
+        codes = _finish(procs, timeout=420)
+    finally:
+        stop.write_text("stop")
+        if observer is not None:
+            out, err = observer.communicate(timeout=60)
+    assert codes == {"a": 0, "b": 0, "control": 0}, _logs(tmp_path)
+    for name in ("no_certificate", "foreign_ca", "plaintext_client", "plaintext_peer"):
+        assert refusals[name], f"{name} was admitted by the world host's router"
+    assert refusals["valid"] is None, refusals  # the same probe with host b's real material gets in
+    assert forged == {"captured": [1, 2], "published": [2, 1]}, forged
+    seen = json.loads(out.strip().splitlines()[-1])
+    assert seen[str(ALLOWED)] == 3, (seen, err[-2000:])  # agent-1's own key crosses both routers
+    assert seen[str(FORGED)] == 0, "a router passed shard 2's command from agent-1"
+    sim = tmp_path / "sim"
+    subprocess.run(
+        [PINSWARM, "simulate", "paper-navigation", "--duration", "10", "--out", str(sim)], check=True
+    )
+    assert_same_record(sim, tmp_path / "out-control")
     assert all(not ns_pids(ns) for ns in lan.values()), "processes left in a namespace"
 
 
