@@ -27,7 +27,12 @@ def register(sub) -> None:
         "up",
         help="run a scenario distributed: router, world, monitor, operators, agent processes over zenoh",
         description="Start a zenoh router and every service as its own OS process on loopback, run SCENARIO "
-        "in lockstep, write OUT/run.npz and OUT/run.json (as `pinswarm simulate`), then shut down.",
+        "in lockstep, write OUT/run.npz and OUT/run.json (as `pinswarm simulate`), then shut down. The "
+        "router listens on loopback only, without TLS (no link leaves the host), and admits only the run's "
+        "services, each authenticated and held to its keys by the router's ACL (docs/threat-model.md). With "
+        "--deploy "
+        "FILE --host NAME: one host's share of a run across hosts, the links between hosts mutual TLS "
+        "(pinswarm deploy certs; deploy/README.md).",
     )
     add_scenario_arguments(p)
     add_arrival_argument(p)
@@ -122,7 +127,8 @@ def _run(args, scenario, out: str, pace) -> int:
             launcher.write_manifest()
             print(
                 f"pinswarm up: run {launcher.run_id} on {launcher.endpoint(0)} with "
-                f"{len(launcher.children)} service processes",
+                f"{len(launcher.children)} service processes; loopback only, so no TLS (no link leaves this "
+                "host); every session authenticated, writes held to the router ACL",
                 file=sys.stderr,
             )
             bar = None if args.quiet else progress_bar(scenario.n_ticks, unit="tick", desc=scenario.name)
