@@ -191,11 +191,16 @@ def format_report(r: dict) -> str:
         m = r["multihost_tick"]
         lines.append(f"multihost_tick ({m['scenario']}, {m['ticks']} ticks, K={m['agents_per_process']})")
         across = (
-            f"across 3 namespace hosts {m['namespaces_ticks_per_s']:.1f} ticks/s (ratio {m['ratio']:.3f})"
-            if "namespaces_ticks_per_s" in m
+            f"across 3 namespace hosts over TLS {m['namespaces_tls_ticks_per_s']:.1f} ticks/s "
+            f"(ratio {m['ratio']:.3f} to one host)"
+            if "namespaces_tls_ticks_per_s" in m
             else f"across namespaces: skipped ({m['namespaces_skipped']})"
         )
-        lines.append(f"  one host {m['single_host_ticks_per_s']:.1f} ticks/s; {across}")
+        lines.append(
+            f"  one host {m['single_host_ticks_per_s']:.1f} ticks/s; 3 loopback hosts plaintext "
+            f"{m['loopback_tcp_ticks_per_s']:.1f}, TLS {m['loopback_tls_ticks_per_s']:.1f} ticks/s "
+            f"(TLS/plaintext {m['tls_over_tcp']:.3f}); {across}"
+        )
     if not lines:
         raise UsageError("--only: nothing selected")
     return "\n".join(lines)

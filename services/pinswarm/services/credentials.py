@@ -24,8 +24,10 @@ Every principal may subscribe to (and receive) any ``pinswarm/**`` key; nothing 
 what matters is who may write. Passwords are drawn from ``secrets`` per run (per gateway for the
 gateway's router, whose ACL names the run segment ``*``), and reach each process as an *identity file*:
 a 0600 JSON file in a 0700 folder, whose path (never its content) is on the command line; the folder is
-removed when the run (or the gateway) ends. docs/threat-model.md says what this protects, and how TLS for
-links between hosts is meant to join the same identity files.
+removed when the run (or the gateway) ends. Between hosts (``pinswarm up --deploy``), the same identity
+files carry a router's TLS material (``transport.link.tls``, :mod:`pinswarm.services.certs`) and the ACL
+grants each linked router, known by its certificate's common name, the keys of the principals behind it
+(:func:`peer_router`). docs/threat-model.md says what this protects.
 """
 
 from __future__ import annotations
@@ -105,7 +107,7 @@ def access_control(
     ``router_ids``: the ZIDs of the routers this one dials. A router that *opened* the link to another
     did not authenticate it (user/password authenticates the opener only), so on that side the link is
     known by the other router's ZID alone: as trustworthy as the endpoint it dialled (on loopback, this
-    host's). Between hosts, TLS certificate names are to take that place (docs/threat-model.md)."""
+    host's). Between hosts, ``peers`` known by their TLS certificate names take that place."""
     rules = [
         {
             "id": "read",

@@ -36,15 +36,17 @@ from pinswarm.services.deployment import Deployment, DeploymentError, assign_sha
 from pinswarm.services.launcher import DEPLOY, Launcher, free_port, wait_port
 
 
-def wait_endpoint(address: str, port: int, timeout: float = 15.0) -> None:
+def wait_endpoint(address: str, port: int, timeout: float = 15.0, alive=lambda: True) -> None:
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+    while time.monotonic() < deadline and alive():
         with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
             s.settimeout(0.2)
             if s.connect_ex((address, port)) == 0:
                 return
         time.sleep(0.05)
-    raise TimeoutError(f"router on {address}:{port} did not start within {timeout} s")
+    raise TimeoutError(
+        f"router on {address}:{port} did not start within {timeout:g} s (or exited: see its log)"
+    )
 
 
 class AliveWatch:
@@ -188,10 +190,13 @@ class HostLauncher(Launcher):
         argv += ["--zenoh-config", str(DEPLOY / "router.json5"), "--zenoh-identity", str(identity)]
         if not self.is_world_host:
             argv += ["--connect", self.deployment.hosts[self.deployment.world_host].router]
-        self.routers.append(self._spawn("router-0", argv))
-        wait_endpoint(self.host.address, self.host.port)
+        router = self._spawn("router-0", argv)
+        self.routers.append(router)
+        # a loaded machine may take a while to start python and zenoh: bounded by start_timeout (<= 60 s)
+        bound = max(15.0, min(60.0, self.deployment.start_timeout))
+        wait_endpoint(self.host.address, self.host.port, bound, alive=lambda: router.proc.poll() is None)
         if self.local_port:
-            wait_port(self.local_port)
+            wait_port(self.local_port, bound)
 
     def open_watch(self) -> AliveWatch:
         self.watch = AliveWatch(self.endpoint(), self.run_id, self.credentials.identity("launcher"))

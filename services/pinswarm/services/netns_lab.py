@@ -81,10 +81,12 @@ def namespace_lab(hosts: dict[str, int]) -> Iterator[dict[str, str]]:
             ip("netns", "del", ns, check=False)
 
 
-def start_host(ns: str, host: str, scenario: str, deploy: Path, out: Path, *extra: str) -> subprocess.Popen:
-    """``pinswarm up SCENARIO --deploy FILE --host HOST --out OUT`` in namespace ``ns``; its output goes
-    to ``OUT/../HOST.log``."""
-    argv = ["ip", "netns", "exec", ns, PINSWARM, "up", scenario, *extra]
+def start_host(
+    ns: str | None, host: str, scenario: str, deploy: Path, out: Path, *extra: str
+) -> subprocess.Popen:
+    """``pinswarm up SCENARIO --deploy FILE --host HOST --out OUT`` in namespace ``ns`` (None: this one);
+    its output goes to ``OUT/../HOST.log``."""
+    argv = (["ip", "netns", "exec", ns] if ns else []) + [PINSWARM, "up", scenario, *extra]
     argv += ["--deploy", str(deploy), "--host", host, "--out", str(out)]
     out.parent.mkdir(parents=True, exist_ok=True)
     with open(out.parent / f"{host}.log", "wb") as log:
@@ -92,17 +94,25 @@ def start_host(ns: str, host: str, scenario: str, deploy: Path, out: Path, *extr
 
 
 def three_host_deployment(
-    path: Path, run_id: str, *, agents_per_process: int = 3, start_timeout=240, protocol: str = "tls"
+    path: Path,
+    run_id: str,
+    *,
+    agents_per_process: int = 3,
+    start_timeout=240,
+    protocol: str = "tls",
+    addresses: dict[str, str] | None = None,
 ) -> Path:
     """control (10.77.0.1: world, monitor, operators), a (10.77.0.2: shards 0, 1 by count), b (10.77.0.3:
-    shards 2, 3 by range): a scenario of 4 shards, e.g. paper-navigation (10 agents) with K = 3. With
-    ``protocol="tls"`` the certificates are made beside the file (``pinswarm deploy certs``)."""
+    shards 2, 3 by range): a scenario of 4 shards, e.g. paper-navigation (10 agents) with K = 3.
+    ``addresses``: host -> ADDRESS:PORT instead (e.g. loopback ports); the certificates are made beside the
+    file (``pinswarm deploy certs``)."""
+    at = addresses or {h: f"{SUBNET}.{octet}:7447" for h, octet in THREE_HOSTS.items()}
     path.write_text(
         f'run_id = "{run_id}"\nagents_per_process = {agents_per_process}\nstart_timeout = {start_timeout}\n'
-        f'[hosts.control]\nrouter = "{protocol}/{SUBNET}.1:7447"\n'
+        f'[hosts.control]\nrouter = "{protocol}/{at["control"]}"\n'
         'services = ["world", "monitor", "operators"]\n'
-        f'[hosts.a]\nrouter = "{protocol}/{SUBNET}.2:7447"\nshards = 2\n'
-        f'[hosts.b]\nrouter = "{protocol}/{SUBNET}.3:7447"\nshard_ranges = ["2-3"]\n'
+        f'[hosts.a]\nrouter = "{protocol}/{at["a"]}"\nshards = 2\n'
+        f'[hosts.b]\nrouter = "{protocol}/{at["b"]}"\nshard_ranges = ["2-3"]\n'
     )
     make_certs(path)
     return path
