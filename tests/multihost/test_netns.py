@@ -198,7 +198,9 @@ def test_whole_host_killed_mid_run_fails_over(lan, tmp_path):
     assert died == {"agent-2", "agent-3"}, doc["runtime"]
     failed = {e["agent"] for e in doc["events"] if e["kind"] == "fault"}
     assert failed == {6, 7, 8, 9}  # host b's agents (shards 2, 3 of K = 3), failed over by the world
-    assert "failed over: agent-2 (host b" in (tmp_path / "control.log").read_text()
+    failed_over = [ln for ln in (tmp_path / "control.log").read_text().splitlines() if "failed over:" in ln]
+    # (the two shards may miss their tick timeout at different ticks on a loaded machine: either order)
+    assert failed_over and "agent-2 (host b" in failed_over[0] and "agent-3 (host b" in failed_over[0]
     assert all(not ns_pids(ns) for ns in lan.values()), "orphans left in a namespace"
 
 

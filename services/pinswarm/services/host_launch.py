@@ -30,10 +30,9 @@ import time
 from dataclasses import dataclass, field
 
 from pinswarm.protocol import Keys
-from pinswarm.services.certs import HostBundle, load_host_bundle
-from pinswarm.services.credentials import ZenohCredentials, peer_router
-from pinswarm.services.deployment import Deployment, DeploymentError, assign_shards, is_loopback
-from pinswarm.services.launcher import DEPLOY, Launcher, free_port, wait_port
+from pinswarm.services.certs import HostBundle
+from pinswarm.services.deployment import Deployment, assign_shards
+from pinswarm.services.launcher import Launcher
 
 
 def wait_endpoint(address: str, port: int, timeout: float = 15.0, alive=lambda: True) -> None:
@@ -107,27 +106,23 @@ class HostLauncher(Launcher):
         self.agents_per_process = dep.agents_per_process
         self.rerun = any("recorder" in h.services for h in dep.hosts.values())
         super().__post_init__()
-        from pinswarm.services.certs import BundleError
         from pinswarm.services.common import shard_ids
+        from pinswarm.services.host_router import HostRouter
 
         n_shards = len(shard_ids(self.scenario.n_agents, dep.agents_per_process))
         self.shards_by_host = assign_shards(dep, n_shards)
         self.is_world_host = self.host_name == dep.world_host
-        try:
-            self.bundle = load_host_bundle(dep.certs, self.host_name)
-        except BundleError as exc:
-            raise DeploymentError("certs", str(exc)) from None
-        self.local_port: int | None = None
+        self.router = HostRouter(dep, self.host_name, self.expected_by_host(), self.run_id)
+        self.bundle = self.router.bundle
 
     @property
     def tls(self) -> bool:
-        """True when the links between hosts are TLS (``tls/`` endpoints; ``tcp/`` only on loopback)."""
-        return self.host.protocol == "tls"
+        return self.router.tls
 
     # ------------------------------------------------------------------ processes
     def endpoint(self, which: int = 0) -> str:
         """Where this host's own processes connect: the router's loopback listener."""
-        return f"tcp/127.0.0.1:{self.local_port}" if self.local_port else self.host.router
+        return self.router.endpoint
 
     def runs_here(self, name: str) -> bool:
         return name in self.expected_by_host()[self.host_name]
@@ -139,64 +134,13 @@ class HostLauncher(Launcher):
         # The launcher names the missing hosts first; the world's own bound is a backstop.
         return ["--start-timeout", str(self.deployment.start_timeout + 30)]
 
-    def local_principals(self) -> list[str]:
-        return sorted(self.expected_by_host()[self.host_name]) + ["launcher"]
-
-    def router_peers(self) -> list[dict]:
-        """The linked routers this host's router trusts, each with the keys it may write: on the world
-        host, every other host's router (its host's principals); elsewhere, the world host's router (the
-        principals of every other host, whose traffic it forwards)."""
-        dep, expected = self.deployment, self.expected_by_host()
-        hub = dep.world_host
-        if self.is_world_host:
-            others = [h for h in dep.hosts if h != hub]
-        else:
-            others = [hub]
-        peers = []
-        for h in others:
-            behind = (
-                expected[h]
-                if self.is_world_host
-                else set().union(*(n for name, n in expected.items() if name != self.host_name))
-            )
-            if self.tls:
-                subject = {"cert_common_names": [f"router-{h}"]}
-            elif self.is_world_host:  # plaintext on loopback: the dialler by its user name
-                subject = {"usernames": [f"router-{h}"]}
-            else:  # ... and the world host's router, dialled on loopback, by its ZID
-                subject = {"zids": [self.bundle.world_router_id]}
-            peers.append(peer_router(f"router-{h}", sorted(behind), self.run_id, **subject))
-        return peers
-
     def start_routers(self) -> None:
-        if not self.tls and not is_loopback(self.host.address):  # deployment.py refuses it; a backstop
-            raise DeploymentError(f"hosts.{self.host_name}.router", "plaintext between hosts")
-        self.local_port = free_port() if self.tls else None
-        self.ports = [self.local_port or self.host.port]
-        self.credentials = ZenohCredentials(
-            self.local_principals(), run=self.run_id, passwords=dict(self.bundle.dialled_by)
-        )
-        self._own_credentials = True
-        identity = self.credentials.host_router_identity(
-            self.bundle.user,
-            self.bundle.password,
-            self.router_peers(),
-            tls=self.bundle.tls if self.tls else None,
-            zid=self.bundle.zid,
-        )
-        argv = ["pinswarm.services.router", "--listen", self.host.router]
-        if self.local_port:
-            argv += ["--listen", self.endpoint()]
-        argv += ["--zenoh-config", str(DEPLOY / "router.json5"), "--zenoh-identity", str(identity)]
-        if not self.is_world_host:
-            argv += ["--connect", self.deployment.hosts[self.deployment.world_host].router]
+        argv = self.router.argv()
+        self.credentials, self._own_credentials = self.router.credentials, True
+        self.ports = [self.router.local_port or self.host.port]
         router = self._spawn("router-0", argv)
         self.routers.append(router)
-        # a loaded machine may take a while to start python and zenoh: bounded by start_timeout (<= 60 s)
-        bound = max(15.0, min(60.0, self.deployment.start_timeout))
-        wait_endpoint(self.host.address, self.host.port, bound, alive=lambda: router.proc.poll() is None)
-        if self.local_port:
-            wait_port(self.local_port, bound)
+        self.router.wait_listening(alive=lambda: router.proc.poll() is None)
 
     def open_watch(self) -> AliveWatch:
         self.watch = AliveWatch(self.endpoint(), self.run_id, self.credentials.identity("launcher"))
