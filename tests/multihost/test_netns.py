@@ -16,6 +16,7 @@ Needs root (``ip netns``): skipped with a message elsewhere, a failure in CI (``
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -273,3 +274,78 @@ def test_study_on_a_dask_cluster_across_namespaces(lan, tmp_path):
             kill_ns(ns)
         for log in logs:
             log.close()
+
+
+def test_gateway_runs_a_mission_across_namespace_hosts(lan, tmp_path):
+    """``pinswarm serve --deploy`` on host control, ``--deploy-host a|b`` on the others: a mission started
+    through the REST API runs its shards on hosts a and b over TLS and equals ``simulate``."""
+    deploy = three_host_deployment(tmp_path / "deploy.toml", f"nsg-{os.getpid()}")
+    token = tmp_path / "token"
+    token.write_text("admin-token-for-the-namespace-test-0123456789")
+    token.chmod(0o600)
+    env = {**os.environ, "PINSWARM_ADMIN_TOKEN": token.read_text()}
+    data = tmp_path / "data"
+    logs, procs = [], {}
+    try:
+        for h in ("a", "b", "control"):
+            log = open(tmp_path / f"serve-{h}.log", "wb")  # noqa: SIM115 - closed at the end of the test
+            logs.append(log)
+            argv = ["ip", "netns", "exec", lan[h], PINSWARM, "serve", "--deploy", str(deploy)]
+            argv += ["--data-dir", str(data), "--port", "18080"]
+            argv += [] if h == "control" else ["--deploy-host", h]
+            procs[h] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env)
+        mission = [
+            "ip",
+            "netns",
+            "exec",
+            lan["control"],
+            PINSWARM,
+            "mission",
+            "--url",
+            "http://127.0.0.1:18080",
+        ]
+        mission += ["--token-file", str(token)]
+        deadline = time.monotonic() + 240
+        ready = False
+        while time.monotonic() < deadline and not ready:  # the gateway and both shard hosts are up
+            up = [(tmp_path / f"serve-{h}.log").read_text() for h in ("a", "b", "control")]
+            ready = all("of every mission" in t for t in up[:2]) and "mission control on" in up[2]
+            assert all(p.poll() is None for p in procs.values()), _logs(tmp_path)
+            time.sleep(0.5)
+        assert ready, _logs(tmp_path)
+        r = subprocess.run(
+            [*mission, "start", "paper-navigation", "--duration", "4", "--pace", "fast", "--timeout", "240"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert r.returncode == 0, r.stderr + _logs(tmp_path)
+        mid = r.stdout.strip().splitlines()[-1]
+        record = data / mid / "mission.json"
+        deadline = time.monotonic() + 300
+        status = None
+        while time.monotonic() < deadline and status not in ("finished", "failed", "stopped"):
+            time.sleep(0.5)
+            with contextlib.suppress(OSError, ValueError):
+                status = json.loads(record.read_text())["mission"]["status"]
+        assert status == "finished", (status, _logs(tmp_path))
+        for h in ("a", "b"):
+            assert f"mission {mid}: started agent-" in (tmp_path / f"serve-{h}.log").read_text()
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.terminate()
+        for p in procs.values():
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=10)
+        for log in logs:
+            log.close()
+    sim = tmp_path / "sim"
+    subprocess.run(
+        [PINSWARM, "simulate", "paper-navigation", "--duration", "4", "--out", str(sim)], check=True
+    )
+    assert_same_record(sim, data / mid)
+    assert all(not ns_pids(ns) for ns in lan.values()), "processes left in a namespace"

@@ -137,22 +137,21 @@ class PinswarmClient:
         pace: str = "realtime",
         duration: float | None = None,
         seed: int | None = None,
-        agents_per_process: int = 1,
+        agents_per_process: int | None = None,
         overrides: dict | None = None,
         id: str | None = None,
         wait: float | None = 60.0,
     ) -> MissionInfo:
-        """Start a mission; with ``wait`` (s), return once its first state is in (``wait_ready``)."""
+        """Start a mission; with ``wait`` (s), return once its first state is in (``wait_ready``).
+        ``agents_per_process``: None leaves it to the gateway (1, or a deployment's K)."""
+        k = {} if agents_per_process is None else {"agents_per_process": agents_per_process}
         body = MissionCreate(
-            scenario=scenario,
-            pace=pace,
-            duration=duration,
-            seed=seed,
-            agents_per_process=agents_per_process,
-            overrides=overrides or {},
-            id=id,
+            scenario=scenario, pace=pace, duration=duration, seed=seed, overrides=overrides or {}, id=id, **k
         )
-        info = self._call("POST", "/missions", MissionInfo, body.model_dump(exclude_none=True))
+        doc = body.model_dump(exclude_none=True)
+        if agents_per_process is None:
+            doc.pop("agents_per_process", None)
+        info = self._call("POST", "/missions", MissionInfo, doc)
         return self.wait_ready(info.id, wait) if wait else info
 
     def wait_ready(self, mission_id: str, timeout: float = 60.0) -> MissionInfo:

@@ -107,7 +107,13 @@ def register(sub) -> None:
     s.add_argument("--pace", default="realtime", help="fast | realtime | realtime:FACTOR (default realtime)")
     s.add_argument("--duration", type=float, default=None, help="override the duration (s)")
     s.add_argument("--seed", type=int, default=None, help="override the scenario seed (integer >= 0)")
-    s.add_argument("--agents-per-process", type=int, default=1, metavar="K", help="default 1")
+    s.add_argument(
+        "--agents-per-process",
+        type=int,
+        default=None,
+        metavar="K",
+        help="default 1 (a gateway of serve --deploy: its deployment's K)",
+    )
     s.add_argument("--id", default=None, help="mission id (default: generated)")
     s.add_argument("--no-wait", action="store_true", help="return at once, not when its first state is in")
 
@@ -182,7 +188,7 @@ def scenario_argument(text: str):
 
 
 def _check_start(args) -> None:
-    if args.agents_per_process < 1:
+    if args.agents_per_process is not None and args.agents_per_process < 1:
         raise UsageError(f"--agents-per-process must be >= 1 (got {args.agents_per_process})")
     if args.seed is not None and args.seed < 0:
         raise UsageError(f"--seed must be >= 0 (got {args.seed})")

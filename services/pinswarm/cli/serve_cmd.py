@@ -82,7 +82,53 @@ def register(sub) -> None:
     p.add_argument(
         "--log-level", default="warning", choices=("critical", "error", "warning", "info", "debug")
     )
+    p.add_argument(
+        "--deploy",
+        default=None,
+        metavar="FILE",
+        help="run missions across the hosts of a deployment file (deploy/README.md): on the world host the "
+        "gateway and the world host's router (mutual TLS to the others); with --deploy-host NAME, on "
+        "another host, that host's router and its agent shards of every mission (no HTTP)",
+    )
+    p.add_argument(
+        "--deploy-host",
+        default=None,
+        metavar="NAME",
+        help="this host's name in the --deploy file (default: the world host)",
+    )
     p.set_defaults(handler=run)
+
+
+def _deployment(args):
+    from pinswarm.services.deployment import DeploymentError, load_deployment
+    from pinswarm.services.shard_host import deployment_shards
+
+    if args.deploy is None:
+        if args.deploy_host is not None:
+            raise UsageError("--deploy-host: only with --deploy FILE")
+        return None
+    if args.router or args.router_port:
+        raise UsageError("--router, --router-port: the --deploy file sets the router; leave them out")
+    try:
+        dep = load_deployment(args.deploy)
+        dep.host(args.deploy_host or dep.world_host)
+        deployment_shards(dep)
+    except DeploymentError as exc:
+        where = exc.field if exc.field.startswith("--") else f"--deploy {args.deploy}: {exc.field}"
+        raise UsageError(f"{where}: {str(exc).split(': ', 1)[1]}") from exc
+    return dep
+
+
+def _serve_shard_host(args, dep) -> int:
+    from pinswarm.services.common import Stop
+    from pinswarm.services.deployment import DeploymentError
+    from pinswarm.services.shard_host import ShardHost
+
+    try:
+        host = ShardHost(dep, args.deploy_host, Path(args.data_dir) / args.deploy_host)
+    except DeploymentError as exc:
+        raise UsageError(f"--deploy {args.deploy}: {exc}") from exc
+    return host.serve(Stop())
 
 
 def run(args) -> int:
@@ -124,12 +170,43 @@ def run(args) -> int:
         tokens = TokenStore.from_sources(args.tokens)
     except TokenError as exc:
         raise UsageError(str(exc)) from exc
+    dep = _deployment(args)
+    if dep is not None and (args.deploy_host or dep.world_host) != dep.world_host:
+        return _serve_shard_host(args, dep)
     data_dir = Path(args.data_dir)
     data_dir.mkdir(parents=True, exist_ok=True)
     router_proc = None
     credentials = None
     try:
-        if args.router:
+        if dep is not None:
+            from pinswarm.services.deployment import DeploymentError
+            from pinswarm.services.host_router import HostRouter
+            from pinswarm.services.shard_host import serve_principals
+
+            try:
+                hub = HostRouter(dep, dep.world_host, serve_principals(dep), "*")
+            except DeploymentError as exc:
+                raise UsageError(f"--deploy {args.deploy}: {exc}") from exc
+            argv = [sys.executable, "-m", *hub.argv()]
+            credentials, endpoint = hub.credentials, hub.endpoint
+            with open(data_dir / "router.log", "wb") as fh:
+                router_proc = subprocess.Popen(
+                    argv,
+                    stdout=fh,
+                    stderr=subprocess.STDOUT,
+                    stdin=subprocess.DEVNULL,
+                    env=child_env(),
+                    preexec_fn=_die_with_parent,
+                )
+            hub.wait_listening(alive=lambda: router_proc.poll() is None)
+            links = "mutual TLS" if hub.tls else "loopback tcp, no TLS"
+            print(
+                f"pinswarm serve: missions across the hosts of {dep.source} (router "
+                f"{dep.hosts[dep.world_host].router}, {links}); start the others with `pinswarm serve "
+                f"--deploy {args.deploy} --deploy-host NAME`",
+                flush=True,
+            )
+        elif args.router:
             endpoint = args.router
             print(
                 "pinswarm serve: warning: --router: the gateway does not know that router's credentials; "
@@ -165,6 +242,7 @@ def run(args) -> int:
             max_processes=args.max_processes,
             router_proc=router_proc,
             credentials=credentials,
+            deployment=dep,
             max_total_processes=args.max_total_processes,
             max_body_bytes=args.max_body_bytes,
             max_streams=args.max_streams,

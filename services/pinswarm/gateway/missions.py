@@ -96,6 +96,7 @@ class GatewayConfig:
     max_streams_per_token: int = 16
     router_proc: Any = None  # the router child `pinswarm serve` started (for health), if any
     credentials: Any = None  # that router's ZenohCredentials: the gateway's identity and its missions'
+    deployment: Any = None  # `serve --deploy`: missions' shards on the deployment's hosts (shard_host)
 
 
 def _now_iso() -> str:
@@ -426,6 +427,8 @@ class MissionManager:
     def create(self, req: MissionCreate, timeout: float = 30.0) -> Mission:
         cfg = self.config
         sc = build_scenario(req)
+        if cfg.deployment is not None:
+            req = self._deployed(req, sc)
         try:
             parse_pace(req.pace)
         except ValueError as exc:
@@ -484,9 +487,35 @@ class MissionManager:
         m.write_record()
         return m
 
+    def _deployed(self, req: MissionCreate, sc: Scenario) -> MissionCreate:
+        """A mission across the deployment's hosts: its K is the file's, its shards the file's (else 422)."""
+        from pinswarm.services.shard_host import deployment_shards
+
+        dep = self.config.deployment
+        k = dep.agents_per_process
+        if "agents_per_process" in req.model_fields_set and req.agents_per_process != k:
+            raise ApiError(422, f"agents_per_process: the deployment {dep.source} sets {k}; leave it out")
+        n_shards, _ = deployment_shards(dep)
+        if (sc.n_agents + k - 1) // k != n_shards:
+            raise ApiError(
+                422,
+                f"scenario: {sc.n_agents} agents make {(sc.n_agents + k - 1) // k} shards of {k}; the "
+                f"deployment's hosts run {n_shards} (agents {(n_shards - 1) * k + 1}..{n_shards * k})",
+            )
+        return req.model_copy(update={"agents_per_process": k})
+
     def _start(self, m: Mission) -> None:  # supervisor thread only
         from pinswarm.services.launcher import Launcher
 
+        remote, start_timeout = frozenset(), None
+        dep = self.config.deployment
+        if dep is not None:  # the other hosts start their shards on this announcement (shard_host)
+            from pinswarm.services.shard_host import announcement, deployment_shards, mission_key
+
+            _, shards = deployment_shards(dep)
+            remote = frozenset(f"agent-{s}" for h, ss in shards.items() if h != dep.world_host for s in ss)
+            start_timeout = dep.start_timeout
+            self.session.put(mission_key(m.id), announcement(m.id, m.sc.to_dict(), self.config.tick_timeout))
         launcher = Launcher(
             m.sc,
             m.out,
@@ -496,6 +525,8 @@ class MissionManager:
             run_id=m.id,
             tick_timeout=self.config.tick_timeout,
             credentials=self.config.credentials,
+            remote_services=remote,
+            start_timeout=start_timeout,
         )
         m.launcher = launcher
         launcher.work.mkdir(parents=True, exist_ok=True)  # start_services writes there before any spawn

@@ -13,7 +13,7 @@ monitor        ``monitor/assign`` (only the monitor publishes assignments), ``al
 operator-<o>   ``operator/<o>/ref``, ``alive/operator-<o>``
 agent-<s>      ``agents/<s>/cmd`` (its own shard's commands only), ``alive/agent-<s>``
 recorder       ``alive/recorder``
-gateway        ``control/**`` (only the gateway sends control)
+gateway        ``control/**`` (only the gateway sends control), ``mission`` (``serve --deploy``)
 launcher       nothing (``pinswarm up --deploy`` watches the liveliness tokens)
 router         everything (a linked router of ``--topology two-hosts``, on loopback)
 router-<h>     what host ``<h>``'s principals may write (a deployment's router links, known by their
@@ -68,8 +68,8 @@ def writable_keys(principal: str, run: str = "*") -> list[str]:
     root = f"pinswarm/{run}"
     if principal == ROUTER:
         return ["**"]
-    if principal == "gateway":
-        return [f"{root}/control/**"]
+    if principal == "gateway":  # control, and the announcement of a mission to the hosts of a deployment
+        return [f"{root}/control/**", f"{root}/mission"]
     if principal == "world":
         own = ["world/state", "world/tick", "world/row", "status/world"]
     elif principal == "monitor":

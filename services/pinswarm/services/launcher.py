@@ -95,6 +95,9 @@ class Launcher:
     # The router's principals and passwords: the gateway's (shared by its missions), or drawn for this run
     # when the launcher starts its own routers (None with an existing router: no authentication).
     credentials: ZenohCredentials | None = None
+    # Services another host runs (a mission of `pinswarm serve --deploy`): not started here.
+    remote_services: frozenset = frozenset()
+    start_timeout: float | None = None  # the world's bound on waiting for every service (--start-timeout)
 
     def __post_init__(self):
         self.out = Path(self.out)
@@ -169,10 +172,10 @@ class Launcher:
         return plan
 
     def world_args(self) -> list[str]:
-        return []
+        return [] if self.start_timeout is None else ["--start-timeout", str(self.start_timeout)]
 
     def runs_here(self, name: str) -> bool:
-        return True
+        return name not in self.remote_services
 
     def service_endpoint(self, name: str) -> str:
         """World, monitor, operators, recorder: router B with two routers; agents: router A."""
