@@ -3,8 +3,11 @@
 Missions are then created through the API (``POST /api/v1/missions``, ``pinswarm mission start``, or the
 web page at ``/``). The gateway binds to 127.0.0.1 unless ``--host`` says otherwise; ``--router`` uses a
 running router instead of starting one. The router started accepts only the gateway's and its missions'
-authenticated sessions (``pinswarm.services.credentials``; docs/threat-model.md). ``--allowed-host`` adds
-a Host name it answers besides loopback and ``--host`` (others get 400: docs/security-web.md). Tokens:
+authenticated sessions (``pinswarm.services.credentials``; docs/threat-model.md). With ``--deploy FILE``
+the missions run across the hosts of a deployment file: this command on the world host starts the
+gateway and that host's router (mutual TLS to the other hosts), and ``--deploy FILE --deploy-host NAME``
+on every other host runs its shards of each mission (``pinswarm.services.shard_host``; deploy/README.md).
+``--allowed-host`` adds a Host name it answers besides loopback and ``--host`` (others get 400: docs/security-web.md). Tokens:
 ``--tokens FILE``, ``PINSWARM_ADMIN_TOKEN``, ``PINSWARM_OPERATOR_TOKENS``; without an admin token one is
 generated and printed.
 
