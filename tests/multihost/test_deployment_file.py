@@ -151,3 +151,36 @@ def test_cli_missing_certificates_exit_2_naming_the_folder(tmp_path, capsys):
     assert (
         "certs" in err and str(tmp_path / "certs" / "a" / "ca.pem") in err and "pinswarm deploy certs" in err
     )
+
+
+def test_a_deployment_holds_a_fixed_number_of_shards_for_serve(tmp_path):
+    from pinswarm.services.shard_host import deployment_shards, serve_principals
+
+    doc = _with("hosts.a.shards", 3)  # a: 3 by count, b: 3-4 by range
+    n, shards = deployment_shards(parse_deployment(doc))
+    assert n == 5 and shards == {"control": [], "a": [0, 1, 2], "b": [3, 4]}
+    principals = serve_principals(parse_deployment(doc))
+    assert principals["b"] == {"agent-3", "agent-4"}
+    assert {"world", "monitor", "gateway", "operator-0"} <= principals["control"]
+    with pytest.raises(DeploymentError, match="no host runs agent shards"):
+        deployment_shards(parse_deployment({**GOOD, "hosts": {"control": GOOD["hosts"]["control"]}}))
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--deploy-host", "a"], "--deploy-host: only with --deploy"),
+        (["--deploy", "D", "--router", "tcp/127.0.0.1:1"], "--router, --router-port"),
+        (["--deploy", "D", "--deploy-host", "zz"], "no host 'zz'"),
+        (["--deploy", "D", "--deploy-host", "a"], "certs"),  # no certificates made yet
+    ],
+)
+def test_serve_deploy_bad_input_exits_2(argv, needle, tmp_path, capsys):
+    path = tmp_path / "d.toml"
+    path.write_text(
+        "run_id='x'\nagents_per_process=5\n[hosts.control]\nrouter='tls/127.0.0.1:1'\n"
+        "services=['world','monitor','operators']\n[hosts.a]\nrouter='tls/127.0.0.1:2'\nshards=2\n"
+    )
+    argv = [str(path) if a == "D" else a for a in argv]
+    assert main(["serve", *argv, "--data-dir", str(tmp_path / "data")]) == 2
+    assert needle in capsys.readouterr().err
