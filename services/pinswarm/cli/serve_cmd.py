@@ -7,9 +7,9 @@ authenticated sessions (``pinswarm.services.credentials``; docs/threat-model.md)
 the missions run across the hosts of a deployment file: this command on the world host starts the
 gateway and that host's router (mutual TLS to the other hosts), and ``--deploy FILE --deploy-host NAME``
 on every other host runs its shards of each mission (``pinswarm.services.shard_host``; deploy/README.md).
-``--allowed-host`` adds a Host name it answers besides loopback and ``--host`` (others get 400: docs/security-web.md). Tokens:
-``--tokens FILE``, ``PINSWARM_ADMIN_TOKEN``, ``PINSWARM_OPERATOR_TOKENS``; without an admin token one is
-generated and printed.
+``--allowed-host`` adds a Host name it answers besides loopback and ``--host`` (others get 400:
+docs/security-web.md). Tokens: ``--tokens FILE``, ``PINSWARM_ADMIN_TOKEN``, ``PINSWARM_OPERATOR_TOKENS``;
+without an admin token one is generated and printed.
 
 Also runnable as ``python -m pinswarm.cli.serve_cmd [options]``.
 """
@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -144,7 +143,7 @@ def run(args) -> int:
     from pinswarm.gateway.missions import GatewayConfig
     from pinswarm.gateway.web_security import allowed_hosts, check_host_name
     from pinswarm.services.credentials import ZenohCredentials, run_principals
-    from pinswarm.services.launcher import DEPLOY, _die_with_parent, child_env, free_port, wait_port
+    from pinswarm.services.launcher import DEPLOY, end_process, free_port, start_router_process, wait_port
 
     if not (0 < args.port < 65536):
         raise UsageError("--port: expected 1-65535")
@@ -190,17 +189,8 @@ def run(args) -> int:
                 hub = HostRouter(dep, dep.world_host, serve_principals(dep), "*")
             except DeploymentError as exc:
                 raise UsageError(f"--deploy {args.deploy}: {exc}") from exc
-            argv = [sys.executable, "-m", *hub.argv()]
+            router_proc = start_router_process(hub.argv(), data_dir / "router.log")
             credentials, endpoint = hub.credentials, hub.endpoint
-            with open(data_dir / "router.log", "wb") as fh:
-                router_proc = subprocess.Popen(
-                    argv,
-                    stdout=fh,
-                    stderr=subprocess.STDOUT,
-                    stdin=subprocess.DEVNULL,
-                    env=child_env(),
-                    preexec_fn=_die_with_parent,
-                )
             hub.wait_listening(alive=lambda: router_proc.poll() is None)
             links = "mutual TLS" if hub.tls else "loopback tcp, no TLS"
             print(
@@ -223,19 +213,11 @@ def run(args) -> int:
             credentials = ZenohCredentials(
                 run_principals(args.max_processes, args.max_processes, recorder=True, gateway=True)
             )
-            argv = [sys.executable, "-m", "pinswarm.services.router", "--listen", endpoint]
+            argv = ["pinswarm.services.router", "--listen", endpoint]
             if (DEPLOY / "router.json5").exists():
                 argv += ["--zenoh-config", str(DEPLOY / "router.json5")]
             argv += ["--zenoh-identity", str(credentials.router_identity())]
-            with open(data_dir / "router.log", "wb") as fh:
-                router_proc = subprocess.Popen(
-                    argv,
-                    stdout=fh,
-                    stderr=subprocess.STDOUT,
-                    stdin=subprocess.DEVNULL,
-                    env=child_env(),
-                    preexec_fn=_die_with_parent,
-                )
+            router_proc = start_router_process(argv, data_dir / "router.log")
             wait_port(port)
         config = GatewayConfig(
             router=endpoint,
@@ -284,13 +266,8 @@ def run(args) -> int:
             **uvicorn_options(args.header_timeout, max_connections=args.max_streams + 256),
         )
     finally:
-        if router_proc is not None and router_proc.poll() is None:
-            router_proc.terminate()
-            try:
-                router_proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                router_proc.kill()
-                router_proc.wait(timeout=5)
+        if router_proc is not None:
+            end_process(router_proc)
         if credentials is not None:
             credentials.remove()
     return 0

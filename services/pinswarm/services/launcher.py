@@ -50,6 +50,31 @@ def _die_with_parent() -> None:  # runs in the child before exec
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
+def start_router_process(argv: list[str], log_path: Path) -> subprocess.Popen:
+    """``python -m pinswarm.services.router ...`` (``argv`` after ``-m``) outside a launcher (the gateway's,
+    a shard host's): its output to ``log_path``, dying with its parent."""
+    with open(log_path, "wb") as fh:
+        return subprocess.Popen(
+            [sys.executable, "-m", *argv],
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=child_env(),
+            preexec_fn=_die_with_parent,
+        )
+
+
+def end_process(proc: subprocess.Popen, grace: float = 5.0) -> None:
+    """SIGTERM, then SIGKILL after ``grace`` seconds; by PID, waited for."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+
+
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))

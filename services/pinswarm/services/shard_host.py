@@ -19,8 +19,6 @@ from __future__ import annotations
 import contextlib
 import json
 import queue
-import subprocess
-import sys
 from pathlib import Path
 
 from pinswarm.services.deployment import Deployment, DeploymentError, assign_shards
@@ -120,19 +118,10 @@ class ShardHost:
         import zenoh
 
         from pinswarm.services.bus import session_config
-        from pinswarm.services.launcher import _die_with_parent, child_env
+        from pinswarm.services.launcher import end_process, start_router_process
 
         self.data_dir.mkdir(parents=True, exist_ok=True)
-        argv = [sys.executable, "-m", *self.router.argv()]
-        with open(self.data_dir / "router.log", "wb") as fh:
-            router = subprocess.Popen(
-                argv,
-                stdout=fh,
-                stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL,
-                env=child_env(),
-                preexec_fn=_die_with_parent,
-            )
+        router = start_router_process(self.router.argv(), self.data_dir / "router.log")
         session = sub = None
         code = 0
         try:
@@ -176,13 +165,7 @@ class ShardHost:
                     sub.undeclare()
                 if session is not None:
                     session.close()
-            if router.poll() is None:
-                router.terminate()
-                try:
-                    router.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    router.kill()
-                    router.wait(timeout=5)
+            end_process(router)
             if self.router.credentials is not None:
                 self.router.credentials.remove()
         return code
