@@ -213,7 +213,7 @@ def test_missing_host_is_a_clear_error_after_a_bounded_wait(lan, tmp_path):
     assert codes["control"] == 1, _logs(tmp_path)
     log = (tmp_path / "control.log").read_text()
     # (on a loaded machine host a or the world host may be named too: the bound is what is checked)
-    assert "host b (tcp/10.77.0.3:7447): agent-2, agent-3 not up after 40 s" in log, log
+    assert "host b (tls/10.77.0.3:7447): agent-2, agent-3 not up after 40 s" in log, log
     assert time.monotonic() - started < 200
     assert all(not ns_pids(ns) for ns in lan.values()), "processes left in a namespace"
 
