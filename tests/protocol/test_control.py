@@ -111,7 +111,11 @@ def test_point_problem_is_the_gateways_rule():
 def test_each_principal_writes_only_its_own_keys():
     assert writable_keys("agent-3", "r") == ["pinswarm/r/agents/3/cmd", "pinswarm/r/alive/agent-3"]
     assert writable_keys("monitor") == ["pinswarm/*/monitor/assign", "pinswarm/*/alive/monitor"]
-    assert writable_keys("gateway") == ["pinswarm/*/control/**"]
+    assert writable_keys("gateway") == [
+        "pinswarm/*/control/**",
+        "pinswarm/*/mission",
+    ]  # mission: serve --deploy
+    assert writable_keys("launcher") == []  # the launcher of up --deploy reads only
     assert not any(
         "control" in k for p in ("world", "monitor", "operator-0", "agent-0") for k in writable_keys(p)
     )
