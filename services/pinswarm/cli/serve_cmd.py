@@ -3,10 +3,13 @@
 Missions are then created through the API (``POST /api/v1/missions``, ``pinswarm mission start``, or the
 web page at ``/``). The gateway binds to 127.0.0.1 unless ``--host`` says otherwise; ``--router`` uses a
 running router instead of starting one. The router started accepts only the gateway's and its missions'
-authenticated sessions (``pinswarm.services.credentials``; docs/threat-model.md). ``--allowed-host`` adds
-a Host name it answers besides loopback and ``--host`` (others get 400: docs/security-web.md). Tokens:
-``--tokens FILE``, ``PINSWARM_ADMIN_TOKEN``, ``PINSWARM_OPERATOR_TOKENS``; without an admin token one is
-generated and printed.
+authenticated sessions (``pinswarm.services.credentials``; docs/threat-model.md). With ``--deploy FILE``
+the missions run across the hosts of a deployment file: this command on the world host starts the
+gateway and that host's router (mutual TLS to the other hosts), and ``--deploy FILE --deploy-host NAME``
+on every other host runs its shards of each mission (``pinswarm.services.shard_host``; deploy/README.md).
+``--allowed-host`` adds a Host name it answers besides loopback and ``--host`` (others get 400:
+docs/security-web.md). Tokens: ``--tokens FILE``, ``PINSWARM_ADMIN_TOKEN``, ``PINSWARM_OPERATOR_TOKENS``;
+without an admin token one is generated and printed.
 
 Also runnable as ``python -m pinswarm.cli.serve_cmd [options]``.
 """
@@ -16,7 +19,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -82,7 +84,53 @@ def register(sub) -> None:
     p.add_argument(
         "--log-level", default="warning", choices=("critical", "error", "warning", "info", "debug")
     )
+    p.add_argument(
+        "--deploy",
+        default=None,
+        metavar="FILE",
+        help="run missions across the hosts of a deployment file (deploy/README.md): on the world host the "
+        "gateway and the world host's router (mutual TLS to the others); with --deploy-host NAME, on "
+        "another host, that host's router and its agent shards of every mission (no HTTP)",
+    )
+    p.add_argument(
+        "--deploy-host",
+        default=None,
+        metavar="NAME",
+        help="this host's name in the --deploy file (default: the world host)",
+    )
     p.set_defaults(handler=run)
+
+
+def _deployment(args):
+    from pinswarm.services.deployment import DeploymentError, load_deployment
+    from pinswarm.services.shard_host import deployment_shards
+
+    if args.deploy is None:
+        if args.deploy_host is not None:
+            raise UsageError("--deploy-host: only with --deploy FILE")
+        return None
+    if args.router or args.router_port:
+        raise UsageError("--router, --router-port: the --deploy file sets the router; leave them out")
+    try:
+        dep = load_deployment(args.deploy)
+        dep.host(args.deploy_host or dep.world_host)
+        deployment_shards(dep)
+    except DeploymentError as exc:
+        where = exc.field if exc.field.startswith("--") else f"--deploy {args.deploy}: {exc.field}"
+        raise UsageError(f"{where}: {str(exc).split(': ', 1)[1]}") from exc
+    return dep
+
+
+def _serve_shard_host(args, dep) -> int:
+    from pinswarm.services.common import Stop
+    from pinswarm.services.deployment import DeploymentError
+    from pinswarm.services.shard_host import ShardHost
+
+    try:
+        host = ShardHost(dep, args.deploy_host, Path(args.data_dir) / args.deploy_host)
+    except DeploymentError as exc:
+        raise UsageError(f"--deploy {args.deploy}: {exc}") from exc
+    return host.serve(Stop())
 
 
 def run(args) -> int:
@@ -95,7 +143,7 @@ def run(args) -> int:
     from pinswarm.gateway.missions import GatewayConfig
     from pinswarm.gateway.web_security import allowed_hosts, check_host_name
     from pinswarm.services.credentials import ZenohCredentials, run_principals
-    from pinswarm.services.launcher import DEPLOY, _die_with_parent, child_env, free_port, wait_port
+    from pinswarm.services.launcher import DEPLOY, end_process, free_port, start_router_process, wait_port
 
     if not (0 < args.port < 65536):
         raise UsageError("--port: expected 1-65535")
@@ -124,12 +172,34 @@ def run(args) -> int:
         tokens = TokenStore.from_sources(args.tokens)
     except TokenError as exc:
         raise UsageError(str(exc)) from exc
+    dep = _deployment(args)
+    if dep is not None and (args.deploy_host or dep.world_host) != dep.world_host:
+        return _serve_shard_host(args, dep)
     data_dir = Path(args.data_dir)
     data_dir.mkdir(parents=True, exist_ok=True)
     router_proc = None
     credentials = None
     try:
-        if args.router:
+        if dep is not None:
+            from pinswarm.services.deployment import DeploymentError
+            from pinswarm.services.host_router import HostRouter
+            from pinswarm.services.shard_host import serve_principals
+
+            try:
+                hub = HostRouter(dep, dep.world_host, serve_principals(dep), "*")
+            except DeploymentError as exc:
+                raise UsageError(f"--deploy {args.deploy}: {exc}") from exc
+            router_proc = start_router_process(hub.argv(), data_dir / "router.log")
+            credentials, endpoint = hub.credentials, hub.endpoint
+            hub.wait_listening(alive=lambda: router_proc.poll() is None)
+            links = "mutual TLS" if hub.tls else "loopback tcp, no TLS"
+            print(
+                f"pinswarm serve: missions across the hosts of {dep.source} (router "
+                f"{dep.hosts[dep.world_host].router}, {links}); start the others with `pinswarm serve "
+                f"--deploy {args.deploy} --deploy-host NAME`",
+                flush=True,
+            )
+        elif args.router:
             endpoint = args.router
             print(
                 "pinswarm serve: warning: --router: the gateway does not know that router's credentials; "
@@ -143,19 +213,11 @@ def run(args) -> int:
             credentials = ZenohCredentials(
                 run_principals(args.max_processes, args.max_processes, recorder=True, gateway=True)
             )
-            argv = [sys.executable, "-m", "pinswarm.services.router", "--listen", endpoint]
+            argv = ["pinswarm.services.router", "--listen", endpoint]
             if (DEPLOY / "router.json5").exists():
                 argv += ["--zenoh-config", str(DEPLOY / "router.json5")]
             argv += ["--zenoh-identity", str(credentials.router_identity())]
-            with open(data_dir / "router.log", "wb") as fh:
-                router_proc = subprocess.Popen(
-                    argv,
-                    stdout=fh,
-                    stderr=subprocess.STDOUT,
-                    stdin=subprocess.DEVNULL,
-                    env=child_env(),
-                    preexec_fn=_die_with_parent,
-                )
+            router_proc = start_router_process(argv, data_dir / "router.log")
             wait_port(port)
         config = GatewayConfig(
             router=endpoint,
@@ -165,6 +227,7 @@ def run(args) -> int:
             max_processes=args.max_processes,
             router_proc=router_proc,
             credentials=credentials,
+            deployment=dep,
             max_total_processes=args.max_total_processes,
             max_body_bytes=args.max_body_bytes,
             max_streams=args.max_streams,
@@ -203,13 +266,8 @@ def run(args) -> int:
             **uvicorn_options(args.header_timeout, max_connections=args.max_streams + 256),
         )
     finally:
-        if router_proc is not None and router_proc.poll() is None:
-            router_proc.terminate()
-            try:
-                router_proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                router_proc.kill()
-                router_proc.wait(timeout=5)
+        if router_proc is not None:
+            end_process(router_proc)
         if credentials is not None:
             credentials.remove()
     return 0

@@ -3,6 +3,15 @@
 The host starts its router (listening on its endpoint from the deployment file; every host but the world
 host connects it to the world host's router) and the services the file puts there. Then:
 
+Security (docs/threat-model.md, "Several hosts"): the router's ``tls/`` endpoint, the only one that leaves
+the host, is mutual TLS with the host's certificate from the bundle of ``pinswarm deploy certs``
+(:mod:`pinswarm.services.certs`); the host's own services connect to a second, loopback-only ``tcp/``
+listener of the same router. Every session authenticates (user/password): the services with identity files
+drawn per run on this host, exactly as ``pinswarm up`` (:mod:`pinswarm.services.credentials`), the router
+that dials the world host's with its password from the bundle. The router's ACL holds each local service
+to its own keys and each linked router to the keys of the principals behind it (known by its
+certificate's common name): host ``a``'s router may write only host ``a``'s agents' commands and tokens.
+
 - the world host waits (at most ``start_timeout``) until every service of every host has declared its
   liveliness token, names the hosts whose services are missing if some never come, and otherwise
   supervises the run as ``pinswarm up`` does (a host that dies mid-run is shards the world fails over);
@@ -21,33 +30,36 @@ import time
 from dataclasses import dataclass, field
 
 from pinswarm.protocol import Keys
+from pinswarm.services.certs import HostBundle
 from pinswarm.services.deployment import Deployment, assign_shards
-from pinswarm.services.launcher import DEPLOY, Launcher
+from pinswarm.services.launcher import Launcher
 
 
-def wait_endpoint(address: str, port: int, timeout: float = 15.0) -> None:
+def wait_endpoint(address: str, port: int, timeout: float = 15.0, alive=lambda: True) -> None:
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+    while time.monotonic() < deadline and alive():
         with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
             s.settimeout(0.2)
             if s.connect_ex((address, port)) == 0:
                 return
         time.sleep(0.05)
-    raise TimeoutError(f"router on {address}:{port} did not start within {timeout} s")
+    raise TimeoutError(
+        f"router on {address}:{port} did not start within {timeout:g} s (or exited: see its log)"
+    )
 
 
 class AliveWatch:
     """The run's liveliness tokens seen through this host's router (service names, live set)."""
 
-    def __init__(self, endpoint: str, run_id: str):
+    def __init__(self, endpoint: str, run_id: str, identity_file=None):
         import zenoh
 
-        from pinswarm.services.bus import zenoh_config
+        from pinswarm.services.bus import session_config
 
         self.keys = Keys(run_id)
         self.alive: set[str] = set()
         self.lock = threading.Lock()
-        self.session = zenoh.open(zenoh_config("client", connect=[endpoint]))
+        self.session = zenoh.open(session_config("client", connect=[endpoint], identity_file=identity_file))
         self.sub = self.session.liveliness().declare_subscriber(
             self.keys.alive(Keys.ANY), self._on, history=True
         )
@@ -85,67 +97,54 @@ class HostLauncher(Launcher):
     host_name: str = ""
     shards_by_host: dict[str, list[int]] = field(default_factory=dict)
     watch: AliveWatch | None = None
+    bundle: HostBundle | None = None
 
     def __post_init__(self):
         dep = self.deployment
         self.host = dep.host(self.host_name)
         self.run_id = dep.run_id
         self.agents_per_process = dep.agents_per_process
+        self.rerun = any("recorder" in h.services for h in dep.hosts.values())
         super().__post_init__()
         from pinswarm.services.common import shard_ids
+        from pinswarm.services.host_router import HostRouter
 
         n_shards = len(shard_ids(self.scenario.n_agents, dep.agents_per_process))
         self.shards_by_host = assign_shards(dep, n_shards)
         self.is_world_host = self.host_name == dep.world_host
+        self.router = HostRouter(dep, self.host_name, self.expected_by_host(), self.run_id)
+        self.bundle = self.router.bundle
+
+    @property
+    def tls(self) -> bool:
+        return self.router.tls
 
     # ------------------------------------------------------------------ processes
     def endpoint(self, which: int = 0) -> str:
-        return self.host.router
+        """Where this host's own processes connect: the router's loopback listener."""
+        return self.router.endpoint
+
+    def runs_here(self, name: str) -> bool:
+        return name in self.expected_by_host()[self.host_name]
+
+    def service_endpoint(self, name: str) -> str:
+        return self.endpoint()
+
+    def world_args(self) -> list[str]:
+        # The launcher names the missing hosts first; the world's own bound is a backstop.
+        return ["--start-timeout", str(self.deployment.start_timeout + 30)]
 
     def start_routers(self) -> None:
-        self.ports = [self.host.port]
-        argv = ["pinswarm.services.router", "--listen", self.host.router]
-        argv += ["--zenoh-config", str(DEPLOY / "router.json5")]
-        if not self.is_world_host:
-            argv += ["--connect", self.deployment.hosts[self.deployment.world_host].router]
-        self.routers.append(self._spawn("router-0", argv))
-        wait_endpoint(self.host.address, self.host.port)
+        argv = self.router.argv()
+        self.credentials, self._own_credentials = self.router.credentials, True
+        self.ports = [self.router.local_port or self.host.port]
+        router = self._spawn("router-0", argv)
+        self.routers.append(router)
+        self.router.wait_listening(alive=lambda: router.proc.poll() is None)
 
-    def start_services(self) -> None:
-        from pinswarm.record import dumps_json
-
-        self.work.mkdir(parents=True, exist_ok=True)
-        sc_path = self.work / "scenario.json"
-        sc_path.write_text(dumps_json(self.scenario.to_dict()))
-        ep = self.host.router
-        common = ["--connect", ep, "--run", self.run_id, "--scenario", str(sc_path)]
-        common += ["--agents-per-process", str(self.agents_per_process), "--status-dir", str(self.work)]
-        if (DEPLOY / "client.json5").exists():
-            common += ["--zenoh-config", str(DEPLOY / "client.json5")]
-        services = self.host.services
-        recorder_anywhere = any("recorder" in h.services for h in self.deployment.hosts.values())
-        if "recorder" in services:
-            argv = ["pinswarm.services.recorder", *common, "--out", str(self.out)]
-            self.children.append(self._spawn("recorder", argv))
-        if "world" in services:
-            world = ["pinswarm.services.world", *common, "--out", str(self.out)]
-            world += ["--tick-timeout", str(self.tick_timeout)]
-            # The launcher names the missing hosts first; the world's own bound is a backstop.
-            world += ["--start-timeout", str(self.deployment.start_timeout + 30)]
-            if self.pace_factor:
-                world += ["--pace-factor", str(self.pace_factor)]
-            if recorder_anywhere:
-                world += ["--publish-rows"]
-            self.children.append(self._spawn("world", world))
-        if "monitor" in services:
-            self.children.append(self._spawn("monitor", ["pinswarm.services.monitor", *common]))
-        if "operators" in services:
-            for op in range(self.scenario.operators):
-                argv = ["pinswarm.services.operator", *common, "--op", str(op)]
-                self.children.append(self._spawn(f"operator-{op}", argv))
-        for s in self.shards_by_host[self.host_name]:
-            argv = ["pinswarm.services.agent", *common, "--shard", str(s)]
-            self.children.append(self._spawn(f"agent-{s}", argv))
+    def open_watch(self) -> AliveWatch:
+        self.watch = AliveWatch(self.endpoint(), self.run_id, self.credentials.identity("launcher"))
+        return self.watch
 
     # ------------------------------------------------------------------ coordination
     def expected_by_host(self) -> dict[str, set[str]]:
