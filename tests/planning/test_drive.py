@@ -106,3 +106,13 @@ def test_without_the_drive_the_same_group_swings_past_its_goal(monkeypatch):
     dist, _ = centre_run(False, monkeypatch)
     first = int(np.argmax(dist < 0.5))
     assert dist[first:].max() > 1.0
+
+
+def test_gather_leads_the_outer_members_but_not_the_pin_once_the_centre_rests_on_the_goal():
+    q = np.array([[0.0, 0.0], [3.0, 0.0], [-1.0, 0.0], [0.0, -3.5], [0.5, 0.5]])
+    members, goal, radius = [0, 1, 2, 3, 4], (0.0, 0.0), 4.0  # gathered beyond 0.7 · 4 = 2.8 m
+    centre = q.mean(axis=0)
+    assert drive.gather(q, members, 4, goal, centre, (0.0, 0.0), radius) == ((1, 0.0, 0.0), (3, 0.0, 0.0))
+    assert drive.gather(q, members, 1, goal, centre, (0.0, 0.0), radius) == ((3, 0.0, 0.0),)  # not the pin
+    assert drive.gather(q, members, 4, goal, centre, (0.2, 0.0), radius) == ()  # still moving
+    assert drive.gather(q, members, 4, (5.0, 0.0), centre, (0.0, 0.0), radius) == ()  # not on the goal

@@ -113,6 +113,7 @@ class Operator:
         self.retry = config.retry_ticks
         self.block: tuple[float, float] | None = None  # the stretch a stuck group failed on
         self.rejoin = RejoinGuide(self.op_id, config)
+        self.gathering = False  # the centre drive's gathering is leading members onto the goal
 
     @staticmethod
     def tracked_point(info: GroupInfo, state: WorldState, on: str = "pin") -> np.ndarray:
@@ -382,6 +383,8 @@ class Operator:
         status = "arrived" if final else "ok"
         if cfg.drive and not info.minimal and info.pin >= 0:
             q_ref, p_ref = self._drive(state, info, members, centre, radius, wp, final)
+            if final:
+                rejoin = rejoin + self._gather(tick, state, info, members, centre, wp, rejoin, events)
             return Reference(tick, self.op_id, info.gid, q_ref, p_ref, self.index, status, rejoin), events
         near_goal = np.hypot(*(centre - wp)) <= arrival_radius(len(members), cfg.d)
         if final and near_goal and not info.minimal and info.pin >= 0:
@@ -405,3 +408,25 @@ class Operator:
         return drive.pin_reference(
             force, cfg.c1_gamma, False, n, state.q[info.pin], state.p[info.pin], centre, v_centre
         )
+
+    def _gather(self, tick, state, info, members, centre, goal, rejoin, events) -> tuple:
+        """Members the gathering leads onto the goal (:func:`pinswarm.planning.drive.gather`), minus those
+        already led back to the group; events ``gather`` when it starts and ``gathered`` when it ends."""
+        led = {a for a, _, _ in rejoin}
+        v_centre = state.p[members].mean(axis=0)
+        radius = arrival_radius(len(members), self.config.d)
+        entries = tuple(
+            e
+            for e in drive.gather(state.q, members, info.pin, goal, centre, v_centre, radius)
+            if e[0] not in led
+        )
+        if bool(entries) != self.gathering:
+            self.gathering = bool(entries)
+            data = {"operator": self.op_id, "group": info.gid}
+            if entries:
+                data |= {
+                    "members": [a for a, _, _ in entries],
+                    "reason": "at rest on the goal, members outside",
+                }
+            events.append(Event(tick, "gather" if entries else "gathered", data))
+        return entries

@@ -23,6 +23,12 @@ needs, encoded as the pin's eq 16 reference:
   its virtual-node estimate (≈ the centre) and is scaled by N (``minimal_pin_scale``), so
   ``q_ref = q̄ + F / (N c₁)``, ``p_ref = v̄``.
 
+* the gathering (:func:`gather`): once the centre is at rest on the goal (within ``GATHER_AT`` m, slower
+  than ``GATHER_SPEED``), members farther than ``GATHER_SHARE`` of the arrival radius from the goal are
+  led to it with eq 16's plain form (``Reference.rejoin``), until they are inside: a group that streamed
+  in through a passage otherwise rests as an elongated lattice (the α potential is as low for it as for
+  a round one), whose ends lie outside the arrival disc.
+
 All functions are pure elementwise float arithmetic (bit-identical in every wiring).
 """
 
@@ -32,13 +38,16 @@ import math
 
 import numpy as np
 
-__all__ = ["F_SHARE", "V_CRUISE", "desired_velocity", "drive_force", "pin_reference", "speed_limit"]
+__all__ = ["F_SHARE", "V_CRUISE", "desired_velocity", "drive_force", "gather", "pin_reference", "speed_limit"]
 
 F_SHARE = 0.8  # part of u_max the pin spends on driving its group's centre
 A_SHARE = 0.3  # part of u_max per agent the speed profile budgets for braking and turning
 V_CRUISE = 1.0  # m/s: the centre's top speed (below the safety layer's v_max, 1.195 m/s)
 TAU = 1.5  # s: time constant of the centre's velocity loop
 TAU_GOAL = 2.0  # s: time constant of the last metres to the goal
+GATHER_AT = 1.0  # m: the centre this close to the goal ...
+GATHER_SPEED = 0.1  # m/s: ... and this slow is at rest on it
+GATHER_SHARE = 0.7  # members beyond this part of the arrival radius are gathered
 
 
 def group_deceleration(n: int, u_max: float) -> float:
@@ -108,3 +117,18 @@ def pin_reference(force, c1: float, minimal: bool, n: int, q_pin, p_pin, centre,
         q_ref = np.asarray(q_pin, dtype=float) + force / c1
         p_ref = np.asarray(p_pin, dtype=float)
     return (float(q_ref[0]), float(q_ref[1])), (float(p_ref[0]), float(p_ref[1]))
+
+
+def gather(q, members, pin: int, goal, centre, v_centre, arrival_radius: float) -> tuple:
+    """``(agent, x, y)`` for the members the gathering leads to the goal (module docstring), the pin
+    excepted; () while the centre is not at rest on the goal."""
+    goal = np.asarray(goal, dtype=float)
+    off = np.asarray(centre, dtype=float) - goal
+    if math.hypot(float(off[0]), float(off[1])) > GATHER_AT:
+        return ()
+    if math.hypot(float(v_centre[0]), float(v_centre[1])) > GATHER_SPEED:
+        return ()
+    members = np.asarray(members, dtype=np.int64)
+    d = np.asarray(q, dtype=float)[members] - goal
+    far = members[(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2) > GATHER_SHARE * arrival_radius) & (members != pin)]
+    return tuple((int(i), float(goal[0]), float(goal[1])) for i in far)
