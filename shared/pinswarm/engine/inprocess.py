@@ -1,146 +1,61 @@
 """In-process engine: the four components wired over an in-memory bus with the distributed latencies.
 
-Per tick k (docs/model.md §2):
-
-1. the world publishes ``WorldState(k)`` (after integrating u[k-1]) and the shard's sense frame;
-2. the controller merges the tables sent at k - c, computes u[k] (eq 17) with the assignment and the
-   references in force at k, and sends its tables for k + c;
-3. the monitor observes k and decides the assignment for k + 1;
-4. each operator observes k and the assignment in force at k and serves its reference for k + 1;
-5. the world integrates u[k] (semi-implicit Euler) to k + 1.
-
+The order of a tick, the event log and recording are the tick kernel's (:mod:`pinswarm.engine.kernel`);
+this module is the in-process transport: the controller, the monitor and the operators are called
+directly, and agent-to-agent tables travel over a :class:`DelayLine` (sent at k, merged at k + c).
 All agents sit in one vectorised shard. Determinism: every random draw comes from the scenario seed.
 """
 
 from __future__ import annotations
 
-from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from pinswarm.components import (
-    AgentController,
-    Assignment,
-    Event,
-    NetworkMonitor,
-    Operator,
-    OperatorConfig,
-    Reference,
-    TableBatch,
-    World,
-    WorldState,
-    sense,
+from pinswarm.components import Event, WorldState
+from pinswarm.engine.build import (
+    build_controller,
+    build_monitor,
+    build_operators,
+    build_world,
+    operator_config,
 )
-from pinswarm.components.schedule import MonitorInputs
+from pinswarm.engine.kernel import TickKernel
+from pinswarm.engine.roles import (
+    Decisions,
+    MonitorRole,
+    controller_command,
+    decide,
+    initial_decisions,
+    serve_references,
+)
 from pinswarm.engine.summary import RunSummary, summarize
+from pinswarm.engine.transport import DelayLine
 from pinswarm.record import ChunkWriter, MemoryRows, Recorder
 from pinswarm.scenario import Scenario
+
+__all__ = [
+    "DelayLine",
+    "Engine",
+    "Recorder",
+    "RunResult",
+    "build_components",
+    "build_controller",
+    "build_monitor",
+    "build_operators",
+    "make_result",
+    "operator_config",
+    "serve_references",
+]
 
 EXTRA_TERMS: tuple[str, ...] = ()  # terms beyond eq 17 (none: u_nominal is exactly eq 17)
 
 
-class DelayLine:
-    """The in-memory bus for agent-to-agent tables: a batch sent at k is delivered at k + c."""
-
-    def __init__(self, delay_ticks: int):
-        self.delay = int(delay_ticks)
-        self._queue: dict[int, list[TableBatch]] = defaultdict(list)
-
-    def send(self, batches: list[TableBatch]) -> None:
-        for b in batches:
-            self._queue[b.sent_tick + self.delay].append(b)
-
-    def deliver(self, tick: int) -> list[TableBatch]:
-        return self._queue.pop(tick, [])
-
-
-def build_monitor(scenario: Scenario) -> NetworkMonitor:
-    """The scenario's NetworkMonitor (every wiring builds it here)."""
-    return NetworkMonitor(
-        n_agents=scenario.n_agents,
-        operators=scenario.operators,
-        params=scenario.params,
-        seed=scenario.seed,
-        goal=scenario.goal,
-        pin_selection=scenario.pin_selection,
-        gramian_horizon=scenario.gramian_horizon,
-        split=scenario.split,
-        debounce_ticks=scenario.split_debounce_ticks,
-        obstacles=scenario.obstacles,
-        dt=scenario.dt,
-    )
-
-
-def build_controller(scenario: Scenario, ids, *, batch: int = 1) -> AgentController:
-    """The AgentController of the agents ``ids`` (every wiring builds it here); ``batch`` runs of the
-    scenario stacked in one controller (the batched engine) give ``batch · N`` agents in blocks of N."""
-    n = scenario.n_agents
-    return AgentController(
-        ids,
-        batch * n,
-        scenario.params,
-        scenario.delay_ticks,
-        informed=scenario.informed,
-        block=n if batch > 1 else None,
-        dt=scenario.dt,
-        terms=scenario.terms,
-    )
-
-
-def build_operators(scenario: Scenario) -> list[Operator]:
-    return [Operator(i, operator_config(scenario)) for i in range(scenario.operators)]
-
-
 def build_components(scenario: Scenario):
-    """World, monitor and operators for ``scenario`` (shared by both wirings)."""
-    world = World(
-        scenario.initial_q,
-        scenario.initial_p,
-        scenario.obstacles,
-        scenario.params,
-        scenario.dt,
-        faults=scenario.faults,
-    )
-    return world, build_monitor(scenario), build_operators(scenario)
-
-
-def operator_config(scenario: Scenario) -> OperatorConfig:
-    return OperatorConfig(
-        obstacles=scenario.obstacles,
-        bounds=scenario.bounds,
-        inflate=scenario.params.r_prime,
-        planner=scenario.planner,
-        max_iterations=scenario.planner_max_iterations,
-        refine=scenario.planner_refine,
-        spacing=scenario.waypoint_spacing,
-        acceptance_radius=scenario.acceptance_radius,
-        seed=scenario.seed,
-        explicit_waypoints=scenario.explicit_waypoints,
-        group_aware=scenario.waypoint_rule == "progress",
-        advance_on="centroid" if scenario.waypoint_rule == "centroid" else "pin",
-        reference_speed=scenario.reference_speed,
-        footprint=scenario.plan_clearance == "footprint",
-        d=scenario.params.d,
-        dt=scenario.dt,
-        sense_range=scenario.params.r,
-    )
-
-
-def serve_references(
-    operators: list[Operator], state: WorldState, assignment: Assignment, tick: int | None = None
-):
-    """Every operator's reference for ``tick`` (default k+1) from tick k and the assignment in force at k."""
-    refs: dict[int, Reference] = {}
-    events: list[Event] = []
-    for op in operators:
-        ref, ev = op.step(state, assignment, tick)
-        events.extend(ev)
-        if ref is not None:
-            refs[ref.gid] = ref
-    return refs, events
+    """World, monitor and operators for ``scenario``."""
+    return build_world([scenario]), build_monitor(scenario), build_operators(scenario)
 
 
 @dataclass
@@ -178,6 +93,40 @@ def disk_recorder(
     return Recorder(scenario.n_agents, scenario.record_every, writer), summary
 
 
+class InProcessTransport:
+    """The in-process transport: direct calls, tables over a :class:`DelayLine`."""
+
+    def __init__(self, scenario: Scenario, controller, monitor: MonitorRole, operators):
+        self.scenario = scenario
+        self.controller = controller
+        self.monitor = monitor
+        self.operators = operators
+        self.bus = DelayLine(scenario.delay_ticks)
+
+    def initial(self, state: WorldState) -> list[Decisions]:
+        return [initial_decisions(self.monitor, self.operators, state)]
+
+    def commands(self, state, assignments, references):
+        sc = self.scenario
+        cmd, outbox = controller_command(
+            self.controller,
+            state,
+            sc.obstacles,
+            sc.params,
+            assignments[0],
+            references[0],
+            self.bus.deliver(state.tick),
+        )
+        self.bus.send(outbox)
+        return cmd
+
+    def integrated(self, tick: int) -> None:
+        pass
+
+    def decisions(self, state, assignments) -> list[Decisions]:
+        return [decide(self.monitor, self.operators, state, assignments[0])]
+
+
 class Engine:
     """Runs a scenario in one process. ``on_tick(k)`` is called after each tick (progress bars).
 
@@ -197,20 +146,12 @@ class Engine:
         self.scenario = scenario
         self.record = record
         self.on_tick = on_tick
-        self.world, self.monitor, self.operators = build_components(scenario)
+        self.world, monitor, self.operators = build_components(scenario)
+        self.monitor_role = MonitorRole(monitor)
         self.controller = build_controller(scenario, range(scenario.n_agents))
-        self.bus = DelayLine(scenario.delay_ticks)
-        self.events: list[Event] = []
-        state = self.world.state()
-        self.assignment, ev = self.monitor.initial(state)
-        self.events.extend(ev)
-        self.references, ev = serve_references(self.operators, state, self.assignment, tick=0)
-        self.events.extend(ev)
-        for agent, tick in scenario.faults:
-            if tick == 0:
-                self.events.append(Event(0, "fault_injected", {"agent": int(agent)}))
-        self.tick = 0
-        self.inputs = MonitorInputs()
+        self.transport = InProcessTransport(scenario, self.controller, self.monitor_role, self.operators)
+        self.kernel = TickKernel([scenario], self.world, self.transport)
+        self.kernel.start()
         self.summary: RunSummary | None = None
         if out is not None:  # last: a scenario refused above leaves no chunks behind
             self.recorder, self.summary = disk_recorder(
@@ -218,6 +159,36 @@ class Engine:
             )
         else:
             self.recorder = Recorder(scenario.n_agents, scenario.record_every)
+        if record:
+            self.kernel.recorder = self.recorder
+
+    @property
+    def monitor(self):
+        return self.monitor_role.monitor
+
+    @property
+    def bus(self) -> DelayLine:
+        return self.transport.bus
+
+    @property
+    def inputs(self):
+        return self.monitor_role.inputs
+
+    @property
+    def events(self):
+        return self.kernel.events[0]
+
+    @property
+    def assignment(self):
+        return self.kernel.assignments[0]
+
+    @property
+    def references(self):
+        return self.kernel.references[0]
+
+    @property
+    def tick(self) -> int:
+        return self.kernel.tick
 
     def schedule_goal(self, at: int, group: int | None, goal: tuple[float, float]) -> None:
         """A goal for ``group`` (None: all) in force from tick ``at`` (the decision of tick at-1)."""
@@ -228,37 +199,7 @@ class Engine:
         self.inputs.merge(at, a, b)
 
     def step(self) -> None:
-        sc = self.scenario
-        state = self.world.state()
-        k = state.tick
-        frame = sense(state, self.controller.ids, sc.obstacles, sc.params)
-        cmd, outbox = self.controller.step(
-            frame, self.assignment, self.references, self.bus.deliver(k), exact_state=state
-        )
-        self.bus.send(outbox)
-        self.inputs.apply_due(self.monitor, k)
-        mon = self.monitor.step(state)
-        self.events.extend(mon.events)
-        refs, ev = serve_references(self.operators, state, self.assignment)
-        self.events.extend(ev)
-        if self.record:
-            a = self.assignment
-            self.recorder.add(
-                sc.dt,
-                state,
-                cmd,
-                group=a.group,
-                pin=a.pin,
-                minimal=a.minimal,
-                metric=mon.metric,
-                stranded=mon.stranded,
-            )
-        self.world.step(cmd.u)
-        for agent, tick in sc.faults:
-            if tick == k + 1:
-                self.events.append(Event(k + 1, "fault_injected", {"agent": int(agent)}))
-        self.assignment, self.references = mon.assignment, refs
-        self.tick = k + 1
+        self.kernel.step()
 
     def run(self, stop: Callable[[], bool] | None = None) -> RunResult:
         """Run to the end, or until ``stop()`` says so (checked between ticks)."""
