@@ -25,23 +25,12 @@ import dataclasses
 
 import numpy as np
 
-from pinswarm.components import (
-    Assignment,
-    Event,
-    Reference,
-    World,
-    WorldState,
-    sense,
-)
-from pinswarm.engine.inprocess import (
-    DelayLine,
-    RunResult,
-    build_controller,
-    build_monitor,
-    build_operators,
-    make_result,
-    serve_references,
-)
+from pinswarm.components import Assignment, Reference, WorldState
+from pinswarm.engine.build import build_controller, build_monitor, build_operators, build_world
+from pinswarm.engine.inprocess import RunResult, make_result
+from pinswarm.engine.kernel import TickKernel
+from pinswarm.engine.roles import Decisions, MonitorRole, controller_command, decide, initial_decisions
+from pinswarm.engine.transport import DelayLine
 from pinswarm.record import MemoryRows, Recorder
 from pinswarm.scenario import Scenario
 
@@ -71,52 +60,55 @@ class _RunArrays(MemoryRows):
         return self._arrays
 
 
-class BatchedEngine:
-    """Runs ``scenarios`` (B runs of N agents) in lockstep; ``run()`` returns one result per scenario."""
+class BatchedTransport:
+    """The batch's transport: one controller over the B·N stacked agents (tables over a
+    :class:`DelayLine`), and each run's monitor and operators called on its own slice of the state."""
 
-    def __init__(self, scenarios: list[Scenario], *, record: bool = True):
-        check_batchable(scenarios)
-        self.scenarios = list(scenarios)
-        self.record = record
-        first = self.scenarios[0]
+    def __init__(self, scenarios: list[Scenario]):
+        first = scenarios[0]
         self.n = n = first.n_agents
-        self.b = len(self.scenarios)
-        faults = tuple((b * n + a, t) for b, sc in enumerate(self.scenarios) for a, t in sc.faults)
-        self.world = World(
-            np.concatenate([np.asarray(sc.initial_q, dtype=float) for sc in self.scenarios]),
-            np.concatenate([np.asarray(sc.initial_p, dtype=float) for sc in self.scenarios]),
-            first.obstacles,
-            first.params,
-            first.dt,
-            faults=faults,
-            block=n,
-        )
+        self.b = len(scenarios)
+        self.params = first.params
         self.controller = build_controller(first, range(self.b * n), batch=self.b)
         self.bus = DelayLine(first.delay_ticks)
         # One obstacle set for the batch when the runs share it, else one per run (sense() splits).
-        sets = tuple(sc.obstacles for sc in self.scenarios)
+        sets = tuple(sc.obstacles for sc in scenarios)
         self.obstacles = sets[0] if all(o == sets[0] for o in sets) else sets
-        self.monitors = [build_monitor(sc) for sc in self.scenarios]
-        self.operators = [build_operators(sc) for sc in self.scenarios]
-        self.events: list[list[Event]] = [[] for _ in self.scenarios]
-        self.recorder = Recorder(self.b * n, first.record_every)  # one row over the whole batch
-        states = self._run_states(self.world.state())
-        self.assignments: list[Assignment] = []
-        self.references: list[dict[int, Reference]] = []
-        for b, state in enumerate(states):
-            a, ev = self.monitors[b].initial(state)
-            self.events[b].extend(ev)
-            refs, ev = serve_references(self.operators[b], state, a, tick=0)
-            self.events[b].extend(ev)
-            self.assignments.append(a)
-            self.references.append(refs)
-            for agent, tick in self.scenarios[b].faults:
-                if tick == 0:
-                    self.events[b].append(Event(0, "fault_injected", {"agent": int(agent)}))
-        self.tick = 0
+        self.monitors = [MonitorRole(build_monitor(sc)) for sc in scenarios]
+        self.operators = [build_operators(sc) for sc in scenarios]
+
+    def initial(self, state: WorldState) -> list[Decisions]:
+        return [
+            initial_decisions(self.monitors[b], self.operators[b], s)
+            for b, s in enumerate(self.run_states(state))
+        ]
+
+    def commands(self, state, assignments, references):
+        assignment, refs = self._merged_assignment(assignments, references)
+        cmd, outbox = controller_command(
+            self.controller,
+            state,
+            self.obstacles,
+            self.params,
+            assignment,
+            refs,
+            self.bus.deliver(state.tick),
+            swarm=self.n,
+        )
+        self.bus.send(outbox)
+        return cmd
+
+    def integrated(self, tick: int) -> None:
+        pass
+
+    def decisions(self, state, assignments) -> list[Decisions]:
+        return [
+            decide(self.monitors[b], self.operators[b], s, assignments[b])
+            for b, s in enumerate(self.run_states(state))
+        ]
 
     # ------------------------------------------------------------------ views of the batch
-    def _run_states(self, state: WorldState) -> list[WorldState]:
+    def run_states(self, state: WorldState) -> list[WorldState]:
         """Each run's own state: slices of the batch state and its edges, renumbered from 0."""
         n = self.n
         e = state.edges
@@ -135,64 +127,59 @@ class BatchedEngine:
             )
         return out
 
-    def _merged_assignment(self) -> tuple[Assignment, dict[int, Reference]]:
+    def _merged_assignment(
+        self, assignments: list[Assignment], references: list[dict[int, Reference]]
+    ) -> tuple[Assignment, dict[int, Reference]]:
         """One assignment over the batch for the controller (group ids unique per run)."""
         n = self.n
         group = np.concatenate(
-            [np.where(a.group >= 0, a.group + b * GID_STRIDE, -1) for b, a in enumerate(self.assignments)]
+            [np.where(a.group >= 0, a.group + b * GID_STRIDE, -1) for b, a in enumerate(assignments)]
         )
-        broken = [a.broken + b * n for b, a in enumerate(self.assignments) if len(a.broken)]
+        broken = [a.broken + b * n for b, a in enumerate(assignments) if len(a.broken)]
         merged = Assignment(
-            tick=self.assignments[0].tick,
+            tick=assignments[0].tick,
             group=group,
-            pin=np.concatenate([a.pin for a in self.assignments]),
-            minimal=np.concatenate([a.minimal for a in self.assignments]),
+            pin=np.concatenate([a.pin for a in assignments]),
+            minimal=np.concatenate([a.minimal for a in assignments]),
             broken=np.concatenate(broken).astype(np.int64) if broken else np.zeros((0, 2), dtype=np.int64),
             groups=(),
         )
         refs = {
             b * GID_STRIDE + gid: _shift_rejoin(r, b * n)
-            for b, rs in enumerate(self.references)
+            for b, rs in enumerate(references)
             for gid, r in rs.items()
         }
         return merged, refs
 
-    # ------------------------------------------------------------------ one tick
-    def step(self) -> None:
+
+class BatchedEngine:
+    """Runs ``scenarios`` (B runs of N agents) in lockstep; ``run()`` returns one result per scenario."""
+
+    def __init__(self, scenarios: list[Scenario], *, record: bool = True):
+        check_batchable(scenarios)
+        self.scenarios = list(scenarios)
+        self.record = record
         first = self.scenarios[0]
-        state = self.world.state()
-        k = state.tick
-        assignment, refs = self._merged_assignment()
-        frame = sense(state, self.controller.ids, self.obstacles, first.params, swarm=self.n)
-        cmd, outbox = self.controller.step(frame, assignment, refs, self.bus.deliver(k), exact_state=state)
-        self.bus.send(outbox)
-        states = self._run_states(state)
-        outputs = []
-        for b, run_state in enumerate(states):
-            mon = self.monitors[b].step(run_state)
-            self.events[b].extend(mon.events)
-            new_refs, ev = serve_references(self.operators[b], run_state, self.assignments[b])
-            self.events[b].extend(ev)
-            outputs.append((mon, new_refs))
-        if self.record and self.recorder.due(k):
-            self.recorder.add(
-                first.dt,
-                state,
-                cmd,
-                group=np.concatenate([a.group for a in self.assignments]),
-                pin=np.concatenate([a.pin for a in self.assignments]),
-                minimal=np.concatenate([a.minimal for a in self.assignments]),
-                metric=np.concatenate([mon.metric for mon, _ in outputs]),
-                stranded=np.concatenate([mon.stranded for mon, _ in outputs]),
-            )
-        self.world.step(cmd.u)
-        for b, sc in enumerate(self.scenarios):
-            for agent, tick in sc.faults:
-                if tick == k + 1:
-                    self.events[b].append(Event(k + 1, "fault_injected", {"agent": int(agent)}))
-        self.assignments = [mon.assignment for mon, _ in outputs]
-        self.references = [refs for _, refs in outputs]
-        self.tick = k + 1
+        self.n = n = first.n_agents
+        self.b = len(self.scenarios)
+        self.world = build_world(self.scenarios, stacked=True)
+        self.transport = BatchedTransport(self.scenarios)
+        self.recorder = Recorder(self.b * n, first.record_every)  # one row over the whole batch
+        self.kernel = TickKernel(
+            self.scenarios, self.world, self.transport, self.recorder if record else None
+        )
+        self.kernel.start()
+
+    @property
+    def tick(self) -> int:
+        return self.kernel.tick
+
+    @property
+    def events(self):
+        return self.kernel.events
+
+    def step(self) -> None:
+        self.kernel.step()
 
     # ------------------------------------------------------------------ results
     def run(self) -> list[RunResult]:
@@ -213,7 +200,7 @@ class BatchedEngine:
         return out
 
     def results(self) -> list[RunResult]:
-        final = self._run_states(self.world.state())
+        final = self.transport.run_states(self.world.state())
         arrays = self._run_arrays() if self.record else [None] * self.b
         return [
             make_result(
