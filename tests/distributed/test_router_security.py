@@ -145,9 +145,7 @@ def test_a_router_death_is_reported_as_the_router_dying_not_as_every_agent_dying
     assert code == 1
     assert "the zenoh router died (router-0)" in stderr, stderr[-2000:]
     arrays, doc = load_run(out)
-    # The world sets runtime.router_lost when it sees the router go before its tick timeout fires; on a
-    # loaded machine the timeout can come first (seen once in CI). `up`'s message above is always honest.
-    assert doc["runtime"]["router_lost"] in (True, False)
+    assert doc["runtime"]["router_lost"] is True
     assert 0 < len(arrays["t"]) < doc["runtime"]["requested_ticks"]
     assert [e for e in doc["runtime"]["process_events"] if e["kind"] == "process_died"] == []
     assert kill_leftovers(pids.values()) == []

@@ -14,8 +14,9 @@ from __future__ import annotations
 import logging
 import sys
 
-from pinswarm.components import TableBatch, sense
+from pinswarm.components import TableBatch
 from pinswarm.engine import build_controller
+from pinswarm.engine.roles import controller_command
 from pinswarm.protocol import messages as pm
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
@@ -84,8 +85,9 @@ class AgentService:
             state, assignment, refs_by_op = self.inputs.pop(k)
             refs = {r.gid: r for _, r in sorted(refs_by_op.items()) if r is not None}
             inbox = self.tables.pop(k - self.c, []) if self.c > 0 else []
-            frame = sense(state, self.ids, sc.obstacles, sc.params)
-            cmd, out = self.controller.step(frame, assignment, refs, inbox, exact_state=state)
+            cmd, out = controller_command(
+                self.controller, state, sc.obstacles, sc.params, assignment, refs, inbox
+            )
             self.trace.mark(k, "ready")
             tables = out[0] if out else None
             self.bus.send(keys.cmd(self.shard), "cmd", k, pm.cmd_body(self.shard, cmd, tables))

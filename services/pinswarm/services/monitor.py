@@ -5,8 +5,8 @@ the metric, stranded agents and events). On tick 0 it first publishes the initia
 Control (``control/monitor``): ``goal`` {"group": id | null, "goal": [x, y], "at": tick} takes effect at
 tick ``at`` (the decision on tick at-1), or with the next decision when ``at`` has passed, exactly as
 ``Engine.schedule_goal`` in-process; ``merge`` {"groups": [a, b], "at": tick} is decided the same way
-(``Engine.schedule_merge``). Both go through :class:`pinswarm.components.schedule.MonitorInputs`; the
-event log holds the tick each took effect.
+(``Engine.schedule_merge``). Both go through :class:`pinswarm.engine.roles.MonitorRole`, as in every
+wiring; the event log holds the tick each took effect.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from __future__ import annotations
 import logging
 import sys
 
-from pinswarm.components.schedule import MonitorInputs
 from pinswarm.engine import build_monitor
+from pinswarm.engine.roles import MonitorRole
 from pinswarm.protocol import messages as pm
 from pinswarm.protocol.control import monitor_control
 from pinswarm.services.bus import Bus
@@ -29,9 +29,8 @@ class MonitorService:
     def __init__(self, args, scenario):
         self.sc = scenario
         self.args = args
-        self.monitor = build_monitor(scenario)
+        self.role = MonitorRole(build_monitor(scenario))
         self.states: dict[int, object] = {}
-        self.inputs = MonitorInputs()
         self.trace = Trace("monitor")
         self.stop = Stop()
         bus = self.bus = Bus.for_service("monitor", args)
@@ -51,9 +50,9 @@ class MonitorService:
         command, args = monitor_control(msg, self.sc)
         at = args["at"] if args["at"] is not None else 0
         if command == "goal":
-            self.inputs.goal(at, args["group"], args["goal"])
+            self.role.inputs.goal(at, args["group"], args["goal"])
         elif command == "merge":
-            self.inputs.merge(at, *args["groups"])
+            self.role.inputs.merge(at, *args["groups"])
 
     def run(self) -> int:
         keys = self.bus.keys
@@ -67,16 +66,14 @@ class MonitorService:
             state = self.states.pop(k)
             self.trace.mark(k, "state")
             if k == 0:
-                a0, events = self.monitor.initial(state)
+                a0, events = self.role.initial(state)
                 self.bus.send(
                     keys.assign,
                     "assign",
                     0,
                     pm.assign_body(a0, -1, None, None, [e.to_dict() for e in events]),
                 )
-            # Inputs promised for tick k+1 (or already due) join the decision taken on tick k.
-            self.inputs.apply_due(self.monitor, k)
-            out = self.monitor.step(state)
+            out = self.role.decide(state)  # with the inputs promised for k+1 (or already due)
             body = pm.assign_body(
                 out.assignment, k, out.metric, out.stranded, [e.to_dict() for e in out.events]
             )

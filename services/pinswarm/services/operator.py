@@ -10,8 +10,7 @@ from __future__ import annotations
 import logging
 import sys
 
-from pinswarm.components import Operator
-from pinswarm.engine import operator_config
+from pinswarm.engine import build_operators
 from pinswarm.protocol import messages as pm
 from pinswarm.protocol.control import operator_control
 from pinswarm.services.bus import Bus
@@ -24,7 +23,7 @@ class OperatorService:
     def __init__(self, args, scenario):
         self.sc = scenario
         self.args = args
-        self.op = Operator(args.op, operator_config(scenario))
+        (self.op,) = build_operators(scenario, [args.op])
         self.states: dict[int, object] = {}
         self.assigns: dict[int, object] = {}
         self.stop = Stop()

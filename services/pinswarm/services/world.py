@@ -1,18 +1,22 @@
 """World service: the lockstep clock, the physics (World component) and the run record.
 
-Per tick k, once the assignment and every operator's reference in force at k are in (they were
-computed from tick k - 1 while the shards computed k - 1), it publishes ``tick`` (k) for the agent
-shards: the state, that assignment and those references, and the tables the shards sent with their
-commands of k - 1 (the world relays them like a radio channel); then ``state`` (k) for the monitor and
-the operators (at tick 0 ``state`` goes first: the inputs of tick 0 are derived from it). It then
-waits for every live shard's ``cmd`` for k, integrates, and records row k once the monitor's observation
-of k and the operators' references for k+1 are in. Events are appended in the in-process order
-(monitor, operators by id, injected faults), so the record equals ``pinswarm simulate``'s.
+The order of a tick, the event log, injected faults and recording are the tick kernel's
+(:mod:`pinswarm.engine.kernel`), exactly as in ``pinswarm simulate``; this service is the zenoh
+transport. Per tick k, with the assignment and every operator's reference in force at k in (computed
+from tick k - 1 while the shards computed k - 1), it publishes ``tick`` (k) for the agent shards: the
+state, that assignment and those references, and the tables the shards sent with their commands of
+k - 1 (the world relays them like a radio channel); then ``state`` (k) for the monitor and the operators
+(at tick 0 ``state`` goes first: the inputs of tick 0 are derived from it). It then waits for every live
+shard's ``cmd`` for k, integrates, and waits for the monitor's decision on k and the operators'
+references for k+1 (the inputs of k+1), with which the kernel records row k.
 
 Faults: a shard whose liveliness token disappears, or that misses ``--tick-timeout``, is a failed shard:
 its agents get u = 0 for the tick it missed and are failed from the next tick on.
-A liveliness token that goes because the world's own router is gone is not a dead shard: the run stops
-there, its record says ``runtime.router_lost``, and the world exits 1.
+A liveliness token that goes because the world's own router is gone is not a dead shard: before it
+fails a shard, declares a tick timeout, or saves a run stopped by a signal (the launcher's answer to a
+dead router), the world checks whether its session still has its router (waiting ``ROUTER_GRACE`` for
+a router's death to be noticed). If not, the run stops there, its record says ``runtime.router_lost``,
+and the world exits 1.
 Control (``control/world``): ``stop`` (save the record so far and exit), ``pause``, ``resume``, ``step``,
 ``pace`` {"factor": f | null}.
 """
@@ -29,9 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pinswarm.components import Command, Event, World, merge_commands
-from pinswarm.engine import make_result
+from pinswarm.components import Command, Event, merge_commands
+from pinswarm.engine import TickKernel, build_world, make_result
 from pinswarm.engine.inprocess import disk_recorder
+from pinswarm.engine.roles import Decisions
 from pinswarm.protocol import messages as pm
 from pinswarm.protocol.control import world_control
 from pinswarm.record import atomic_write_text
@@ -40,6 +45,9 @@ from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
 from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.world")
+ROUTER_GRACE = (
+    0.5  # s the world waits to learn whether its router is gone (a router's death is noticed in ms)
+)
 PROGRESS_EVERY = 0.5  # s between notes of the completed ticks (OUT/.pinswarm/world.progress)
 
 
@@ -54,17 +62,19 @@ class WorldService:
         self._progress_at = 0.0
         self.n = sc.n_agents
         self.shards = shard_ids(self.n, args.agents_per_process)
-        self.world = World(sc.initial_q, sc.initial_p, sc.obstacles, sc.params, sc.dt, faults=sc.faults)
-        self.events: list[Event] = []
+        self.world = build_world([sc])
         # The record streams to OUT/chunks/ as the run goes (kept up to the last flushed tick if killed).
         self.recorder, self.summary = disk_recorder(sc, args.out, args.run, "zenoh", lambda: self.events)
+        self.kernel = TickKernel([sc], self.world, self, self.recorder)
+        self._published = 0  # events already published with a row (--publish-rows)
+        self._inputs_wait = 0.0  # s spent waiting for the inputs of the coming tick (in its latency)
+        self._t0 = 0.0
         self.cmds: dict[int, dict[int, tuple]] = {}  # tick -> shard -> (Command, raw tables body or None)
         self.relay: dict[int, list[dict]] = {}  # tick k -> the tables bodies sent at k - 1, for tick(k)
         self.assigns: dict[int, tuple] = {}
         self.assign_maps: dict[int, dict] = {}  # tick -> the raw assignment map in force at it
         self.refs: dict[int, dict[int, tuple]] = {}
         self.ref_bodies: dict[int, dict[int, dict]] = {}
-        self.pending: list[tuple] = []  # (state_k, cmd_k) awaiting the monitor/operator messages of k
         self.alive: set[str] = set()
         self.dead_shards: set[int] = set()
         self.newly_dead: set[int] = set()
@@ -133,10 +143,9 @@ class WorldService:
             self.alive.add(name)
             return
         self.alive.discard(name)
-        if not self.bus.connected:  # every token "left" because our router is gone, not the services
-            if not self.router_lost:
-                log.error("the zenoh router is gone: stopping at tick %d", self.world.tick)
-            self.router_lost = self.stop_requested = True
+        # When the router dies every token "leaves", the services' as well: before a shard is declared
+        # dead, the session is given ROUTER_GRACE to notice that its router is gone.
+        if self._router_gone(grace=ROUTER_GRACE if name.startswith("agent-") else 0.0):
             return
         if name.startswith("agent-"):
             shard = int(name.split("-", 1)[1])
@@ -164,46 +173,6 @@ class WorldService:
         self.relay[k + 1] = [raw for _, (_, raw) in sorted(got.items()) if raw is not None]
         return merge_commands([cmd for cmd, _ in got.values()], self.n, k)
 
-    def _try_record(self) -> None:
-        """Record every pending row whose monitor and operator messages are in, in tick order."""
-        while self.pending:
-            state, cmd = self.pending[0]
-            k = state.tick
-            ops = range(self.sc.operators)
-            if k not in self.assigns or k + 1 not in self.assigns:
-                return
-            if any(op not in self.refs.get(k + 1, {}) for op in ops):
-                return
-            if k == 0 and (any(op not in self.refs.get(0, {}) for op in ops)):
-                return
-            first_event = len(self.events)
-            if k == 0:
-                self._add_events(self.assigns[0][4])
-                for op in ops:
-                    self._add_events(self.refs[0][op][1])
-                self._fault_events(0)
-            a_k = self.assigns[k][0]
-            _, observed, metric, stranded, events = self.assigns[k + 1]
-            self._add_events(events)
-            for op in ops:
-                self._add_events(self.refs[k + 1][op][1])
-            self._fault_events(k + 1)
-            self.recorder.add(
-                self.sc.dt,
-                state,
-                cmd,
-                group=a_k.group,
-                pin=a_k.pin,
-                minimal=a_k.minimal,
-                metric=metric,
-                stranded=stranded,
-            )
-            if self.args.publish_rows and k % self.sc.record_every == 0:
-                self._publish_row(k, self.events[first_event:])
-            self.pending.pop(0)
-            self.assigns.pop(k, None)
-            self.refs.pop(k, None)
-
     def _publish_row(self, k: int, events: list[Event]) -> None:
         """The recorded row k with its events, for the rerun recorder service (kind ``row``)."""
         row = self.recorder.sink.last
@@ -214,15 +183,9 @@ class WorldService:
         }
         self.bus.send(self.bus.keys.row, "row", k, body)
 
-    def _add_events(self, events: list[dict]) -> None:
-        for e in events:
-            data = {key: v for key, v in e.items() if key not in ("tick", "kind")}
-            self.events.append(Event(int(e["tick"]), str(e["kind"]), data))
-
-    def _fault_events(self, tick: int) -> None:
-        for agent, t in self.sc.faults:
-            if t == tick:
-                self.events.append(Event(tick, "fault_injected", {"agent": int(agent)}))
+    @property
+    def events(self) -> list[Event]:
+        return self.kernel.events[0]
 
     def _pump_until(self, done, timeout: float, what: str) -> bool:
         return self.bus.wait_until(done, timeout, what, lambda: self.stop.requested or self.stop_requested)
@@ -240,57 +203,16 @@ class WorldService:
             return 1
         self.bus.send(self.bus.keys.status("world"), "status", 0, {"service": "world", "state": "running"})
         print("world: running", file=sys.stderr, flush=True)
-        completed = 0
-        for k in range(sc.n_ticks):
-            if not self._wait_turn(k):
-                break
-            t0 = time.perf_counter()
-            state = self.world.state()
-            self.trace.mark(k, "publish")
-            if k == 0:  # the monitor and the operators derive the inputs of tick 0 from state(0)
-                self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
-            try:
-                self._pump_until(
-                    lambda k=k: self._tick_inputs_in(k), self.args.tick_timeout, f"inputs of {k}"
-                )
-            except TimeoutError:
-                log.error("tick %d: the assignment or a reference never came", k)
-                break
-            if self.stop.requested or self.stop_requested:
-                break
-            self._publish_tick(k, state)
-            self.trace.mark(k, "tick")
-            if k > 0:  # after tick(k): the shards' inputs go first, the monitor's and operators' next
-                self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
-            try:
-                ok = self._wait_commands(k)
-            except TimeoutError:
-                missing = [s for s in self._live_shards() if s not in self.cmds.get(k, {})]
-                log.warning("tick %d: shards %s missed the tick timeout: failed", k, missing)
-                self.dead_shards.update(missing)
-                self.newly_dead.update(missing)
-                ok = True
-            if not ok:
-                break
-            self.trace.mark(k, "commands")
-            cmd = self._merged_command(k)
-            self.pending.append((state, cmd))
-            self.world.step(cmd.u)
-            if self.newly_dead:
-                self._fail_shards(k)
-            self.tick_latency.append(time.perf_counter() - t0)
-            completed = k + 1
-            self._note_progress(completed)
-            self._try_record()
-        # Drain: the rows of completed ticks still need their monitor/operator messages.
-        try:
-            self._pump_until(
-                lambda: self._try_record() or not self.pending,
-                self.args.drain_timeout,
-                "the last monitor/operator messages",
-            )
-        except TimeoutError:
-            log.warning("record ends before %d pending rows", len(self.pending))
+        if self._wait_turn(0) and self.kernel.start():
+            for k in range(sc.n_ticks):
+                if k > 0 and not self._wait_turn(k):
+                    break
+                first_event = len(self.events) if k > 0 else 0  # row 0 carries the events of tick 0
+                if not self.kernel.step():
+                    break
+                if self.args.publish_rows and k % sc.record_every == 0:
+                    self._publish_row(k, self.events[first_event:])
+        completed = self.world.tick
         self._write(completed)
         self.bus.send(
             self.bus.keys.status("world"),
@@ -299,6 +221,87 @@ class WorldService:
             {"service": "world", "state": "done", "ticks": completed},
         )
         return 0 if completed == sc.n_ticks else 1
+
+    # ------------------------------------------------------------------ the kernel's transport
+    def initial(self, state) -> list[Decisions] | None:
+        """The inputs of tick 0: the monitor and the operators derive them from state(0)."""
+        self.bus.send(self.bus.keys.state, "state", 0, pm.state_body(state))
+        return self._inputs(0, self.args.tick_timeout)
+
+    def commands(self, state, assignments, references) -> Command | None:
+        """Publish tick(k) (then state(k) for the monitor and the operators) and merge every live shard's
+        command of k; a shard that dies or misses the tick timeout is failed (its u[k] is 0)."""
+        k = state.tick
+        if self.stop.requested or self.stop_requested:
+            return None
+        self._t0 = time.perf_counter() - self._inputs_wait  # a tick's latency counts the wait for its inputs
+        self.trace.mark(k, "publish")
+        self._publish_tick(k, state)
+        self.trace.mark(k, "tick")
+        if k > 0:  # after tick(k): the shards' inputs go first, the monitor's and operators' next
+            self.bus.send(self.bus.keys.state, "state", k, pm.state_body(state))
+        try:
+            ok = self._wait_commands(k)
+        except TimeoutError:
+            if self._router_gone():  # the shards did not miss the tick: the router did
+                return None
+            missing = [s for s in self._live_shards() if s not in self.cmds.get(k, {})]
+            log.warning("tick %d: shards %s missed the tick timeout: failed", k, missing)
+            self.dead_shards.update(missing)
+            self.newly_dead.update(missing)
+            ok = True
+        if not ok:
+            return None
+        self.trace.mark(k, "commands")
+        return self._merged_command(k)
+
+    def integrated(self, tick: int) -> None:
+        if self.newly_dead:
+            self._fail_shards(tick)
+        self.tick_latency.append(time.perf_counter() - self._t0)
+        self._note_progress(tick + 1)
+
+    def decisions(self, state, assignments) -> list[Decisions] | None:
+        """The monitor's decision on k and the operators' references for k+1 (the inputs of k+1)."""
+        last = state.tick + 1 == self.sc.n_ticks
+        return self._inputs(state.tick + 1, self.args.drain_timeout if last else self.args.tick_timeout)
+
+    def _inputs(self, k: int, timeout: float) -> list[Decisions] | None:
+        """Wait for the assignment in force at k and every operator's reference for k (None: stopped,
+        or they never came)."""
+        ops = range(self.sc.operators)
+        t0 = time.perf_counter()
+        try:
+            ok = self._pump_until(lambda: self._tick_inputs_in(k), timeout, f"inputs of {k}")
+        except TimeoutError:
+            if not self._router_gone():
+                log.error("tick %d: the assignment or a reference never came", k)
+            return None
+        finally:
+            self._inputs_wait = time.perf_counter() - t0
+        if not ok:
+            return None
+        a, _, metric, stranded, events = self.assigns.pop(k)
+        refs = self.refs.pop(k)
+        events = _events(events)
+        for op in ops:
+            events.extend(_events(refs[op][1]))
+        served = {r.gid: r for r, _ in (refs[op] for op in ops) if r is not None}
+        return [Decisions(a, served, events, metric, stranded)]
+
+    def _router_gone(self, grace: float = 0.0) -> bool:
+        """True (the run then stops with ``runtime.router_lost``) when the session has lost its router;
+        ``grace``: seconds to wait for a router death to be noticed (the link's close comes in ms)."""
+        deadline = time.monotonic() + grace
+        while not self.router_lost:
+            if not self.bus.connected:
+                log.error("the zenoh router is gone: stopping at tick %d", self.world.tick)
+                self.router_lost = self.stop_requested = True
+            elif time.monotonic() >= deadline:
+                break
+            else:
+                time.sleep(0.01)
+        return self.router_lost
 
     def _note_progress(self, completed: int) -> None:
         """At most every PROGRESS_EVERY s: the completed ticks in OUT/.pinswarm/world.progress (the
@@ -316,9 +319,7 @@ class WorldService:
                 pass
 
     def _tick_inputs_in(self, k: int) -> bool:
-        return k in self.assign_maps and all(
-            op in self.ref_bodies.get(k, {}) for op in range(self.sc.operators)
-        )
+        return k in self.assigns and all(op in self.refs.get(k, {}) for op in range(self.sc.operators))
 
     def _publish_tick(self, k: int, state) -> None:
         """tick(k): the agent shards' inputs of tick k in one message."""
@@ -376,6 +377,9 @@ class WorldService:
             return True
 
     def _write(self, completed: int) -> None:
+        if self.stop.requested and completed < self.sc.n_ticks:
+            # A signal mid-run may be the launcher's answer to the router dying: is it gone?
+            self._router_gone(grace=ROUTER_GRACE)
         out = Path(self.args.out)
         result = make_result(
             self.sc, self.recorder, self.events, self.world.state(), wiring="zenoh", summary=self.summary
@@ -405,6 +409,15 @@ class WorldService:
                 }
             ),
         )
+
+
+def _events(events: list[dict]) -> list[Event]:
+    """Events as a monitor or operator message carries them."""
+    out = []
+    for e in events:
+        data = {key: v for key, v in e.items() if key not in ("tick", "kind")}
+        out.append(Event(int(e["tick"]), str(e["kind"]), data))
+    return out
 
 
 def main(argv=None) -> int:
