@@ -11,17 +11,11 @@ from pinswarm.engine.build import (
     build_world,
     operator_config,
 )
-from pinswarm.engine.inprocess import (
-    DelayLine,
-    Engine,
-    Recorder,
-    RunResult,
-    build_components,
-    make_result,
-    serve_references,
-)
+from pinswarm.engine.inprocess import Engine, RunResult, build_components, make_result
 from pinswarm.engine.kernel import TickKernel
-from pinswarm.engine.transport import Transport
+from pinswarm.engine.roles import serve_references
+from pinswarm.engine.transport import DelayLine, Transport
+from pinswarm.record import Recorder
 
 __all__ = [
     "DelayLine",

@@ -20,7 +20,6 @@ from pinswarm.engine.build import (
     build_monitor,
     build_operators,
     build_world,
-    operator_config,
 )
 from pinswarm.engine.kernel import TickKernel
 from pinswarm.engine.roles import (
@@ -29,26 +28,11 @@ from pinswarm.engine.roles import (
     controller_command,
     decide,
     initial_decisions,
-    serve_references,
 )
 from pinswarm.engine.summary import RunSummary, summarize
 from pinswarm.engine.transport import DelayLine
 from pinswarm.record import ChunkWriter, MemoryRows, Recorder
 from pinswarm.scenario import Scenario
-
-__all__ = [
-    "DelayLine",
-    "Engine",
-    "Recorder",
-    "RunResult",
-    "build_components",
-    "build_controller",
-    "build_monitor",
-    "build_operators",
-    "make_result",
-    "operator_config",
-    "serve_references",
-]
 
 EXTRA_TERMS: tuple[str, ...] = ()  # terms beyond eq 17 (none: u_nominal is exactly eq 17)
 
