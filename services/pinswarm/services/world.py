@@ -243,7 +243,7 @@ class WorldService:
         try:
             ok = self._wait_commands(k)
         except TimeoutError:
-            if self._router_gone():  # the shards did not miss the tick: the router did
+            if self._router_gone(grace=ROUTER_GRACE):  # the shards did not miss the tick: the router did
                 return None
             missing = [s for s in self._live_shards() if s not in self.cmds.get(k, {})]
             log.warning("tick %d: shards %s missed the tick timeout: failed", k, missing)
@@ -274,7 +274,7 @@ class WorldService:
         try:
             ok = self._pump_until(lambda: self._tick_inputs_in(k), timeout, f"inputs of {k}")
         except TimeoutError:
-            if not self._router_gone():
+            if not self._router_gone(grace=ROUTER_GRACE):
                 log.error("tick %d: the assignment or a reference never came", k)
             return None
         finally:
