@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import pinswarm.engine.inprocess as inprocess
+import pinswarm.engine.build as build
 from pinswarm.model import gamma_term
 from pinswarm.params import Params
 from pinswarm.planning import drive
@@ -76,9 +76,9 @@ def open_field(goal=(22.0, 8.0)) -> dict:
 def centre_run(drive_on: bool, monkeypatch):
     from pinswarm.engine import Engine
 
-    original = inprocess.operator_config
+    original = build.operator_config
     monkeypatch.setattr(
-        inprocess, "operator_config", lambda sc: dataclasses.replace(original(sc), drive=drive_on)
+        build, "operator_config", lambda sc: dataclasses.replace(original(sc), drive=drive_on)
     )
     scenario = parse_scenario(open_field())
     res = Engine(scenario).run()
