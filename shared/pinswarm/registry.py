@@ -1,4 +1,5 @@
-"""Registries: the one list of each kind of pluggable method (pin selection, planner, controller term).
+"""Registries: the one list of each kind of pluggable method (pin selection, planner, controller term,
+obstacle shape).
 
 A method is one module that registers itself::
 
@@ -12,7 +13,7 @@ with ``plugins = ["my_package.toy_pin", "toy_pin.py"]`` (see :mod:`pinswarm.plug
 of a run, in-process or distributed, has the same registry before it validates the scenario.
 
 The built-in entries live beside their code (:mod:`pinswarm.network.pins`, :mod:`pinswarm.planning.planner`,
-:mod:`pinswarm.components.terms`);
+:mod:`pinswarm.components.terms`, :mod:`pinswarm.shapes`);
 :func:`registry` imports that module on first use.
 """
 
@@ -29,6 +30,7 @@ _HOMES = {
     "pin_selection": "pinswarm.network.pins",
     "planner": "pinswarm.planning.planner",
     "controller_term": "pinswarm.components.terms",
+    "obstacle_shape": "pinswarm.shapes",
 }
 _REGISTRIES: dict[str, Registry] = {}
 
@@ -92,6 +94,7 @@ def _identity(entry: object) -> str:
         getattr(entry, "dense", None)
         or getattr(entry, "search", None)
         or getattr(entry, "term", None)
+        or getattr(entry, "lower", None)
         or entry
     )
     code = getattr(fn, "__code__", None)
@@ -99,7 +102,8 @@ def _identity(entry: object) -> str:
 
 
 def registry(name: str) -> Registry:
-    """The registry called ``name`` (``"pin_selection"``, ``"planner"`` or ``"controller_term"``)."""
+    """The registry called ``name`` (``"pin_selection"``, ``"planner"``, ``"controller_term"`` or
+    ``"obstacle_shape"``)."""
     if name not in _REGISTRIES:
         if name not in _HOMES:
             raise RegistryError(f"no registry {name!r}; known: {', '.join(_HOMES)}")

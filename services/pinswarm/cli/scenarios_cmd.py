@@ -64,13 +64,17 @@ def _num(v: float) -> str:
     return f"{v:g}"
 
 
+def obstacle_counts(s) -> str:
+    """``"1 circle, 2 walls, 1 polygon"``: the scenario's obstacles by shape, as written."""
+    table = s.to_dict()["obstacles"]
+    return ", ".join(count(len(entries), kind) for kind, entries in table.items() if entries)
+
+
 def scenario_row(name: str) -> list[str]:
     """The table cells of bundled scenario ``name``, each read from its resolved file."""
     s = load_scenario(name)
     b = s.bounds
-    obstacles = ", ".join(
-        count(k, noun) for k, noun in ((s.obstacles.n_circles, "circle"), (s.obstacles.n_walls, "wall")) if k
-    )
+    obstacles = obstacle_counts(s)
     start = str(s.spec["agents"].get("start", "random-connected"))
     if s.explicit_waypoints is not None:
         start += f", {count(len(s.explicit_waypoints), 'waypoint')}"
@@ -165,7 +169,8 @@ def run_check(args) -> int:
             continue
         print(
             f"{name}: ok: {scenario.name!r}, {scenario.n_agents} agents, {scenario.operators} "
-            f"operator(s), {scenario.obstacles.n_circles} circles, {scenario.obstacles.n_walls} walls"
+            f"operator(s), obstacles: {obstacle_counts(scenario) or 'none'} (lowered to "
+            f"{scenario.obstacles.n_circles} circles, {scenario.obstacles.n_walls} walls)"
         )
         print(f"  estimate: {est.summary()}")
     return code

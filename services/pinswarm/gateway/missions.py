@@ -135,6 +135,7 @@ def map_info(sc: Scenario) -> MapInfo:
             WallObstacle(start=(float(w.start[0]), float(w.start[1])), end=(float(w.end[0]), float(w.end[1])))
             for w in sc.obstacles.walls
         ],
+        areas=[[(float(x), float(y)) for x, y in a] for a in sc.obstacles.areas],
         goal=(float(sc.goal[0]), float(sc.goal[1])),
         r=float(sc.params.r),
         r_prime=float(sc.params.r_prime),

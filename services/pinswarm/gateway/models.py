@@ -137,6 +137,9 @@ class MapInfo(BaseModel):
     bounds: Bounds
     circles: list[CircleObstacle]
     walls: list[WallObstacle]
+    areas: list[list[Point]] = Field(
+        default=[], description="filled outlines (solid polygons, rectangles); their edges are among walls"
+    )
     goal: Point
     r: float = Field(description="interaction range r (m): agents closer than r are linked")
     r_prime: float = Field(description="obstacle safe distance r' (m): goals must keep it")

@@ -200,15 +200,23 @@ def wall_halo(start, end, pad: float, arc_points: int = 25) -> np.ndarray:
 
 
 def _draw_obstacles(ax, obstacles: dict, inflate: float | None = None) -> None:
-    """Circles (grey) and walls (thick dark lines); with ``inflate`` (r'), the dotted outline of the
-    inflated obstacle around both."""
-    for c in obstacles.get("circle", []):
+    """An ``[obstacles]`` mapping lowered to its primitives (:func:`pinswarm.shapes.primitives_mapping`,
+    whatever the shapes): circles (grey), filled areas (light grey) and walls (thick dark lines); with
+    ``inflate`` (r'), the dotted outline of the inflated obstacle around circles and walls."""
+    from matplotlib.patches import Polygon as PolygonPatch
+
+    from pinswarm.shapes import primitives_mapping
+
+    obstacles = primitives_mapping(obstacles)
+    for outline in obstacles["area"]:
+        ax.add_patch(PolygonPatch(outline, closed=True, color="0.75", alpha=0.8, lw=0))
+    for c in obstacles["circle"]:
         ax.add_patch(CirclePatch(c["center"], c["radius"], color="0.55", alpha=0.8, lw=0))
         if inflate:
             ax.add_patch(
                 CirclePatch(c["center"], c["radius"] + inflate, fill=False, ls=":", color="0.5", lw=0.7)
             )
-    for w in obstacles.get("wall", []):
+    for w in obstacles["wall"]:
         ax.plot([w["start"][0], w["end"][0]], [w["start"][1], w["end"][1]], color="0.3", lw=3)
         if inflate:
             ring = wall_halo(w["start"], w["end"], inflate)

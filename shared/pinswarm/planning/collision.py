@@ -4,7 +4,9 @@ A configuration (a point) is *valid* when it is
 
 * inside the closed ``Bounds`` rectangle,
 * outside every circle inflated by ``inflate`` (distance to the centre ``>= radius + inflate``),
-* at distance ``>= inflate`` from every wall segment.
+* at distance ``>= inflate`` from every wall segment,
+* outside every area of the set (the solid inside of a polygon or rectangle, :mod:`pinswarm.shapes`; its
+  outline is among the walls, so a motion never enters one without crossing a wall).
 
 A motion (a straight segment) is valid when every point of it is valid. This is decided exactly, not by
 sampling points along the segment: the segment–circle test uses the distance from the centre to the
@@ -149,6 +151,7 @@ class CollisionChecker:
         self._w2 = self.inflate * self.inflate
         self._has_circles = cc.shape[0] > 0
         self._has_walls = ws.shape[0] > 0
+        self._has_areas = obstacles.n_areas > 0
         # 1-D copies for the single-point / single-segment fast paths (same formulas, same bits).
         self._cx1, self._cy1, self._r21 = self._cx[0], self._cy[0], self._r2[0]
         self._wall1 = (self._wsx[0], self._wsy[0], self._wex[0], self._wey[0])
@@ -205,6 +208,8 @@ class CollisionChecker:
         if self._has_walls:
             d2 = point_segment_distance2(x, y, self._wsx, self._wsy, self._wex, self._wey)
             ok &= np.all(d2 >= self._w2, axis=1)
+        if self._has_areas:
+            ok &= ~self.obstacles.inside_area(pts).any(axis=1)
         return ok
 
     def point_valid(self, point) -> bool:
@@ -234,6 +239,8 @@ class CollisionChecker:
             d2 = point_segment_distance2(x, y, *self._wall1)
             if not (d2 >= self._w2).all():
                 return False
+        if self._has_areas and self.obstacles.inside_area(np.array([[x, y]])).any():
+            return False
         return True
 
     # ---------------------------------------------------------------- segments

@@ -10,7 +10,8 @@ Rules common to every key: numbers are finite (no NaN, no inf) and integers are 
 number is; booleans are never numbers and numbers never booleans; strings are never numbers; every key
 not declared here is an error ("did you mean ...?"). The method names of ``control.pin_selection`` and
 ``control.planner`` come from their registries (:mod:`pinswarm.registry`), so a plug-in's method is
-accepted as soon as its module is imported (``plugins = [...]``).
+accepted as soon as its module is imported (``plugins = [...]``); so do the tables of ``[obstacles]``, one
+array of tables per registered shape (:mod:`pinswarm.shapes`, built by :func:`scenario_file`).
 """
 
 from __future__ import annotations
@@ -162,21 +163,6 @@ class Agents(Table):
     )
 
 
-class Circle(Table):
-    center: Point
-    radius: Num(gt=0.0, le=COORD_MAX, description="m")
-
-
-class Wall(Table):
-    start: Point
-    end: Point
-
-
-class Obstacles(Table):
-    circle: Annotated[list[Circle], Field(max_length=MAX_OBSTACLES)] = []
-    wall: Annotated[list[Wall], Field(max_length=MAX_OBSTACLES)] = []
-
-
 class Goal(Table):
     position: Point | None = Field(default=None, description="the swarm goal; default: the last waypoint")
 
@@ -311,8 +297,9 @@ class Resolved(Table):
     source: Str | None = None
 
 
-class ScenarioFile(Table):
-    """A whole scenario file (format 1)."""
+class _ScenarioFileBase(Table):
+    """A whole scenario file (format 1); ``obstacles`` is filled in from the shape registry by
+    :func:`scenario_file`."""
 
     format: Int(ge=1, le=FORMAT_VERSION, description="schema version") = FORMAT_VERSION
     seed: Int(ge=0, le=SEED_MAX, description="every random draw derives from it") = 0
@@ -324,7 +311,7 @@ class ScenarioFile(Table):
     )
     scenario: ScenarioMeta = ScenarioMeta()
     agents: Agents
-    obstacles: Obstacles = Obstacles()
+    obstacles: Any = None  # replaced by scenario_file(): one array of tables per registered shape
     goal: Goal = Goal()
     world: World
     control: Control = Control()
@@ -334,10 +321,41 @@ class ScenarioFile(Table):
     resolved: Resolved | None = None
 
 
+_FILES: dict[type, type[Table]] = {}
+
+
+def scenario_file() -> type[Table]:
+    """The model of a whole scenario file (format 1), its ``[obstacles]`` table holding one array of tables
+    per registered obstacle shape (:mod:`pinswarm.shapes`); rebuilt when a shape is registered.
+    ``ScenarioFile`` (a module attribute) is the same."""
+    from pinswarm.shapes import obstacles_table
+
+    obstacles = obstacles_table()
+    model = _FILES.get(obstacles)
+    if model is None:
+        model = _FILES[obstacles] = create_model(
+            "ScenarioFile",
+            __base__=_ScenarioFileBase,
+            __doc__="A whole scenario file (format 1).",
+            obstacles=(obstacles, obstacles()),
+        )
+    return model
+
+
+def __getattr__(name: str) -> Any:
+    if name == "ScenarioFile":
+        return scenario_file()
+    if name == "Obstacles":
+        from pinswarm.shapes import obstacles_table
+
+        return obstacles_table()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 # ------------------------------------------------------------------------------------- derived artefacts
 def json_schema() -> dict[str, Any]:
     """The JSON Schema (draft 2020-12) of a scenario file, for editors (``pinswarm scenarios schema``)."""
-    schema = ScenarioFile.model_json_schema()
+    schema = scenario_file().model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "pinswarm scenario (format 1)"
     return schema
@@ -346,7 +364,7 @@ def json_schema() -> dict[str, Any]:
 def inline_json_schema() -> dict[str, Any]:
     """:func:`json_schema` with every ``$ref`` replaced by its definition (no ``$defs``), so it can sit
     inside another schema, e.g. the gateway's OpenAPI (``MissionCreate.scenario``)."""
-    schema = ScenarioFile.model_json_schema()
+    schema = scenario_file().model_json_schema()
     defs = schema.pop("$defs", {})
 
     def resolve(node: Any) -> Any:
@@ -377,7 +395,7 @@ def tables() -> dict[str, type[Table]]:
             if sub is not None:
                 walk(sub, f"{prefix}.{name}".lstrip(".") + ("[]" if is_list else ""))
 
-    walk(ScenarioFile, "")
+    walk(scenario_file(), "")
     return out
 
 

@@ -39,12 +39,13 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
-from pinswarm.geometry import Bounds, Circle, ObstacleSet, Wall, segment_distance
+from pinswarm.geometry import Bounds, ObstacleSet, segment_distance
 from pinswarm.params import ParameterError, Params
 from pinswarm.scenario import model as M
 from pinswarm.scenario.errors import ScenarioError, _loc, _model_errors, _short, _words
 from pinswarm.scenario.mapping import MAX_DEPTH, MAX_NODES, apply_overrides, plain  # noqa: F401
 from pinswarm.scenario.start import StartError, lattice_start, random_connected_start, start_rng
+from pinswarm.shapes import ObstacleLayout, lower_obstacles
 
 FORMAT_VERSION = M.FORMAT_VERSION
 DEFAULT_DT = M.DEFAULT_DT
@@ -71,23 +72,36 @@ def _ticks_exact(seconds: float, dt: float) -> tuple[int, str | None]:
     return k, None
 
 
-def obstacle_containing(points: np.ndarray, obstacles: ObstacleSet) -> list[str | None]:
-    """For each point, the field name of the first obstacle containing it (``"obstacles.circle[0]"``)."""
+def obstacle_containing(points: np.ndarray, obstacles: ObstacleSet | ObstacleLayout) -> list[str | None]:
+    """For each point, the field name of the first obstacle containing it (``"obstacles.circle[0]"``,
+    ``"obstacles.polygon[1]"`` for a point inside that polygon's area or on its outline). Given a bare
+    :class:`ObstacleSet`, the primitives are named ``obstacles.circle[i]``, ``obstacles.wall[i]``,
+    ``obstacles.area[i]`` by their index in the set."""
+    layout = obstacles if isinstance(obstacles, ObstacleLayout) else None
+    obstacles = layout.obstacles if layout is not None else obstacles
+
+    def label(kind: str, labels: tuple[str, ...] | None, k: int) -> str:
+        return labels[k] if labels else f"obstacles.{kind}[{k}]"
+
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     out: list[str | None] = [None] * len(pts)
     if obstacles.n_circles:
         dist = np.linalg.norm(pts[:, None, :] - obstacles.circle_centers[None], axis=2)
         inside = dist <= obstacles.circle_radii[None]
         for i in np.flatnonzero(inside.any(axis=1)):
-            out[i] = f"obstacles.circle[{int(np.argmax(inside[i]))}]"
+            out[i] = label("circle", layout and layout.circle_labels, int(np.argmax(inside[i])))
     if obstacles.n_walls:
         on = segment_distance(pts, obstacles.wall_starts, obstacles.wall_ends) <= 0.0
         for i in np.flatnonzero(on.any(axis=1)):
-            out[i] = out[i] or f"obstacles.wall[{int(np.argmax(on[i]))}]"
+            out[i] = out[i] or label("wall", layout and layout.wall_labels, int(np.argmax(on[i])))
+    if obstacles.n_areas:
+        within = obstacles.inside_area(pts)
+        for i in np.flatnonzero(within.any(axis=1)):
+            out[i] = out[i] or label("area", layout and layout.area_labels, int(np.argmax(within[i])))
     return out
 
 
-def _placement_errors(points: np.ndarray, path: str, bounds: Bounds, obstacles: ObstacleSet) -> list:
+def _placement_errors(points: np.ndarray, path: str, bounds: Bounds, obstacles: ObstacleLayout) -> list:
     """Each point must lie within ``bounds`` and outside every obstacle; ``path[i]`` names point i."""
     errors = []
     inside = np.ones(len(points), dtype=bool)
@@ -167,6 +181,9 @@ class Scenario:
     terms: tuple[str, ...] = ()  # extra controller terms (pinswarm.components.terms), in order
     waypoint_advance: str = "auto"
     reference_speed: float = 0.0
+    # The [obstacles] table as validated, one list per shape (pinswarm.shapes); ``obstacles`` is its
+    # lowering. None: just the primitives of ``obstacles`` (written as circles and walls).
+    obstacle_table: dict | None = field(default=None, repr=False)
     spec: dict = field(default_factory=dict, repr=False)
 
     # Derived values.
@@ -203,19 +220,9 @@ class Scenario:
                 "positions": _pts_list(self.initial_q),
                 "velocity": _pts_list(self.initial_p),
             },
-            "obstacles": {
-                "circle": [
-                    {"center": [float(c.center[0]), float(c.center[1])], "radius": float(c.radius)}
-                    for c in self.obstacles.circles
-                ],
-                "wall": [
-                    {
-                        "start": [float(w.start[0]), float(w.start[1])],
-                        "end": [float(w.end[0]), float(w.end[1])],
-                    }
-                    for w in self.obstacles.walls
-                ],
-            },
+            "obstacles": plain(self.obstacle_table)
+            if self.obstacle_table is not None
+            else _obstacles_mapping(self.obstacles),
             "goal": {"position": [float(self.goal[0]), float(self.goal[1])]},
             "world": {
                 "bounds": {k: float(getattr(self.bounds, k)) for k in ("xmin", "xmax", "ymin", "ymax")},
@@ -302,7 +309,9 @@ class Scenario:
             elif key == "initial_p":
                 put("agents.velocity", np.asarray(value, dtype=float).tolist())
             elif key == "obstacles":
-                put("obstacles", _obstacles_mapping(value))
+                put(
+                    "obstacles", _obstacles_mapping(value) if isinstance(value, ObstacleSet) else plain(value)
+                )
             elif key == "bounds":
                 put("world.bounds", dataclasses.asdict(value))
             elif key == "goal":
@@ -339,14 +348,21 @@ _CONTROL_FIELDS = tuple(k for k in M.Control.model_fields if k != "split_debounc
 
 
 def _obstacles_mapping(obstacles: ObstacleSet) -> dict:
-    return {
-        "circle": [
-            {"center": list(map(float, c.center)), "radius": float(c.radius)} for c in obstacles.circles
-        ],
-        "wall": [
-            {"start": list(map(float, w.start)), "end": list(map(float, w.end))} for w in obstacles.walls
-        ],
+    """An obstacle set as an ``[obstacles]`` table: its circles and walls, each area as a ``polygon``
+    (whose outline, among the walls, is then left out of them)."""
+    from pinswarm.shapes import set_mapping
+
+    prims = set_mapping(obstacles)
+    edges = {
+        (tuple(a), tuple(b))
+        for outline in prims["area"]
+        for a, b in zip(outline, outline[1:] + outline[:1], strict=True)
     }
+    walls = [w for w in prims["wall"] if (tuple(w["start"]), tuple(w["end"])) not in edges]
+    out = {"circle": prims["circle"], "wall": walls}
+    if prims["area"]:
+        out["polygon"] = [{"vertices": outline} for outline in prims["area"]]
+    return out
 
 
 # ---------------------------------------------------------------------------------------------- parsing
@@ -399,15 +415,11 @@ def _params(table, errs: _Problems) -> Params | None:
         return None
 
 
-def _obstacles(table: M.Obstacles, errs: _Problems) -> ObstacleSet:
-    circles = tuple(Circle(center=tuple(c.center), radius=c.radius) for c in table.circle)
-    walls = []
-    for i, w in enumerate(table.wall):
-        if math.dist(w.start, w.end) <= 1e-9:
-            errs.add(f"obstacles.wall[{i}].end", "equals start (degenerate wall)")
-        else:
-            walls.append(Wall(start=tuple(w.start), end=tuple(w.end)))
-    return ObstacleSet(circles=circles, walls=tuple(walls))
+def _obstacles(table, errs: _Problems) -> ObstacleLayout:
+    """The ``[obstacles]`` table lowered to primitives by the shape registry (:mod:`pinswarm.shapes`)."""
+    layout, problems = lower_obstacles(table)
+    errs.extend(problems)
+    return layout
 
 
 def _pairs_estimate(n: int, area: float, r: float) -> float:
@@ -443,8 +455,9 @@ def _speed_errors(p: np.ndarray, errs: _Problems) -> None:
         errs.add("agents.velocity", f"components must lie in [-{M.SPEED_MAX:g}, {M.SPEED_MAX:g}] m/s")
 
 
-def _agents(a: M.Agents, seed: int, bounds, obstacles: ObstacleSet, params, errs: _Problems):
+def _agents(a: M.Agents, seed: int, bounds, layout: ObstacleLayout, params, errs: _Problems):
     """(q, p, start) of the agents, or None where the errors so far make it impossible."""
+    obstacles = layout.obstacles
     n = a.count
     given = a.model_fields_set
     if (a.positions is None) == (a.region is None):
@@ -465,7 +478,7 @@ def _agents(a: M.Agents, seed: int, bounds, obstacles: ObstacleSet, params, errs
             errs.add("agents.positions", f"{len(q)} positions for count = {n}")
             return None
         if bounds is not None:
-            errs.extend(_placement_errors(q, "agents.positions", bounds, obstacles))
+            errs.extend(_placement_errors(q, "agents.positions", bounds, layout))
         start = "explicit"
     else:
         region = _rect(a.region, "agents.region", errs)
@@ -570,9 +583,10 @@ def parse_scenario(
         errs.add("world.comm_delay", problem)
 
     params = _params(doc.params, errs)
-    obstacles = _obstacles(doc.obstacles, errs)
+    layout = _obstacles(doc.obstacles, errs)
+    obstacles = layout.obstacles
     n = doc.agents.count
-    placed = _agents(doc.agents, seed, bounds, obstacles, params, errs)
+    placed = _agents(doc.agents, seed, bounds, layout, params, errs)
 
     waypoints = None
     if doc.waypoints is not None:
@@ -580,7 +594,7 @@ def parse_scenario(
         if doc.waypoints.origin == "centroid" and placed is not None:
             path = path + placed[0].mean(axis=0)
         if bounds is not None and (placed is not None or doc.waypoints.origin == "absolute"):
-            errs.extend(_placement_errors(path, "waypoints.path", bounds, obstacles))
+            errs.extend(_placement_errors(path, "waypoints.path", bounds, layout))
         waypoints = path
 
     if doc.goal.position is not None:
@@ -594,7 +608,7 @@ def parse_scenario(
         if not bounds.contains(*goal):
             errs.add("world.bounds", f"goal ({goal[0]:g}, {goal[1]:g}) outside bounds")
         else:
-            hit = obstacle_containing(np.array([goal]), obstacles)[0]
+            hit = obstacle_containing(np.array([goal]), layout)[0]
             if hit is not None:
                 errs.add("goal.position", f"inside obstacle {hit}")
 
@@ -639,6 +653,7 @@ def parse_scenario(
         source=source,
         start=start,
         plugins=tuple(plugins),
+        obstacle_table=layout.table,
         spec=spec,
     )
 

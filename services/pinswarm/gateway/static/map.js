@@ -108,6 +108,12 @@
         ctx.strokeStyle = '#a9b2bf'; ctx.lineWidth = Math.max(3, 0.12 * s);
         ctx.beginPath(); ctx.moveTo(ax, ay); ctx.lineTo(bx, by); ctx.stroke();
       }
+      for (const a of map.areas || []) {  // filled outlines (their edges are walls, drawn above)
+        ctx.fillStyle = '#cfd5de'; ctx.strokeStyle = '#a9b2bf'; ctx.lineWidth = Math.max(3, 0.12 * s);
+        ctx.beginPath();
+        a.forEach(([x, y], i) => { const [px, py] = toScreen(x, y); if (i) ctx.lineTo(px, py); else ctx.moveTo(px, py); });
+        ctx.closePath(); ctx.fill(); ctx.stroke();
+      }
       ctx.lineCap = 'butt';
     }
 
