@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pinswarm.engine import Engine
+from pinswarm.engine.safety_figures import clearance_by_obstacle
 from pinswarm.geometry import ObstacleSet
 from pinswarm.planning.collision import CollisionChecker
 from pinswarm.scenario import ScenarioError, parse_scenario
@@ -91,6 +92,7 @@ def test_inside_a_non_convex_polygon():
     assert s.obstacles.inside_area(pts)[:, 0].tolist() == [True, True, False, False, False]
     clearance = s.obstacles.clearance(pts)
     np.testing.assert_allclose(clearance, [-1.0, -1.0, 1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(clearance_by_obstacle(pts, s.obstacles)[0], clearance)  # the run figures
     checker = CollisionChecker(s.obstacles, s.bounds, 0.1)
     assert checker.points_valid(pts).tolist() == [False, False, True, True, True]
     assert [checker.point_valid(p) for p in pts] == [False, False, True, True, True]
@@ -284,3 +286,30 @@ def test_a_name_taken_by_other_code_is_refused():
 def test_the_kernels_see_an_empty_set_unchanged():
     empty = ObstacleSet()
     assert empty.n_areas == 0 and empty.clearance([[0.0, 0.0]])[0] == np.inf
+
+
+def test_a_plugin_lowering_that_breaks_the_rules_is_named_not_a_traceback():
+    from pinswarm.geometry import Wall
+    from pinswarm.scenario.model import Point, Table
+    from pinswarm.shapes import Lowered
+
+    class Spot(Table):
+        at: Point
+
+    cases = {
+        "bad_area": lambda e: Lowered(walls=(Wall((4, 0), (5, 0)),), areas=(((4, 0), (5, 0), (5, 1)),)),
+        "zero_wall": lambda e: Lowered(walls=(Wall(tuple(e.at), tuple(e.at)),)),
+        "raises": lambda e: 1 / 0,
+        "not_lowered": lambda e: [],
+    }
+    for name, lower in cases.items():
+        OBSTACLE_SHAPES.register(ObstacleShape(f"test_{name}", Spot, lower))
+    try:
+        errs = errors(**{f"test_{name}": [{"at": [4, 0]}] for name in cases})
+        assert "is not one of its walls" in errs["obstacles.test_bad_area[0]"]
+        assert "zero-length wall" in errs["obstacles.test_zero_wall[0]"]
+        assert "ZeroDivisionError" in errs["obstacles.test_raises[0]"]
+        assert "not Lowered" in errs["obstacles.test_not_lowered[0]"]
+    finally:
+        for name in cases:
+            OBSTACLE_SHAPES._entries.pop(f"test_{name}")

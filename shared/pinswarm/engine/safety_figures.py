@@ -66,7 +66,8 @@ def nearest_neighbour(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def clearance_by_obstacle(points: np.ndarray, obstacles: ObstacleSet) -> tuple[np.ndarray, np.ndarray]:
     """For points (P, 2): the signed clearance to the nearest obstacle and that obstacle's column
-    (circles first, then walls); ``inf`` and -1 without obstacles."""
+    (circles first, then walls); ``inf`` and -1 without obstacles. Negative inside a circle or an area
+    (a filled shape, whose nearest wall is then its column)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     best = np.full(len(pts), np.inf)
     which = np.full(len(pts), -1, dtype=np.int64)
@@ -85,6 +86,9 @@ def clearance_by_obstacle(points: np.ndarray, obstacles: ObstacleSet) -> tuple[n
         c = np.concatenate(cols, axis=1)
         which[a : a + step] = c.argmin(axis=1)
         best[a : a + step] = c[np.arange(len(chunk)), which[a : a + step]]
+        if obstacles.n_areas:  # inside a filled shape: negative, as in ObstacleSet.clearance
+            inside = obstacles.inside_area(chunk).any(axis=1)
+            best[a : a + step] = np.where(inside, -np.abs(best[a : a + step]), best[a : a + step])
     return best, which
 
 

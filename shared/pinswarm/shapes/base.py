@@ -166,9 +166,14 @@ def _check_lowered(low: Any) -> str | None:
             return f"lowers to a wall with a non-finite end {w}"
         if math.dist(w.start, w.end) <= MIN_WALL_LENGTH:
             return f"lowers to a zero-length wall at {w.start}"
+    walls = {(tuple(map(float, w.start)), tuple(map(float, w.end))) for w in low.walls}
     for a in low.areas:
         if len(a) < 3 or not np.isfinite(np.asarray(a, dtype=float)).all():
             return "lowers to an area of fewer than 3 finite vertices"
+        pts = [tuple(map(float, v)) for v in a]
+        for u, v in zip(pts, pts[1:] + pts[:1], strict=True):
+            if (u, v) not in walls and (v, u) not in walls:
+                return f"lowers to an area whose edge {u}-{v} is not one of its walls (use solid())"
     return None
 
 
