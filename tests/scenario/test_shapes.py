@@ -259,14 +259,26 @@ def test_primitives_mapping_is_what_drawings_get():
 
 
 def test_a_rectangle_runs_bit_for_bit_like_its_four_walls():
-    box = scenario(rectangle=[{"center": [4, 0.4], "size": [1, 2]}])
-    walls = [{"start": list(a), "end": list(b)} for a, b in edges(box)]
-    plain = scenario(wall=walls)
-    assert plain.obstacles.walls == box.obstacles.walls
-    a, b = Engine(box).run().arrays, Engine(plain).run().arrays
+    """The kernels (beta-agents, safety rows, sight) see the same primitives. Explicit waypoints: the
+    planner alone also reads the area (it refuses samples inside it), so planned paths may differ."""
+
+    def run(**obstacles):
+        spec = {
+            **copy.deepcopy(BASE),
+            "obstacles": obstacles,
+            "waypoints": {"path": [[2.5, 2.0], [12.0, 0.0]]},
+        }
+        spec["world"]["duration"] = 3.0
+        sc = parse_scenario(spec)
+        return sc, Engine(sc).run().arrays
+
+    box, a = run(rectangle=[{"center": [1.6, 0.4], "size": [0.6, 2]}])
+    plain, b = run(wall=[{"start": list(u), "end": list(v)} for u, v in edges(box)])
+    assert plain.obstacles.walls == box.obstacles.walls and box.obstacles.n_areas == 1
     assert set(a) == set(b)
     for key in a:
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert (box.obstacles.clearance(a["q"].reshape(-1, 2)) < box.params.r_prime).any()  # it was in reach
 
 
 def test_schema_and_docs_table_list_every_shape():
