@@ -2,40 +2,26 @@
 run through ``pinswarm simulate`` and ``pinswarm up``: the schema, the lowering and every process see it."""
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
+from test_plugins import SCENARIO as PIN_SCENARIO  # the same small swarm and map
+from test_plugins import cli
 
 from pinswarm.record import load_run
 
 PLUGIN = Path(__file__).resolve().parents[1] / "plugins" / "toy_ngon.py"
 
-SCENARIO = """
-plugins = ["{plugin}"]
-seed = 3
-[scenario]
-name = "toy-ngon"
-[agents]
-count = 6
-region = {{ xmin = 0.0, xmax = 2.0, ymin = 0.0, ymax = 2.0 }}
-[world]
-bounds = {{ xmin = -2.0, xmax = 12.0, ymin = -4.0, ymax = 4.0 }}
-duration = 2.0
-[goal]
-position = [10.0, 0.0]
+SCENARIO = (
+    PIN_SCENARIO.split("[control]")[0].replace('"toy-pin"', '"toy-ngon"')
+    + """
 [[obstacles.toy_ngon]]
 center = [3.2, 1.0]
 radius = 0.8
 sides = 5
 """
-
-
-def cli(*args, timeout=300):
-    return subprocess.run(
-        [sys.executable, "-m", "pinswarm.cli.main", *args], capture_output=True, text=True, timeout=timeout
-    )
+)
 
 
 def test_unknown_without_the_plugin(tmp_path):
