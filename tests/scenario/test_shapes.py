@@ -325,3 +325,17 @@ def test_a_plugin_lowering_that_breaks_the_rules_is_named_not_a_traceback():
     finally:
         for name in cases:
             OBSTACLE_SHAPES._entries.pop(f"test_{name}")
+
+
+def test_the_docs_example_is_valid_and_lowers_as_it_says():
+    import re
+    import tomllib
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "obstacle-shapes.md").read_text()
+    example = tomllib.loads(re.search(r"```toml\n(.*?)```", text, re.S).group(1))
+    spec = copy.deepcopy(BASE)
+    spec["world"]["bounds"] = {"xmin": -3.0, "xmax": 40.0, "ymin": -8.0, "ymax": 8.0}
+    spec["goal"]["position"] = [38.0, 0.0]
+    s = parse_scenario({**spec, "obstacles": example["obstacles"]})
+    assert s.obstacles.n_walls == 4 + 6 + 3 and s.obstacles.n_areas == 2  # box, L, U trap (open)

@@ -167,10 +167,16 @@ def run_check(args) -> int:
                 print(f"{name}: {field}: {message}")
             code = 2
             continue
+        obs = scenario.obstacles
+        kinds = {k for k, entries in scenario.to_dict()["obstacles"].items() if entries}
+        lowered = (
+            ""
+            if kinds <= {"circle", "wall"}
+            else f" (lowered to {obs.n_circles} circles, {obs.n_walls} walls)"
+        )
         print(
             f"{name}: ok: {scenario.name!r}, {scenario.n_agents} agents, {scenario.operators} "
-            f"operator(s), obstacles: {obstacle_counts(scenario) or 'none'} (lowered to "
-            f"{scenario.obstacles.n_circles} circles, {scenario.obstacles.n_walls} walls)"
+            f"operator(s), obstacles: {obstacle_counts(scenario) or 'none'}{lowered}"
         )
         print(f"  estimate: {est.summary()}")
     return code
