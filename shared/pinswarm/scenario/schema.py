@@ -272,6 +272,9 @@ class Scenario:
         a random start, ``dt=`` re-derives every tick count from its seconds, and ``initial_q=`` makes the
         start explicit. Tick fields (``n_ticks``, ``delay_ticks``, ``split_debounce_ticks``, ``faults``)
         are converted to seconds with the new ``dt``. ``params`` takes a Params or a dict of overrides.
+        ``obstacles`` takes an ``[obstacles]`` mapping (any registered shapes), or an ObstacleSet, written
+        as its circles, its walls and one ``polygon`` per area (the walls then come back in the
+        registry's order: the set's own walls first, the areas' outlines after).
         ``start`` and ``spec`` cannot be replaced.
         """
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)} | (
