@@ -154,26 +154,34 @@ class ObstacleLayout:
     table: dict = field(default_factory=dict)
 
 
+def _finite(*values) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
 def _check_lowered(low: Any) -> str | None:
-    """Why a lowering's result is unusable (a plug-in's bug), or None."""
+    """Why a lowering's result is unusable (a plug-in's bug), or None. Plain floats (fast: every entry
+    of a 20 000-primitive map passes here)."""
     if not isinstance(low, Lowered):
         return f"lower() returned {type(low).__name__}, not Lowered"
     for c in low.circles:
-        if not (np.isfinite(c.center).all() and math.isfinite(c.radius) and c.radius > 0):
+        (x, y), r = c.center, c.radius
+        if not (_finite(x, y, r) and r > 0):
             return f"lowers to a bad circle {c} (finite centre, radius > 0)"
     for w in low.walls:
-        if not (np.isfinite(w.start).all() and np.isfinite(w.end).all()):
+        (x0, y0), (x1, y1) = w.start, w.end
+        if not _finite(x0, y0, x1, y1):
             return f"lowers to a wall with a non-finite end {w}"
-        if math.dist(w.start, w.end) <= MIN_WALL_LENGTH:
+        if math.hypot(x1 - x0, y1 - y0) <= MIN_WALL_LENGTH:
             return f"lowers to a zero-length wall at {w.start}"
-    walls = {(tuple(map(float, w.start)), tuple(map(float, w.end))) for w in low.walls}
-    for a in low.areas:
-        if len(a) < 3 or not np.isfinite(np.asarray(a, dtype=float)).all():
-            return "lowers to an area of fewer than 3 finite vertices"
-        pts = [tuple(map(float, v)) for v in a]
-        for u, v in zip(pts, pts[1:] + pts[:1], strict=True):
-            if (u, v) not in walls and (v, u) not in walls:
-                return f"lowers to an area whose edge {u}-{v} is not one of its walls (use solid())"
+    if low.areas:
+        walls = {(tuple(map(float, w.start)), tuple(map(float, w.end))) for w in low.walls}
+        for a in low.areas:
+            if len(a) < 3 or not _finite(*(float(v) for p in a for v in p)):
+                return "lowers to an area of fewer than 3 finite vertices"
+            pts = [tuple(map(float, v)) for v in a]
+            for u, v in zip(pts, pts[1:] + pts[:1], strict=True):
+                if (u, v) not in walls and (v, u) not in walls:
+                    return f"lowers to an area whose edge {u}-{v} is not one of its walls (use solid())"
     return None
 
 
@@ -196,13 +204,13 @@ def lower_obstacles(table: Any) -> tuple[ObstacleLayout, list[tuple[str, str]]]:
             where = f"obstacles.{kind}[{i}]"
             try:
                 low = shape.lower(entry)
+                problem = _check_lowered(low)
             except ShapeError as exc:
                 errors.append((f"{where}.{exc.key}" if exc.key else where, exc.message))
                 continue
             except Exception as exc:  # a plug-in's bug: name the entry, not a traceback
                 errors.append((where, f"lowering failed: {type(exc).__name__}: {exc}"))
                 continue
-            problem = _check_lowered(low)
             if problem:
                 errors.append((where, problem))
                 continue
