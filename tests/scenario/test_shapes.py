@@ -339,3 +339,27 @@ def test_the_docs_example_is_valid_and_lowers_as_it_says():
     spec["goal"]["position"] = [38.0, 0.0]
     s = parse_scenario({**spec, "obstacles": example["obstacles"]})
     assert s.obstacles.n_walls == 4 + 6 + 3 and s.obstacles.n_areas == 2  # box, L, U trap (open)
+
+
+def test_batched_runs_of_shaped_maps_equal_alone_runs():
+    from pinswarm.engine.batched import BatchedEngine
+
+    maps = [
+        {"rectangle": [{"center": [3.0, 0.4], "size": [0.8, 3.0], "angle": 20}]},
+        {"polygon": [{"vertices": [[2.4, -1.0], [3.4, -1.0], [3.4, 2.0], [2.9, 0.4]]}]},
+        {
+            "polyline": [{"vertices": [[2.5, -1.5], [2.5, 2.5], [4.0, 2.5]]}],
+            "circle": [{"center": [4, -2], "radius": 1}],
+        },
+    ]
+    scenarios = []
+    for obstacles in maps:
+        spec = {**copy.deepcopy(BASE), "obstacles": obstacles}
+        spec["world"]["duration"] = 4.0
+        scenarios.append(parse_scenario(spec))
+    alone = [Engine(sc).run() for sc in scenarios]
+    batched = BatchedEngine(scenarios).run()
+    for a, b in zip(alone, batched, strict=True):
+        assert sorted(a.arrays) == sorted(b.arrays) and a.events == b.events
+        for key in a.arrays:
+            np.testing.assert_array_equal(a.arrays[key], b.arrays[key], err_msg=key)
