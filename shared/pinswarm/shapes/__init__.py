@@ -17,22 +17,16 @@ other file knows a shape. Built-ins, in this order: ``circle`` and ``wall`` (the
 
 import importlib
 
-from pinswarm.shapes.base import (
+from pinswarm.shapes.base import OBSTACLE_SHAPES, Lowered, ObstacleShape, ShapeError
+from pinswarm.shapes.layout import (
     MAX_PRIMITIVES,
-    OBSTACLE_SHAPES,
-    Lowered,
     ObstacleLayout,
-    ObstacleShape,
-    ShapeError,
-    chain,
-    check_distinct,
-    check_simple_polygon,
     lower_obstacles,
     obstacles_table,
     primitives_mapping,
     set_mapping,
-    solid,
 )
+from pinswarm.shapes.outline import chain, check_distinct, check_simple_polygon, solid
 
 #: The built-in shapes, in registration order (circle and wall first: their primitives keep the indices
 #: they had before shapes existed).

@@ -15,14 +15,8 @@ import numpy as np
 from pydantic import Field
 
 from pinswarm.scenario.model import Point, Table
-from pinswarm.shapes.base import (
-    OBSTACLE_SHAPES,
-    Lowered,
-    ObstacleShape,
-    ShapeError,
-    check_simple_polygon,
-    solid,
-)
+from pinswarm.shapes.base import OBSTACLE_SHAPES, Lowered, ObstacleShape, ShapeError
+from pinswarm.shapes.outline import check_simple_polygon, solid
 
 MAX_VERTICES = 1_000
 

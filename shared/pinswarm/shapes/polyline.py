@@ -12,7 +12,8 @@ import numpy as np
 from pydantic import Field
 
 from pinswarm.scenario.model import Point, Table
-from pinswarm.shapes.base import OBSTACLE_SHAPES, Lowered, ObstacleShape, chain, check_distinct
+from pinswarm.shapes.base import OBSTACLE_SHAPES, Lowered, ObstacleShape
+from pinswarm.shapes.outline import chain, check_distinct
 from pinswarm.shapes.polygon import MAX_VERTICES
 
 

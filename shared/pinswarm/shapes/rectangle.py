@@ -12,7 +12,8 @@ from typing import Annotated
 from pydantic import Field
 
 from pinswarm.scenario.model import COORD_MAX, Num, Point, Table
-from pinswarm.shapes.base import OBSTACLE_SHAPES, Lowered, ObstacleShape, ShapeError, solid
+from pinswarm.shapes.base import OBSTACLE_SHAPES, Lowered, ObstacleShape, ShapeError
+from pinswarm.shapes.outline import solid
 
 Size = Annotated[list[Num(gt=0.0, le=2 * COORD_MAX)], Field(min_length=2, max_length=2)]
 
