@@ -205,7 +205,7 @@ class Operator:
         blocked = None
         if self.block is not None:
             circles = (*cfg.obstacles.circles, Circle(self.block, BLOCK_RADIUS))
-            blocked = ObstacleSet(circles=circles, walls=cfg.obstacles.walls)
+            blocked = dataclasses.replace(cfg.obstacles, circles=circles)
         extras = sorted({footprint, footprint / 2, 0.0}, reverse=True)
         attempts = [
             (obstacles, extra, wide if extra > 0 else cfg.max_iterations)
