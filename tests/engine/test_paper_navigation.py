@@ -129,12 +129,14 @@ def test_recorded_u_nominal_is_exactly_eq_17_for_agents_without_delayed_terms(na
             ba = beta_agents_for_params(qk[i : i + 1], pk[i : i + 1], sc.obstacles, params)
             ub = sum_by_owner(beta_pairs(ba.q_hat - qk[i], ba.p_hat - pk[i], params), ba.agent, 1)[0]
             ug = np.zeros(2)
-            if arrays["pin"][k, i]:
-                ref = arrays["q_ref"][k, i]
-                assert np.isfinite(ref).all()
-                # p_ref: 0 for a plan's waypoint; the pin's velocity as its operator saw it on the tick
+            ref = arrays["q_ref"][k, i]
+            assert np.isfinite(ref).all() or not arrays["pin"][k, i]
+            if np.isfinite(ref).all():
+                # p_ref: 0 for a plan's waypoint and for a member gathered onto the goal or led back to
+                # its group (Reference.rejoin); the pin's velocity as its operator saw it on the tick
                 # before under the centre drive (pinswarm.planning.drive)
-                p_ref = np.zeros(2) if tuple(np.round(ref, 12)) in waypoints else p[max(k - 1, 0), i]
+                plain = tuple(np.round(ref, 12)) in waypoints or not arrays["pin"][k, i]
+                p_ref = np.zeros(2) if plain else p[max(k - 1, 0), i]
                 ug = gamma_term(qk[i : i + 1], pk[i : i + 1], ref[None], p_ref[None], params)[0]
             np.testing.assert_allclose(u[k, i], ua + ub + ug, rtol=0, atol=1e-9)
             checked += 1

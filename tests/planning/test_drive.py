@@ -96,8 +96,9 @@ def test_a_large_group_comes_to_rest_on_its_goal_under_the_drive(monkeypatch):
     assert dist[first:].max() < 1.0, "and does not overshoot it by a metre"
     speed = np.hypot(*res.arrays["p"][-1].mean(axis=0))
     assert speed < 0.05
-    # the pin's eq 16 reference is its drive force: within F_SHARE·u_max / c1 of the pin
-    rows, agents = np.nonzero(np.isfinite(res.arrays["q_ref"][..., 0]))
+    # the pin's eq 16 reference is its drive force: within F_SHARE·u_max / c1 of the pin (members
+    # gathered onto the goal at the end have the goal as theirs)
+    rows, agents = np.nonzero(np.isfinite(res.arrays["q_ref"][..., 0]) & res.arrays["pin"])
     offset = np.hypot(*(res.arrays["q_ref"][rows, agents] - res.arrays["q"][rows, agents]).T)
     assert offset.max() <= drive.F_SHARE * 3.0 / 1.0 + 0.1
 
