@@ -324,8 +324,7 @@ def run(args) -> int:
     _check_scenario(args)
     cluster = _check_cluster(args)
     out = args.out or f"runs/experiments/{args.study_name}"
-    announce = getattr(cfg, "announce", None)
-    print(announce() if announce else f"{args.study_name}: {cfg.runs} runs", flush=True)
+    print(cfg.announce(), flush=True)
     started = time.perf_counter()
     try:
         output = mod.run(cfg, jobs=args.jobs, progress=not args.quiet, out=out, cluster=cluster)

@@ -75,13 +75,13 @@ def connect(address: str, *, timeout: float = CONNECT_TIMEOUT_S) -> Any:
 
 
 def _worker_fingerprint() -> str:
-    from pinswarm.experiments.common import source_fingerprint
+    from pinswarm.experiments.code_version import source_fingerprint
 
     return source_fingerprint()
 
 
 def _check_code(client: Any, address: str) -> None:
-    from pinswarm.experiments.common import source_fingerprint
+    from pinswarm.experiments.code_version import source_fingerprint
 
     mine = source_fingerprint()
     try:

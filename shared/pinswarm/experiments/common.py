@@ -16,15 +16,18 @@
 The study protocol. Every study module (``pin_selection``, ``navigation``, ``fragmentation``,
 ``delay``, ``missions``) provides
 
-* ``Config`` — a frozen dataclass of what changes the numbers, with ``command(out)`` (the CLI line that
-  regenerates them) and ``announce()`` (the run's first line: what will run, defaults stated);
-* ``run(config, *, jobs, progress, out) -> StudyOutput`` — results, figure writers, report text;
+* ``Config`` — a frozen :class:`StudyConfig` dataclass of what changes the numbers, with ``command(out)``
+  (the CLI line that regenerates them, rendered from the fields) and ``announce()`` (the run's first
+  line: what will run, defaults stated);
+* ``run(config, *, jobs, progress, out, cluster) -> StudyOutput`` — results, figure writers, report text;
 * ``headline(results) -> list[str]`` — the few lines the CLI prints (the CLI knows no result keys).
 
 A study of runs of the in-process engine describes them once in a :class:`Study` (how a task becomes a
-scenario, how a finished run is measured, which tasks may share a batch); it simulates tasks alone or
-batched, over worker processes, and derives the seeds of its bootstrap intervals. Its report lives in a
-module of its own (``<study>_report``).
+scenario, how a finished run is measured, which tasks may share a batch, the study's tasks and their
+analysis); it simulates tasks alone or batched, over worker processes, derives the seeds of its
+bootstrap intervals, and :meth:`Study.run_study` is the module's ``run``. Its report lives in a module
+of its own (``<study>_report``) that formats the results document and imports nothing of its study: the
+study passes its vocabulary (labels, names) in, so the study imports its report and never the reverse.
 """
 
 from __future__ import annotations
@@ -36,10 +39,11 @@ import os
 import shlex
 import time
 from collections.abc import Callable, Hashable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
+from pinswarm.experiments.code_version import source_fingerprint
 from pinswarm.progress import progress_bar
 from pinswarm.record import dumps_json
 from pinswarm.seeding import child_seed
@@ -49,6 +53,7 @@ __all__ = [
     "PAPER_MODEL",
     "PAPER_MODEL_NOTE",
     "Study",
+    "StudyConfig",
     "StudyOutput",
     "TaskError",
     "default_jobs",
@@ -56,6 +61,7 @@ __all__ = [
     "fmt_ci",
     "fmt_p",
     "iteration_seed",
+    "omit_default",
     "render_command",
     "run_batches",
     "run_tasks",
@@ -236,13 +242,17 @@ def simulate_in_batch(tasks: list[Any], scenario_for: Callable, measure: Callabl
 class Study:
     """The simulation side of a study: ``scenario_for(task) -> Scenario``, ``measure(task, scenario,
     result) -> dict`` and ``batch_key(task)`` (tasks with equal keys may share one batched engine), all
-    module-level functions (the worker processes import them by name).
+    module-level functions (the worker processes import them by name); ``build_tasks(config)`` (the
+    study's runs) and ``analyse(config, rows, out) -> StudyOutput`` (results, figures, report) make
+    :meth:`run_study`, the study's ``run``.
     """
 
     name: str
     scenario_for: Callable[[Any], Any]
     measure: Callable[[Any, Any, Any], dict]
     batch_key: Callable[[Any], Hashable]
+    build_tasks: Callable[[Any], Sequence[Any]] | None = None
+    analyse: Callable[[Any, list[dict], str | None], StudyOutput] | None = None
 
     def simulate(self, task: Any) -> dict:
         """Run one task alone and measure it."""
@@ -267,9 +277,57 @@ class Study:
             cluster=cluster,
         )
 
+    def run_study(
+        self,
+        config: Any,
+        *,
+        jobs: int = 1,
+        progress: bool = True,
+        out: str | None = None,
+        cluster: str | None = None,
+    ) -> StudyOutput:
+        """The whole study: ``analyse(config, rows, out)`` of the rows of ``build_tasks(config)``
+        (``out`` only names the folder in the recorded command)."""
+        if self.build_tasks is None or self.analyse is None:
+            raise TypeError(f"study {self.name}: run_study needs build_tasks and analyse")
+        rows = self.run(self.build_tasks(config), jobs=jobs, progress=progress, cluster=cluster)
+        return self.analyse(config, rows, out)
+
     def bootstrap_seed(self, seed: int, *names: Any) -> int:
         """The seed of one bootstrap interval of this study: a child stream of the study seed."""
         return child_seed(int(seed), "bootstrap", self.name, *names)
+
+
+OMIT_DEFAULT = "omit_default"
+
+
+def omit_default(default: Any) -> Any:
+    """A :class:`StudyConfig` field whose flag the command leaves out while it has its default value."""
+    return field(default=default, metadata={OMIT_DEFAULT: True})
+
+
+class StudyConfig:
+    """Base of a study's frozen ``Config`` dataclass: :meth:`command` renders its fields, in declaration
+    order, as the CLI flags that regenerate the numbers (``--field-name value``; ``None`` and ``False``
+    left out; a field made with :func:`omit_default` left out at its default; a field with metadata
+    ``flag`` and ``negate`` rendered as that bare flag when false, like ``--no-ablation``)."""
+
+    study: ClassVar[str]
+
+    def announce(self) -> str:
+        """The run's first line: what will run (a study states its defaults in its own)."""
+        return f"{self.study}: {self.runs} runs"  # type: ignore[attr-defined]
+
+    def command(self, out: str | None = None) -> str:
+        options: list[tuple[str, Any]] = []
+        for f in fields(self):  # type: ignore[arg-type]
+            value = getattr(self, f.name)
+            if f.metadata.get(OMIT_DEFAULT) and value == f.default:
+                value = None
+            if f.metadata.get("negate"):
+                value = not value
+            options.append((f.metadata.get("flag", "--" + f.name.replace("_", "-")), value))
+        return render_command(self.study, [*options, ("--out", out)])
 
 
 def render_command(study: str, options: Sequence[tuple[str, Any]]) -> str:
@@ -293,20 +351,6 @@ class StudyOutput:
     results: dict
     figures: dict[str, Callable[[Path], None]] = field(default_factory=dict)  # file name -> writer(path)
     report: str = ""
-
-
-def source_fingerprint() -> str:
-    """SHA-1 (16 hex digits) of the core's sources (``shared/pinswarm``): which code made the numbers."""
-    import hashlib
-
-    import pinswarm.engine
-
-    root = Path(pinswarm.engine.__file__).resolve().parents[1]
-    h = hashlib.sha1()
-    for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
 
 
 def write_output(out: str | Path, output: StudyOutput, wall_time: float) -> list[Path]:

@@ -17,18 +17,19 @@ estimates, the waypoints reached, the centroid's progress towards the goal and t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from pinswarm.experiments import metrics, stats
+from pinswarm.experiments import delay_report, metrics, stats
 from pinswarm.experiments.common import (
     PAPER_MODEL,
     Study,
+    StudyConfig,
     StudyOutput,
     fmt,
     iteration_seed,
-    render_command,
+    omit_default,
 )
 
 STUDY = "delay"
@@ -51,27 +52,14 @@ MEASURES = {
 
 
 @dataclass(frozen=True)
-class Config:
+class Config(StudyConfig):
+    study = STUDY
     runs: int = 30
     seed: int = 0
     delays: tuple[int, ...] = DELAYS
     duration: float | None = None
-    scenario: str = SCENARIO
-    ablation: bool = True
-
-    def command(self, out: str | None = None) -> str:
-        return render_command(
-            STUDY,
-            [
-                ("--runs", self.runs),
-                ("--seed", self.seed),
-                ("--delays", list(self.delays)),
-                ("--duration", self.duration),
-                ("--scenario", None if self.scenario == SCENARIO else self.scenario),
-                ("--no-ablation", not self.ablation),
-                ("--out", out),
-            ],
-        )
+    scenario: str = omit_default(SCENARIO)
+    ablation: bool = field(default=True, metadata={"flag": "--no-ablation", "negate": True})
 
     def announce(self) -> str:
         conds = len(CONDITIONS) if self.ablation else 1
@@ -153,11 +141,6 @@ def measure(task: Task, sc, res) -> dict:
     return out
 
 
-study = Study(STUDY, scenario_for, measure, batch_key)
-simulate = study.simulate
-simulate_batch = study.simulate_batch
-
-
 def build_tasks(config: Config) -> list[Task]:
     conds = CONDITIONS if config.ablation else CONDITIONS[:1]
     return [
@@ -174,18 +157,6 @@ def build_tasks(config: Config) -> list[Task]:
         for c in conds
         for d in config.delays
     ]
-
-
-def run(
-    config: Config,
-    *,
-    jobs: int = 1,
-    progress: bool = True,
-    out: str | None = None,
-    cluster: str | None = None,
-) -> StudyOutput:
-    rows = study.run(build_tasks(config), jobs=jobs, progress=progress, cluster=cluster)
-    return analyse(config, rows, out)
 
 
 def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
@@ -291,7 +262,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
             {k: v for k, v in r.items() if k != "series"} for c in conds for d in delays for r in table[c][d]
         ],
     }
-    from pinswarm.experiments import delay_report, plots
+    from pinswarm.experiments import plots
 
     series = {d: table["cohesion"][d][0]["series"] for d in delays}
     output = StudyOutput(results=results)
@@ -311,8 +282,12 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
             f"Run 0 (seed {table['cohesion'][delays[0]][0]['seed']}) at every delay, cohesion on",
         ),
     }
-    output.report = delay_report.report(results, conds, delays)
+    output.report = delay_report.report(results, conds, delays, MEASURES)
     return output
+
+
+study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse)
+run = study.run_study
 
 
 def headline(res: dict) -> list[str]:

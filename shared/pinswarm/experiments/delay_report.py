@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pinswarm.experiments.common import PAPER_MODEL_NOTE, fmt, fmt_ci, fmt_p, section
-from pinswarm.experiments.delay import MEASURES
 
 
 def _ablation_reading(s: dict, lo: str, hi: str, n: int) -> list[str]:
@@ -19,7 +18,8 @@ def _ablation_reading(s: dict, lo: str, hi: str, n: int) -> list[str]:
     ]
 
 
-def report(res: dict, conds, delays) -> str:
+def report(res: dict, conds, delays, measures: dict[str, str]) -> str:
+    """report.md of the results ``res`` (``measures``: the study's measure labels, in table order)."""
     cmd = res["command"]
     pr = res["protocol"]
     n = res["config"]["runs"]
@@ -52,7 +52,7 @@ def report(res: dict, conds, delays) -> str:
             "| measure | " + " | ".join(f"c = {d}" for d in delays) + " |",
             "|---|" + "---|" * len(delays),
         ]
-        for k, label in MEASURES.items():
+        for k, label in measures.items():
             cells = [
                 f"{fmt(s[c][str(d)][k]['mean'], 3)} {fmt_ci(s[c][str(d)][k]['ci95'], 3)}" for d in delays
             ]

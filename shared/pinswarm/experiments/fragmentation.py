@@ -28,16 +28,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pinswarm.experiments import metrics, stats
+from pinswarm.experiments import fragmentation_report, metrics, stats
 from pinswarm.experiments.common import (
     PAPER_MODEL,
     Study,
+    StudyConfig,
     StudyOutput,
     fmt,
     fmt_ci,
     fmt_p,
     iteration_seed,
-    render_command,
+    omit_default,
 )
 
 STUDY = "fragmentation"
@@ -69,23 +70,12 @@ N_EXAMPLES = 2
 
 
 @dataclass(frozen=True)
-class Config:
+class Config(StudyConfig):
+    study = STUDY
     runs: int = 100
     seed: int = 0
     duration: float | None = None  # None: the base scenario's (paper-navigation: 80 s)
-    scenario: str = BASE_SCENARIO  # the base scenario: map, start region, goal, agents, parameters
-
-    def command(self, out: str | None = None) -> str:
-        return render_command(
-            STUDY,
-            [
-                ("--runs", self.runs),
-                ("--seed", self.seed),
-                ("--duration", self.duration),
-                ("--scenario", None if self.scenario == BASE_SCENARIO else self.scenario),
-                ("--out", out),
-            ],
-        )
+    scenario: str = omit_default(BASE_SCENARIO)  # the base scenario: map, start region, goal, agents
 
     def announce(self) -> str:
         return (
@@ -255,11 +245,6 @@ def fingerprint(q) -> str:
     return fp(np.asarray(q))
 
 
-study = Study(STUDY, scenario_for, measure, batch_key)
-simulate = study.simulate
-simulate_batch = study.simulate_batch
-
-
 def build_tasks(config: Config) -> list[Task]:
     return [
         Task(
@@ -274,18 +259,6 @@ def build_tasks(config: Config) -> list[Task]:
         for i in range(config.runs)
         for m in METHODS
     ]
-
-
-def run(
-    config: Config,
-    *,
-    jobs: int = 1,
-    progress: bool = True,
-    out: str | None = None,
-    cluster: str | None = None,
-) -> StudyOutput:
-    rows = study.run(build_tasks(config), jobs=jobs, progress=progress, cluster=cluster)
-    return analyse(config, rows, out)
 
 
 # -------------------------------------------------------------------------------------------- analysis
@@ -413,7 +386,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
         "verdict": verdict(paired["proposed_vs_plain"]["stranded_any"]),
     }
     output = StudyOutput(results=results)
-    from pinswarm.experiments import fragmentation_report, plots
+    from pinswarm.experiments import plots
 
     bounds = _base(config.scenario).to_dict()["world"]["bounds"]
     r_prime = _base(config.scenario).params.r_prime
@@ -430,8 +403,12 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
             r_prime,
             "Final positions and trajectories on the first fields (colour = group)",
         )
-    output.report = fragmentation_report.report(results)
+    output.report = fragmentation_report.report(results, LABELS, RATES, NEAR_GOAL)
     return output
+
+
+study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse)
+run = study.run_study
 
 
 def verdict(d: dict) -> dict:

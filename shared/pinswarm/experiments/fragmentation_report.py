@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from pinswarm.experiments.common import PAPER_MODEL_NOTE, fmt, fmt_ci, fmt_p, section
-from pinswarm.experiments.fragmentation import LABELS, METHODS, NEAR_GOAL, RATES
 
 
-def report(res: dict) -> str:
+def report(res: dict, labels: dict[str, str], rates: tuple[str, ...], near_goal: float) -> str:
+    """report.md of the results ``res``; the study's vocabulary as arguments: ``labels`` of its methods (in
+    table order), the binary outcomes ``rates`` and the looser arrival distance ``near_goal`` (m)."""
     cmd = res["command"]
     n = res["config"]["runs"]
     pr = res["protocol"]
@@ -34,25 +35,25 @@ def report(res: dict) -> str:
         + ".",
         f"- Stranded: {pr['stranded']}. Arrival: {pr['arrival']}. A 10-agent lattice at spacing d = 1 "
         "around a pin parked on the goal can leave its edge agents beyond 2 m, so the looser "
-        f"'within {NEAR_GOAL:g} m at the end' rate is given too.",
+        f"'within {near_goal:g} m at the end' rate is given too.",
         "",
         *section("Results", cmd),
         "Rates with 95 % Wilson intervals; means with 95 % bootstrap intervals.",
         "",
-        "| measure | " + " | ".join(LABELS[m] for m in METHODS) + " |",
-        "|---|" + "---|" * len(METHODS),
+        "| measure | " + " | ".join(labels.values()) + " |",
+        "|---|" + "---|" * len(labels),
     ]
     rate_names = {
         "stranded_any": "runs with stranded agents (any time)",
         "stranded_final": "runs with stranded agents at the end",
         "arrived": "goal reached by every agent (all within 2 m at some tick)",
-        "near_goal_final": f"every agent within {NEAR_GOAL:g} m of the goal at the end",
+        "near_goal_final": f"every agent within {near_goal:g} m of the goal at the end",
         "penetrated": "runs with an obstacle penetration",
         "fragmented": "runs where a group fell apart unplanned",
     }
     for k, name in rate_names.items():
         cells = []
-        for m in METHODS:
+        for m in labels:
             r = res[m]["rates"][k]
             cells.append(f"{r['k']}/{r['n']} = {fmt(r['rate'], 2)} {fmt_ci(r['ci95'], 2)}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
@@ -72,7 +73,7 @@ def report(res: dict) -> str:
     }
     for k, name in measure_names.items():
         cells = []
-        for m in METHODS:
+        for m in labels:
             d = res[m]["measures"][k]
             cells.append(
                 f"{fmt(d['mean'], 3)} {fmt_ci(d['ci95'], 3)}" + (f" (n = {d['n']})" if d["n"] != n else "")
@@ -89,7 +90,7 @@ def report(res: dict) -> str:
         "|---|---|---|---|---|",
     ]
     for key, comp in res["paired"].items():
-        for k in RATES:
+        for k in rates:
             d = comp[k]
             lines.append(
                 f"| {key.replace('_', ' ')} | {rate_names[k]} | {fmt(d['difference'], 3)} "

@@ -28,13 +28,45 @@ The analysis (Wilson intervals, McNemar tests, tables) is :mod:`.missions_report
 from __future__ import annotations
 
 import copy
+import itertools
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from pinswarm.experiments.common import StudyOutput, iteration_seed, render_command, run_batches, run_tasks
-from pinswarm.experiments.mission_maps import FAMILIES, SIZES, START_KINDS, Mission, generate
+from pinswarm.experiments.common import (
+    StudyConfig,
+    StudyOutput,
+    iteration_seed,
+    render_command,
+    run_batches,
+    run_tasks,
+)
+from pinswarm.experiments.mission_maps import (
+    DURATION_CAP,
+    DURATION_MIN,
+    DURATION_STEP,
+    FAMILIES,
+    MAX_OPERATORS,
+    RECORD_EVERY,
+    SIZES,
+    SLACK,
+    SPEED,
+    START_KINDS,
+    Mission,
+    generate,
+)
+from pinswarm.experiments.missions_report import (
+    block,
+    derived,
+    figure_panels,
+    figure_writer,
+    paired,
+    report,
+    runs_csv,
+)
+from pinswarm.experiments.missions_report import bootstrap_seed as bseed
 
 STUDY = "missions"
 MODELS = ("safe", "paper", "informed")
@@ -60,7 +92,8 @@ AGENT_ROW_BUDGET = 4_000_000  # agent-rows recorded per batch (memory bound on a
 
 
 @dataclass(frozen=True)
-class Config:
+class Config(StudyConfig):
+    study = STUDY
     runs: int = DEFAULT_MISSIONS  # missions (each is run under every model)
     seed: int = 0
     models: tuple[str, ...] = MODELS
@@ -78,7 +111,16 @@ class Config:
             if f not in FAMILIES:
                 raise ValueError(f"unknown family {f!r}")
 
+    def announce(self) -> str:
+        informed = "informed" in self.models and (self.informed_runs or 0) < self.runs
+        extra = f" (informed flocking on the first {self.informed_runs})" if informed else ""
+        return (
+            f"{STUDY}: {self.runs} missions ({', '.join(self.families)}) x {len(self.models)} models "
+            f"({', '.join(self.models)}){extra}" + (" --quick" if self.quick else "")
+        )
+
     def command(self, out: str | None = None) -> str:
+        """The flags in the missions CLI's order; a default set of models or families is left out."""
         return render_command(
             STUDY,
             [
@@ -223,8 +265,6 @@ def run(
     out: str | None = None,
     cluster: str | None = None,
 ) -> StudyOutput:
-    from pinswarm.experiments import missions_report
-
     designs = design(config)
     missions = run_tasks(
         make_mission, designs, jobs=jobs, desc=f"{STUDY} maps", progress=progress, cluster=cluster
@@ -233,7 +273,128 @@ def run(
     rows = run_batches(
         simulate_batch, tasks, key=batch_key, jobs=jobs, desc=STUDY, progress=progress, cluster=cluster
     )
-    return missions_report.analyse(config, designs, missions, rows, out)
+    return analyse(config, designs, missions, rows, out)
+
+
+def analyse(config: Config, designs, missions, rows: list[dict], out: str | None) -> StudyOutput:
+    """The results document (per family, overall, paired), the figures and the report."""
+    models = tuple(config.models)
+    fams = [f for f in FAMILIES if f in config.families]
+    by_model: dict[str, dict[int, dict]] = {m: {} for m in models}
+    figure_data: dict[int, dict] = {}
+    for r in rows:
+        keep = {k: r.pop(k) for k in ("trail", "final_q", "final_group", "failed") if k in r}
+        if keep:
+            figure_data.setdefault(r["i"], {})[r["model"]] = keep
+        by_model[r["model"]][r["i"]] = derived(r)
+    mission_rows = []
+    for d, m in zip(designs, missions, strict=True):
+        sc = m.scenario
+        mission_rows.append(
+            {
+                "i": d.i,
+                "family": d.family,
+                "n_agents": d.n_agents,
+                "operators": d.operators,
+                "start": d.start,
+                "mission_seed": d.seed,
+                "scenario_seed": int(sc["seed"]),
+                "draws": m.draws,
+                "route_length": m.route_length,
+                "duration": mission_duration(m, config.quick),
+                "arrival_radius": m.arrival_radius,
+                "circles": len(sc["obstacles"]["circle"]),
+                "walls": len(sc["obstacles"]["wall"]),
+                "info": m.info,
+                "scenario": sc,
+            }
+        )
+    fam_of = {mr["i"]: mr["family"] for mr in mission_rows}
+    n_of = {mr["i"]: mr["n_agents"] for mr in mission_rows}
+
+    def select(model: str, pred) -> list[dict]:
+        return [r for i, r in sorted(by_model[model].items()) if pred(i)]
+
+    summary: dict = {"overall": {}, "by_family": {}, "by_size": {}}
+    for mi, model in enumerate(models):
+        summary["overall"][model] = block(select(model, lambda i: True), bseed(config.seed, mi))
+    for fi, fam in enumerate(fams):
+        summary["by_family"][fam] = {
+            model: block(select(model, lambda i, f=fam: fam_of[i] == f), bseed(config.seed, mi, "f", fi))
+            for mi, model in enumerate(models)
+        }
+    for n in sorted({mr["n_agents"] for mr in mission_rows}):
+        summary["by_size"][str(n)] = {
+            model: block(select(model, lambda i, n=n: n_of[i] == n), bseed(config.seed, mi, "n", n))
+            for mi, model in enumerate(models)
+        }
+    comparisons: dict = {"overall": {}, "by_family": {f: {} for f in fams}}
+    for pi, (a, b) in enumerate(itertools.combinations(models, 2)):
+        key = f"{a}_vs_{b}"
+        comparisons["overall"][key] = paired(by_model[a], by_model[b], bseed(config.seed, "p", pi))
+        for fi, fam in enumerate(fams):
+            sel_a = {i: r for i, r in by_model[a].items() if fam_of[i] == fam}
+            sel_b = {i: r for i, r in by_model[b].items() if fam_of[i] == fam}
+            comparisons["by_family"][fam][key] = paired(sel_a, sel_b, bseed(config.seed, "p", pi, fi))
+    runs = []
+    for mr in mission_rows:
+        i = mr["i"]
+        runs.append(
+            {
+                **{k: v for k, v in mr.items() if k not in ("info", "scenario")},
+                **{m: by_model[m][i] for m in models if i in by_model[m]},
+            }
+        )
+    informed_missions = len(by_model.get("informed", {}))
+    results = {
+        "study": STUDY,
+        "command": config.command(out),
+        "config": {
+            "runs": config.runs,
+            "seed": config.seed,
+            "models": list(models),
+            "families": fams,
+            "quick": config.quick,
+            "informed_runs": config.informed_runs,
+        },
+        "protocol": {
+            "models": {
+                m: {"label": LABELS[m], **MODEL_SETTINGS[m]["params"], **MODEL_SETTINGS[m]["control"]}
+                for m in models
+            },
+            "design": "mission i: family = families[i mod F]; j = i div F: N = sizes[j mod 4], start = "
+            "start_kinds[(j div 4) mod 2], operators = 1 + (j + j div 8) mod 4",
+            "sizes": list(SIZES),
+            "start_kinds": list(START_KINDS),
+            "max_operators": MAX_OPERATORS,
+            "duration": {
+                "speed_m_s": SPEED,
+                "slack_s": SLACK,
+                "step_s": DURATION_STEP,
+                "min_s": DURATION_MIN,
+                "cap_s": DURATION_CAP,
+                "quick_cap_s": QUICK_DURATION_CAP if config.quick else None,
+            },
+            "arrival": "every live agent within max(2 m, 0.6 d sqrt(N) + 0.5 m) of the goal at a "
+            "recorded tick",
+            "spurious_split": f"no obstacle surface within {SPURIOUS_FACTOR:g} r of any agent of the group "
+            "being split, at the recorded tick the monitor decided on",
+            "recorded_every_ticks": RECORD_EVERY,
+            "informed_missions": informed_missions,
+        },
+        "missions": [{k: v for k, v in mr.items()} for mr in mission_rows],
+        "runs": runs,
+        "summary": summary,
+        "paired": comparisons,
+    }
+    output = StudyOutput(results=results)
+    output.report = report(results, LABELS)
+    output.figures = {"runs.csv": lambda p: Path(p).write_text(runs_csv(results))}
+    for fam in fams:
+        panels = figure_panels(fam, results, by_model, figure_data, models)
+        if panels:
+            output.figures[f"fig_{fam}.png"] = figure_writer(panels, models, LABELS, fam, len(panels))
+    return output
 
 
 # ----------------------------------------------------------------------------------------- measures

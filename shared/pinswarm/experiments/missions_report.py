@@ -1,4 +1,4 @@
-"""Analysis and report of the ``missions`` study: per-family and overall tables, paired tests, the CSV.
+"""Statistics and report of the ``missions`` study: per-family and overall tables, paired tests, the CSV.
 
 * Rates (arrival, safe runs, collisions, penetrations, spurious splits, stranded agents) carry 95 %
   Wilson intervals (``scipy.stats.binomtest(k, n).proportion_ci(method="wilson")``).
@@ -16,26 +16,11 @@ from __future__ import annotations
 
 import csv
 import io
-import itertools
-from pathlib import Path
 
 import numpy as np
-from scipy.stats import binomtest
 
 from pinswarm.experiments import stats
-from pinswarm.experiments.common import StudyOutput, fmt, fmt_ci, fmt_p
-from pinswarm.experiments.mission_maps import (
-    DURATION_CAP,
-    DURATION_MIN,
-    DURATION_STEP,
-    FAMILIES,
-    MAX_OPERATORS,
-    RECORD_EVERY,
-    SIZES,
-    SLACK,
-    SPEED,
-    START_KINDS,
-)
+from pinswarm.experiments.common import fmt, fmt_ci, fmt_p
 
 RATES = {
     "arrived": "arrived (every live agent within the arrival radius)",
@@ -109,15 +94,7 @@ CSV_COLUMNS = (
 )
 
 
-def wilson(k: int, n: int) -> dict:
-    """``{"k", "n", "rate", "ci95"}`` with scipy's Wilson score interval."""
-    if n == 0:
-        return {"k": 0, "n": 0, "rate": None, "ci95": [None, None]}
-    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=0.95, method="wilson")
-    return {"k": int(k), "n": int(n), "rate": k / n, "ci95": [float(ci.low), float(ci.high)]}
-
-
-def _bseed(seed: int, *names) -> int:
+def bootstrap_seed(seed: int, *names) -> int:
     from pinswarm.seeding import child_seed
 
     return child_seed(seed, "bootstrap", "missions", *names)
@@ -153,8 +130,8 @@ def block(rows: list[dict], seed: int) -> dict:
     """Rates and measures of a set of runs of one model."""
     return {
         "runs": len(rows),
-        "rates": {k: wilson(sum(bool(r[k]) for r in rows), len(rows)) for k in RATES},
-        "measures": {k: describe([r[k] for r in rows], _bseed(seed, k)) for k in MEASURES},
+        "rates": {k: stats.rate([bool(r[k]) for r in rows]) for k in RATES},
+        "measures": {k: describe([r[k] for r in rows], bootstrap_seed(seed, k)) for k in MEASURES},
     }
 
 
@@ -166,143 +143,14 @@ def paired(a_rows: dict[int, dict], b_rows: dict[int, dict], seed: int) -> dict:
     for j, k in enumerate(PAIRED):
         a = [bool(a_rows[i][k]) for i in common]
         b = [bool(b_rows[i][k]) for i in common]
-        d = stats.paired_rate_difference(a, b, _bseed(seed, "paired", j), n_boot=2000)
+        d = stats.paired_rate_difference(a, b, bootstrap_seed(seed, "paired", j), n_boot=2000)
         d["both"] = int(sum(x and y for x, y in zip(a, b, strict=True)))
         d["neither"] = int(sum(not x and not y for x, y in zip(a, b, strict=True)))
         out[k] = d
     return out
 
 
-def analyse(config, designs, missions, rows: list[dict], out: str | None) -> StudyOutput:
-    from pinswarm.experiments.missions import (
-        LABELS,
-        MODEL_SETTINGS,
-        QUICK_DURATION_CAP,
-        SPURIOUS_FACTOR,
-        STUDY,
-        mission_duration,
-    )
-
-    models = tuple(config.models)
-    fams = [f for f in FAMILIES if f in config.families]
-    by_model: dict[str, dict[int, dict]] = {m: {} for m in models}
-    figure_data: dict[int, dict] = {}
-    for r in rows:
-        keep = {k: r.pop(k) for k in ("trail", "final_q", "final_group", "failed") if k in r}
-        if keep:
-            figure_data.setdefault(r["i"], {})[r["model"]] = keep
-        by_model[r["model"]][r["i"]] = derived(r)
-    mission_rows = []
-    for d, m in zip(designs, missions, strict=True):
-        sc = m.scenario
-        mission_rows.append(
-            {
-                "i": d.i,
-                "family": d.family,
-                "n_agents": d.n_agents,
-                "operators": d.operators,
-                "start": d.start,
-                "mission_seed": d.seed,
-                "scenario_seed": int(sc["seed"]),
-                "draws": m.draws,
-                "route_length": m.route_length,
-                "duration": mission_duration(m, config.quick),
-                "arrival_radius": m.arrival_radius,
-                "circles": len(sc["obstacles"]["circle"]),
-                "walls": len(sc["obstacles"]["wall"]),
-                "info": m.info,
-                "scenario": sc,
-            }
-        )
-    fam_of = {mr["i"]: mr["family"] for mr in mission_rows}
-    n_of = {mr["i"]: mr["n_agents"] for mr in mission_rows}
-
-    def select(model: str, pred) -> list[dict]:
-        return [r for i, r in sorted(by_model[model].items()) if pred(i)]
-
-    summary: dict = {"overall": {}, "by_family": {}, "by_size": {}}
-    for mi, model in enumerate(models):
-        summary["overall"][model] = block(select(model, lambda i: True), _bseed(config.seed, mi))
-    for fi, fam in enumerate(fams):
-        summary["by_family"][fam] = {
-            model: block(select(model, lambda i, f=fam: fam_of[i] == f), _bseed(config.seed, mi, "f", fi))
-            for mi, model in enumerate(models)
-        }
-    for n in sorted({mr["n_agents"] for mr in mission_rows}):
-        summary["by_size"][str(n)] = {
-            model: block(select(model, lambda i, n=n: n_of[i] == n), _bseed(config.seed, mi, "n", n))
-            for mi, model in enumerate(models)
-        }
-    comparisons: dict = {"overall": {}, "by_family": {f: {} for f in fams}}
-    for pi, (a, b) in enumerate(itertools.combinations(models, 2)):
-        key = f"{a}_vs_{b}"
-        comparisons["overall"][key] = paired(by_model[a], by_model[b], _bseed(config.seed, "p", pi))
-        for fi, fam in enumerate(fams):
-            sel_a = {i: r for i, r in by_model[a].items() if fam_of[i] == fam}
-            sel_b = {i: r for i, r in by_model[b].items() if fam_of[i] == fam}
-            comparisons["by_family"][fam][key] = paired(sel_a, sel_b, _bseed(config.seed, "p", pi, fi))
-    runs = []
-    for mr in mission_rows:
-        i = mr["i"]
-        runs.append(
-            {
-                **{k: v for k, v in mr.items() if k not in ("info", "scenario")},
-                **{m: by_model[m][i] for m in models if i in by_model[m]},
-            }
-        )
-    informed_missions = len(by_model.get("informed", {}))
-    results = {
-        "study": STUDY,
-        "command": config.command(out),
-        "config": {
-            "runs": config.runs,
-            "seed": config.seed,
-            "models": list(models),
-            "families": fams,
-            "quick": config.quick,
-            "informed_runs": config.informed_runs,
-        },
-        "protocol": {
-            "models": {
-                m: {"label": LABELS[m], **MODEL_SETTINGS[m]["params"], **MODEL_SETTINGS[m]["control"]}
-                for m in models
-            },
-            "design": "mission i: family = families[i mod F]; j = i div F: N = sizes[j mod 4], start = "
-            "start_kinds[(j div 4) mod 2], operators = 1 + (j + j div 8) mod 4",
-            "sizes": list(SIZES),
-            "start_kinds": list(START_KINDS),
-            "max_operators": MAX_OPERATORS,
-            "duration": {
-                "speed_m_s": SPEED,
-                "slack_s": SLACK,
-                "step_s": DURATION_STEP,
-                "min_s": DURATION_MIN,
-                "cap_s": DURATION_CAP,
-                "quick_cap_s": QUICK_DURATION_CAP if config.quick else None,
-            },
-            "arrival": "every live agent within max(2 m, 0.6 d sqrt(N) + 0.5 m) of the goal at a "
-            "recorded tick",
-            "spurious_split": f"no obstacle surface within {SPURIOUS_FACTOR:g} r of any agent of the group "
-            "being split, at the recorded tick the monitor decided on",
-            "recorded_every_ticks": RECORD_EVERY,
-            "informed_missions": informed_missions,
-        },
-        "missions": [{k: v for k, v in mr.items()} for mr in mission_rows],
-        "runs": runs,
-        "summary": summary,
-        "paired": comparisons,
-    }
-    output = StudyOutput(results=results)
-    output.report = report(results, LABELS)
-    output.figures = {"runs.csv": lambda p: Path(p).write_text(runs_csv(results))}
-    for fam in fams:
-        panels = _panels(fam, results, by_model, figure_data, models)
-        if panels:
-            output.figures[f"fig_{fam}.png"] = _figure_writer(panels, models, LABELS, fam, len(panels))
-    return output
-
-
-def _figure_writer(panels, models, labels, fam, k):
+def figure_writer(panels, models, labels, fam, k):
     from pinswarm.experiments import plots
 
     def write(path):
@@ -317,7 +165,7 @@ def _figure_writer(panels, models, labels, fam, k):
     return write
 
 
-def _panels(fam: str, results: dict, by_model, figure_data, models) -> list[dict]:
+def figure_panels(fam: str, results: dict, by_model, figure_data, models) -> list[dict]:
     panels = []
     for mr in results["missions"]:
         if mr["family"] != fam or mr["i"] not in figure_data:

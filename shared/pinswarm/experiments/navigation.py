@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pinswarm.experiments import metrics, stats
-from pinswarm.experiments.common import Study, StudyOutput, fmt, render_command
+from pinswarm.experiments import metrics, navigation_report, stats
+from pinswarm.experiments.common import Study, StudyConfig, StudyOutput, fmt, omit_default
 
 STUDY = "navigation"
 SCENARIO = "paper-navigation"
@@ -43,23 +43,12 @@ FIG5_SKIP_S = 2.0  # s: encounters in the first seconds of a minimal group (its 
 
 
 @dataclass(frozen=True)
-class Config:
+class Config(StudyConfig):
+    study = STUDY
     runs: int = DEFAULT_RUNS
     seed: int | None = None  # None: the scenario's own seed
     duration: float | None = None
-    scenario: str = SCENARIO
-
-    def command(self, out: str | None = None) -> str:
-        return render_command(
-            STUDY,
-            [
-                ("--runs", self.runs),
-                ("--seed", self.seed),
-                ("--duration", self.duration),
-                ("--scenario", None if self.scenario == SCENARIO else self.scenario),
-                ("--out", out),
-            ],
-        )
+    scenario: str = omit_default(SCENARIO)
 
     def announce(self) -> str:
         starts = starts_of(self.scenario)
@@ -159,10 +148,6 @@ def measure(task: Task, scenario, res) -> dict:
     return out
 
 
-study = Study(STUDY, scenario_for, measure, batch_key)
-simulate = study.simulate
-
-
 def build_tasks(config: Config) -> list[Task]:
     """Run 0 of the scenario's own start under the paper model first (the figures' run), then every seed
     from every start under every model."""
@@ -175,18 +160,6 @@ def build_tasks(config: Config) -> list[Task]:
                 keep = i == 0 and model == "paper" and start in (own, "scenario")
                 tasks.append(Task(config.scenario, i, seed0 + i, config.duration, keep, start, model))
     return tasks
-
-
-def run(
-    config: Config,
-    *,
-    jobs: int = 1,
-    progress: bool = True,
-    out: str | None = None,
-    cluster: str | None = None,
-) -> StudyOutput:
-    rows = study.run(build_tasks(config), jobs=jobs, progress=progress, cluster=cluster)
-    return analyse(config, base_seed(config), rows, out)
 
 
 # ------------------------------------------------------------------------------------ figure data
@@ -359,9 +332,10 @@ def _summary(rows: list[dict], seed: int, key: tuple) -> dict:
     }
 
 
-def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> StudyOutput:
-    from pinswarm.experiments import navigation_report, plots
+def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
+    from pinswarm.experiments import plots
 
+    seed0 = base_seed(config)
     first = next(r for r in rows if "arrays" in r)
     a, events = first.pop("arrays"), first.pop("events")
     scenario = scenario_for(
@@ -475,8 +449,12 @@ def analyse(config: Config, seed0: int, rows: list[dict], out: str | None) -> St
             f"{f5['pin']}) passing an obstacle, {f5['window'][0]:.1f}–{f5['window'][1]:.1f} s (Fig 5)",
         ),
     }
-    output.report = navigation_report.report(results)
+    output.report = navigation_report.report(results, MODEL_LABEL, PAPER_SPLITS, SCENARIO)
     return output
+
+
+study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse)
+run = study.run_study
 
 
 def paper_splits(summary: dict) -> dict:

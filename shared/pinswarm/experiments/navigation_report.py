@@ -6,7 +6,6 @@ results document only.
 from __future__ import annotations
 
 from pinswarm.experiments.common import PAPER_MODEL_NOTE, fmt, fmt_ci
-from pinswarm.experiments.navigation import MODEL_LABEL, PAPER_SPLITS
 
 __all__ = ["report"]
 
@@ -15,11 +14,11 @@ def _rate(r: dict) -> str:
     return f"{r['k']}/{r['n']} {fmt_ci(r['ci95'], 2)}"
 
 
-def _run0(res: dict) -> list[str]:
+def _run0(res: dict, model_labels: dict[str, str]) -> list[str]:
     r0 = res["run0"]
     sc = res["scenario"]
     lines = [
-        f"## Run 0 beside the paper ({r0['start']} start, {MODEL_LABEL[r0['model']]}, seed {r0['seed']})",
+        f"## Run 0 beside the paper ({r0['start']} start, {model_labels[r0['model']]}, seed {r0['seed']})",
         "",
         "| | paper | here |",
         "|---|---|---|",
@@ -54,7 +53,7 @@ def _run0(res: dict) -> list[str]:
     return lines
 
 
-def _distribution(res: dict) -> list[str]:
+def _distribution(res: dict, model_labels: dict[str, str], paper_splits: int) -> list[str]:
     cfg = res["config"]
     n = cfg["runs"]
     lines = [
@@ -82,29 +81,29 @@ def _distribution(res: dict) -> list[str]:
                 f"{fmt(s['worst_obstacle_clearance'], 3)} m | {_rate(s['runs_with_penetration'])} | "
                 f"{_rate(s['runs_with_stranded'])} |"
             )
-    lines += ["", f"Which start gives the paper's {PAPER_SPLITS} splits:", ""]
+    lines += ["", f"Which start gives the paper's {paper_splits} splits:", ""]
     for model, ps in res["paper_splits"].items():
         parts = ", ".join(f"{start} {r['k']}/{r['n']}" for start, r in ps["rates"].items())
         best = ps["most_often"]
         lines.append(
-            f"- {MODEL_LABEL[model]}: "
+            f"- {model_labels[model]}: "
             + (f"the {best} start, most often ({parts})." if best else f"neither start ({parts}).")
         )
     return lines
 
 
-def report(res: dict) -> str:
-    from pinswarm.experiments.navigation import SCENARIO
-
+def report(res: dict, model_labels: dict[str, str], paper_splits: int, paper_scenario: str) -> str:
+    """report.md of the results ``res``; the study's vocabulary as arguments: the split rules' labels,
+    the paper's split count (Fig 4) and the bundled scenario of §4.1."""
     name = res["scenario"].get("name", res["config"]["scenario"])
-    own = res["config"]["scenario"] != SCENARIO  # the user's scenario, not the paper's §4.1 layout
+    own = res["config"]["scenario"] != paper_scenario  # the user's scenario, not the paper's §4.1 layout
     lines = [
         f"# navigation — {name}" if own else "# navigation — paper §4.1 (Figs 3–5)",
         "",
         *(
             [
-                f"This run is the scenario `{name}`, not the paper's §4.1 layout (`{SCENARIO}`): the paper "
-                "column is the paper's own run, for reference only.",
+                f"This run is the scenario `{name}`, not the paper's §4.1 layout (`{paper_scenario}`): the "
+                "paper column is the paper's own run, for reference only.",
                 "",
             ]
             if own
@@ -123,8 +122,8 @@ def report(res: dict) -> str:
         f"`{res['scenario']['start']}`."
         + ("" if own else " Its obstacle layout is the scenario's (the paper gives no coordinates)."),
         "",
-        *_run0(res),
-        *_distribution(res),
+        *_run0(res, model_labels),
+        *_distribution(res, model_labels, paper_splits),
         "",
         "## Figures (run 0)",
         "",

@@ -34,27 +34,32 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pinswarm.experiments import metrics, stats
+from pinswarm.experiments import metrics, pin_selection_report, stats
 from pinswarm.experiments.common import (
     PAPER_MODEL,
     Study,
+    StudyConfig,
     StudyOutput,
     fmt,
     fmt_ci,
     fmt_p,
     iteration_seed,
-    render_command,
+    omit_default,
 )
+from pinswarm.network.pins import PIN_SELECTIONS
 
 STUDY = "pin-selection"
 SCENARIO = "paper-pin-selection"
-METHODS = ("gramian", "random", "degree")
-MEASURES = ("rms_error", "pin_effort", "distance_travelled")
+# §4.2 compares the Gramian rule (eq 12) with a random pin; the degree rule runs beside them as a baseline.
+# The names are the pin-selection registry's (pinswarm.network.pins.PIN_SELECTIONS): a rule renamed or
+# removed there fails here, at import, instead of silently running another.
+METHODS = tuple(PIN_SELECTIONS.get(name).name for name in ("gramian", "random", "degree"))
 MEASURE_LABEL = {
     "rms_error": "RMS tracking error [m]",
     "pin_effort": "mean pin effort ‖u_pin‖ [m/s²]",
     "distance_travelled": "mean distance travelled [m]",
 }
+MEASURES = tuple(MEASURE_LABEL)
 PAPER = {
     "source": "Cabral, Givigi, Jardine, §4.2, Table 2, Figs 6-8",
     "iterations": 100,
@@ -92,25 +97,13 @@ DELAY_KEY = "@delay_ticks"  # pseudo-override applied with Scenario.replace(dela
 
 
 @dataclass(frozen=True)
-class Config:
+class Config(StudyConfig):
+    study = STUDY
     runs: int = 100
     seed: int = 0
     duration: float | None = None  # None: the scenario's 30 s
     sensitivity_runs: int = DEFAULT_SENSITIVITY_RUNS
-    scenario: str = SCENARIO
-
-    def command(self, out: str | None = None) -> str:
-        return render_command(
-            STUDY,
-            [
-                ("--runs", self.runs),
-                ("--seed", self.seed),
-                ("--duration", self.duration),
-                ("--sensitivity-runs", self.sensitivity_runs),
-                ("--scenario", None if self.scenario == SCENARIO else self.scenario),
-                ("--out", out),
-            ],
-        )
+    scenario: str = omit_default(SCENARIO)
 
     def announce(self) -> str:
         n_sens = min(self.sensitivity_runs, self.runs)
@@ -261,11 +254,6 @@ def measure(task: Task, scenario, result) -> dict:
     return out
 
 
-study = Study(STUDY, scenario_for, measure, batch_key)
-simulate = study.simulate
-simulate_batch = study.simulate_batch
-
-
 def _waypoint_index(arrays: dict, scenario) -> int:
     """Index of the waypoint in force at the last row (how far along the path the group got)."""
     if scenario.explicit_waypoints is None:
@@ -306,18 +294,6 @@ def build_tasks(config: Config) -> list[Task]:
             for m in v.methods
         ]
     return tasks
-
-
-def run(
-    config: Config,
-    *,
-    jobs: int = 1,
-    progress: bool = True,
-    out: str | None = None,
-    cluster: str | None = None,
-) -> StudyOutput:
-    rows = study.run(build_tasks(config), jobs=jobs, progress=progress, cluster=cluster)
-    return analyse(config, rows, out=out)
 
 
 # ------------------------------------------------------------------------------------------- analysis
@@ -492,7 +468,7 @@ def example_iteration(g: list[dict], r: list[dict]) -> int:
 
 
 def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOutput:
-    from pinswarm.experiments import pin_selection_report, plots
+    from pinswarm.experiments import plots
 
     n = config.runs
     readings = {reading: analyse_reading(config, reading, rows) for reading in READINGS}
@@ -557,8 +533,12 @@ def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOu
         output.figures["fig_sensitivity.png"] = _writer(
             plots.sensitivity_figure, sens, MEASURES, MEASURE_LABEL
         )
-    output.report = pin_selection_report.report(results)
+    output.report = pin_selection_report.report(results, MEASURE_LABEL, READINGS)
     return output
+
+
+study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse)
+run = study.run_study
 
 
 def _writer(func, *args):

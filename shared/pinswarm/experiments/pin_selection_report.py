@@ -1,12 +1,12 @@
 """The report of the ``pin-selection`` study (report.md): both readings of §4.2, Table 2 beside the
 paper's, the verdicts, the sensitivity analysis. Pure formatting of the results document: every number
-printed here is read from ``results.json``'s content (tests compare the two).
+printed here is read from ``results.json``'s content (tests compare the two). The study's vocabulary (its
+measures' labels, its readings) comes in as arguments: this module imports nothing of the study.
 """
 
 from __future__ import annotations
 
 from pinswarm.experiments.common import PAPER_MODEL_NOTE, fmt, fmt_ci, fmt_p
-from pinswarm.experiments.pin_selection import MEASURE_LABEL, MEASURES, READINGS
 
 __all__ = ["report", "table2_rows", "verdict_line"]
 
@@ -51,20 +51,20 @@ def verdict_line(label: str, c: dict) -> str:
     )
 
 
-def table2_rows(res: dict, paper: dict) -> list[str]:
-    """Table 2 beside the paper's for one reading (one row per measure)."""
+def table2_rows(res: dict, paper: dict, labels: dict[str, str]) -> list[str]:
+    """Table 2 beside the paper's for one reading (one row per measure of ``labels``, in its order)."""
     methods = res["protocol"]["methods"]
     has_degree = "degree" in methods
     head = "| measure | paper random | paper gramian | random | gramian |"
     head += " degree |" if has_degree else ""
     head += " Δ gramian − random | p | q (BH) | lower / tied / higher | verdict |"
     lines = [head, "|---" * (head.count("|") - 1) + "|"]
-    for meas in MEASURES:
+    for meas, label in labels.items():
         ref = paper[meas]
         pr_r, pr_g = (fmt(ref["random"]), fmt(ref["gramian"])) if isinstance(ref, dict) else ("—", "lower")
         c = res["paired"][meas]
         m = res["methods"]
-        row = f"| {MEASURE_LABEL[meas]} | {pr_r} | {pr_g} | {_mean_ci(m['random'][meas])} | "
+        row = f"| {label} | {pr_r} | {pr_g} | {_mean_ci(m['random'][meas])} | "
         row += f"{_mean_ci(m['gramian'][meas])} |"
         row += f" {_mean_ci(m['degree'][meas])} |" if has_degree else ""
         row += (
@@ -99,7 +99,9 @@ def _protocol_rows(pr: dict, n: int) -> list[str]:
     ]
 
 
-def _reading_section(name: str, res: dict, paper: dict, n: int, lead: bool) -> list[str]:
+def _reading_section(
+    name: str, res: dict, paper: dict, n: int, lead: bool, labels: dict[str, str]
+) -> list[str]:
     o = res["ordering"]
     pp = res["paired_progress"]
     m = res["methods"]
@@ -117,11 +119,11 @@ def _reading_section(name: str, res: dict, paper: dict, n: int, lead: bool) -> l
         "",
         f"### Table 2 beside the paper's ({n} iterations)",
         "",
-        *table2_rows(res, paper),
+        *table2_rows(res, paper, labels),
         "",
         "### Verdicts",
         "",
-        *[f"- {verdict_line(MEASURE_LABEL[meas], res['paired'][meas])}." for meas in MEASURES],
+        *[f"- {verdict_line(label, res['paired'][meas])}." for meas, label in labels.items()],
         "",
         f"The paper's ordering — Gramian below random on all three measures — {overall} under this reading.",
         "",
@@ -146,10 +148,10 @@ def _reading_section(name: str, res: dict, paper: dict, n: int, lead: bool) -> l
             "| measure | Δ gramian − degree | p | lower / tied / higher |",
             "|---|---|---|---|",
         ]
-        for meas in MEASURES:
+        for meas, label in labels.items():
             c = res["paired_degree"][meas]
             lines.append(
-                f"| {MEASURE_LABEL[meas]} | {fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])} | "
+                f"| {label} | {fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])} | "
                 f"{fmt_p(c['p_value'])} | {c['wins']} / {c['ties']} / {c['losses']} |"
             )
     lines += [
@@ -163,7 +165,9 @@ def _reading_section(name: str, res: dict, paper: dict, n: int, lead: bool) -> l
     return lines
 
 
-def _sensitivity_section(sens: dict, readings: dict, n: int) -> list[str]:
+def _sensitivity_section(
+    sens: dict, readings: dict, n: int, labels: dict[str, str], order: list[str]
+) -> list[str]:
     lead = sens["lead_reading"]
     lines = [
         f"## Sensitivity ({sens['runs']} iterations per variant; one choice changed from the `{lead}` "
@@ -172,18 +176,18 @@ def _sensitivity_section(sens: dict, readings: dict, n: int) -> list[str]:
         "Each cell: Δ gramian − random [95 % BCa interval], FDR-adjusted q, verdict. The protocol rows "
         f"are the readings' own {n} iterations.",
         "",
-        "| variant | reading | runs | " + " | ".join(MEASURE_LABEL[m] for m in MEASURES) + " |",
-        "|---|---|---|" + "---|" * len(MEASURES),
+        "| variant | reading | runs | " + " | ".join(labels.values()) + " |",
+        "|---|---|---|" + "---|" * len(labels),
     ]
 
     def cells(measures: dict) -> str:
         return " | ".join(
             f"{fmt(c['mean_difference'])} {fmt_ci(c['ci95_difference'])}, q = {fmt_p(c['q_value'])}, "
             f"{c['verdict']}"
-            for c in (measures[m] for m in MEASURES)
+            for c in (measures[m] for m in labels)
         )
 
-    for name in READINGS:
+    for name in order:
         lines.append(f"| protocol | {name} | {n} | {cells(readings[name]['paired'])} |")
     for v in sens["variants"]:
         label = v["name"]
@@ -224,7 +228,9 @@ def _sensitivity_section(sens: dict, readings: dict, n: int) -> list[str]:
     return lines
 
 
-def report(res: dict) -> str:
+def report(res: dict, labels: dict[str, str], readings: tuple[str, ...]) -> str:
+    """report.md of the results ``res``: ``labels`` maps each measure to its label (in table order),
+    ``readings`` names the readings (the lead, ``res["lead_reading"]``, goes first)."""
     n = res["config"]["runs"]
     fdr = res["fdr"]
     lead = res["lead_reading"]
@@ -251,9 +257,9 @@ def report(res: dict) -> str:
         WHY_PINNED,
         "",
     ]
-    order = [lead] + [r for r in READINGS if r != lead]
+    order = [lead] + [r for r in readings if r != lead]
     for name in order:
-        lines += _reading_section(name, res["readings"][name], res["paper"], n, name == lead)
+        lines += _reading_section(name, res["readings"][name], res["paper"], n, name == lead, labels)
     if res["sensitivity"]["variants"]:
-        lines += _sensitivity_section(res["sensitivity"], res["readings"], n)
+        lines += _sensitivity_section(res["sensitivity"], res["readings"], n, labels, order)
     return "\n".join(lines)

@@ -9,7 +9,7 @@ passed in, and the tests are scipy's exact/asymptotic formulas.
   ``a`` (``a < b``: lower is better), ties, the mean difference and its bootstrap interval.
 * :func:`wilson_interval` — Wilson score interval of a binomial proportion (scipy's ``binomtest``).
 * :func:`fdr_adjust` — Benjamini-Hochberg adjusted p-values (``scipy.stats.false_discovery_control``).
-* :func:`rate` — a proportion with its Wilson interval.
+* :func:`rate`, :func:`rate_of` — a proportion (of flags, of counts) with its Wilson interval.
 * :func:`mcnemar_exact` — exact (binomial) McNemar test of two paired binary outcomes.
 * :func:`paired_rate_difference` — difference of two paired proportions, paired bootstrap interval, McNemar.
 """
@@ -36,6 +36,7 @@ __all__ = [
     "paired_comparison",
     "paired_rate_difference",
     "rate",
+    "rate_of",
     "wilcoxon_p",
     "wilson_interval",
 ]
@@ -70,30 +71,29 @@ def bootstrap_ci(
     if np.all(x == x[0]):
         value = float(x[0]) if statistic is None else float(statistic(x, axis=-1))
         return (value, value)
+    stat = np.mean if statistic is None else statistic
+    lo, hi = _scipy_interval(x, stat, seed, n_boot, level, "BCa")
+    if not (math.isfinite(lo) and math.isfinite(hi)):  # BCa degenerate (e.g. all but one value equal)
+        lo, hi = _scipy_interval(x, stat, seed, n_boot, level, "percentile")
+    return (lo, hi)
+
+
+def _scipy_interval(
+    x: np.ndarray, statistic: Callable, seed: int, n_boot: int, level: float, method: str
+) -> tuple[float, float]:
+    """``scipy.stats.bootstrap`` interval of ``statistic`` over ``x`` by ``method``, resamples drawn from
+    ``numpy.random.default_rng(seed)``."""
     res = sps.bootstrap(
         (x,),
-        np.mean if statistic is None else statistic,
+        statistic,
         n_resamples=int(n_boot),
         confidence_level=level,
-        method="BCa",
+        method=method,
         vectorized=True,
         batch=2000,
         rng=np.random.default_rng(seed),
     )
-    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
-    if not (math.isfinite(lo) and math.isfinite(hi)):  # BCa degenerate (e.g. all but one value equal)
-        res = sps.bootstrap(
-            (x,),
-            np.mean if statistic is None else statistic,
-            n_resamples=int(n_boot),
-            confidence_level=level,
-            method="percentile",
-            vectorized=True,
-            batch=2000,
-            rng=np.random.default_rng(seed),
-        )
-        lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
-    return (lo, hi)
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
 def describe(values: Sequence[float] | np.ndarray, seed: int, *, per_run: bool = True) -> dict:
@@ -193,7 +193,12 @@ def wilson_interval(k: int, n: int, level: float = LEVEL) -> tuple[float, float]
 def rate(flags: Sequence[bool] | np.ndarray) -> dict:
     """``{"k", "n", "rate", "ci95"}`` of boolean outcomes, with the Wilson interval."""
     x = np.asarray(flags, dtype=bool).ravel()
-    k, n = int(x.sum()), int(x.size)
+    return rate_of(int(x.sum()), int(x.size))
+
+
+def rate_of(k: int, n: int) -> dict:
+    """``{"k", "n", "rate", "ci95"}`` of ``k`` successes in ``n`` trials, with the Wilson interval."""
+    k, n = int(k), int(n)
     lo, hi = wilson_interval(k, n)
     return {"k": k, "n": n, "rate": k / n if n else None, "ci95": [lo, hi] if n else [None, None]}
 
