@@ -22,11 +22,11 @@ CENTROID = np.array([2.5, 0.0])
 PATH = [[2.5, 0.45], [2.5, 5.0], [2.5, 10.0]]
 
 
-def chain(operators: int, advance: str, speed: float = 0.0, comm_delay: float = 0.02):
+def chain(operators: int, advance: str, speed: float = 0.0, comm_delay: float = 0.02, velocity=(0.0, 0.0)):
     return parse_scenario(
         {
             "seed": 0,
-            "agents": {"count": 6, "positions": CHAIN},
+            "agents": {"count": 6, "positions": CHAIN, "velocity": list(velocity)},
             "world": {
                 "bounds": {"xmin": -5, "xmax": 15, "ymin": -5, "ymax": 15},
                 "duration": 0.06,
@@ -62,6 +62,17 @@ def test_pinned_gamma_acts_on_the_pins_own_state_and_no_cohesion_term():
     np.testing.assert_allclose(a["u"][0, pin], g.c1_gamma * (q_ref - np.array(CHAIN[pin])), atol=1e-12)
     others = np.delete(a["u"][0], pin, axis=0)
     np.testing.assert_allclose(others, 0.0, atol=1e-12)  # no cohesion pull towards the centre (2.5, 0)
+
+
+def test_pinned_gamma_damps_the_pins_own_velocity():
+    v = np.array([0.3, -0.2])  # every agent alike: the velocity-consensus terms vanish
+    a, pin = first_tick(chain(operators=3, advance="centroid", velocity=v))
+    g = Params()
+    q_ref = a["q_ref"][0, pin]
+    # Eq 16, second case, with p_goal = 0: c1γ (q_goal − q_pin) + c2γ (0 − p_pin), p_pin = v.
+    expected = g.c1_gamma * (q_ref - np.array(CHAIN[pin])) - g.c2_gamma * v
+    np.testing.assert_allclose(a["u"][0, pin], expected, atol=1e-12)
+    np.testing.assert_allclose(np.delete(a["u"][0], pin, axis=0), 0.0, atol=1e-12)  # no cohesion term
 
 
 def test_minimal_reading_steers_the_centre_and_pulls_every_agent_to_it():

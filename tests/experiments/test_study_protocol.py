@@ -2,13 +2,14 @@
 one `run` per study (common.Study.run_study), commands rendered from the Config fields."""
 
 import ast
+import dataclasses
 from pathlib import Path
 
 import pytest
 
 import pinswarm.experiments
 from pinswarm.experiments import delay, fragmentation, missions, navigation, pin_selection
-from pinswarm.experiments.common import Study, StudyConfig
+from pinswarm.experiments.common import REPLAYABLE, Study, StudyConfig
 from pinswarm.network.pins import PIN_SELECTIONS
 
 PACKAGE = Path(pinswarm.experiments.__file__).parent
@@ -81,3 +82,41 @@ def test_commands_are_rendered_from_the_config_fields():
 def test_pin_selection_methods_are_registered_rules():
     assert set(pin_selection.METHODS) <= set(PIN_SELECTIONS)
     assert pin_selection.METHODS[:2] == ("gramian", "random")  # the paper's pair leads
+
+
+# ------------------------------------------------------------------------------------------ replays
+
+SHORT = pin_selection.Config(runs=6, sensitivity_runs=0, duration=2.0)
+
+
+def test_a_replayed_run_is_the_run_it_replaces():
+    from pinswarm.record import dumps_json
+
+    tasks = pin_selection.build_tasks(SHORT)
+    plan = pin_selection.replays(tasks)
+    assert plan, "no random or degree pin equals the Gramian pin in 6 iterations"
+    for i, j in list(plan.items())[:3]:
+        assert tasks[i].method != tasks[j].method == "gramian"
+        ref, real = pin_selection.study.simulate(tasks[j]), pin_selection.study.simulate(tasks[i])
+        assert ref.pop(REPLAYABLE) and real.pop(REPLAYABLE)
+        assert dumps_json(pin_selection.replay_row(tasks[i], ref)) == dumps_json(real)
+
+
+def test_a_replay_is_simulated_when_its_reference_made_a_later_decision():
+    tasks = pin_selection.build_tasks(SHORT)
+    plan = pin_selection.replays(tasks)
+    i, j = next(iter(plan.items()))
+    simulated = []
+
+    def measure(task, scenario, result):
+        simulated.append(task)
+        return {**pin_selection.measure(task, scenario, result), REPLAYABLE: False}
+
+    study = dataclasses.replace(pin_selection.study, measure=measure)
+    rows = study.run([tasks[j], tasks[i]], progress=False)
+    assert simulated == [tasks[j], tasks[i]]  # the second run is simulated after all
+    assert [r["method"] for r in rows] == [tasks[j].method, tasks[i].method]
+    assert all(REPLAYABLE not in r for r in rows)
+    study = dataclasses.replace(pin_selection.study, replays=lambda ts: {1: 0})
+    rows = study.run([tasks[j], tasks[i]], progress=False)  # the reference is replayable: copied
+    assert rows[1] == {**rows[0], "method": tasks[i].method}

@@ -52,6 +52,7 @@ __all__ = [
     "BLAS_ENV",
     "PAPER_MODEL",
     "PAPER_MODEL_NOTE",
+    "REPLAYABLE",
     "Study",
     "StudyConfig",
     "StudyOutput",
@@ -238,6 +239,9 @@ def simulate_in_batch(tasks: list[Any], scenario_for: Callable, measure: Callabl
     return [measure(t, sc, r) for t, sc, r in zip(tasks, scenarios, results, strict=True)]
 
 
+REPLAYABLE = "_replayable"  # a row's flag (set by ``measure``): the run made no decision after tick 0
+
+
 @dataclass(frozen=True)
 class Study:
     """The simulation side of a study: ``scenario_for(task) -> Scenario``, ``measure(task, scenario,
@@ -253,6 +257,11 @@ class Study:
     batch_key: Callable[[Any], Hashable]
     build_tasks: Callable[[Any], Sequence[Any]] | None = None
     analyse: Callable[[Any, list[dict], str | None], StudyOutput] | None = None
+    # Optional: ``replays(tasks) -> {i: j}``, the tasks whose run is task j's run whatever happens after
+    # tick 0 is the same (decided before running), and ``replay_row(task_i, row_j) -> row_i``: see
+    # :meth:`run`.
+    replays: Callable[[list[Any]], dict[int, int]] | None = None
+    replay_row: Callable[[Any, dict], dict] | None = None
 
     def simulate(self, task: Any) -> dict:
         """Run one task alone and measure it."""
@@ -266,16 +275,41 @@ class Study:
         self, tasks: Sequence[Any], *, jobs: int = 1, progress: bool = True, cluster: str | None = None
     ) -> list[dict]:
         """Every task's measures, in task order, batched and spread over ``jobs`` workers (or the Dask
-        scheduler at ``cluster``)."""
-        return run_batches(
+        scheduler at ``cluster``).
+
+        Replays: a task ``i`` that :attr:`replays` maps to ``j`` is not simulated when task j's run is
+        replayable (its row has ``REPLAYABLE`` true: it made no decision after tick 0); its row is then
+        ``replay_row(task_i, row_j)``. Otherwise it is simulated after all. ``REPLAYABLE`` is dropped
+        from every row, so replays change the wall time only, never a number.
+        """
+        tasks = list(tasks)
+        plan = self.replays(tasks) if self.replays is not None else {}
+        if any(j in plan for j in plan.values()):
+            raise ValueError(f"study {self.name}: a replay must refer to a task that is simulated")
+        rows = self._simulate(tasks, [i for i in range(len(tasks)) if i not in plan], jobs, progress, cluster)
+        again = [i for i, j in plan.items() if not rows[j].get(REPLAYABLE, False)]
+        rows |= self._simulate(tasks, again, jobs, progress, cluster)
+        for i, j in plan.items():
+            if i not in rows:
+                rows[i] = self.replay_row(tasks[i], rows[j])  # type: ignore[misc]
+        for row in rows.values():
+            row.pop(REPLAYABLE, None)
+        return [rows[i] for i in range(len(tasks))]
+
+    def _simulate(self, tasks: list[Any], which: list[int], jobs: int, progress: bool, cluster) -> dict:
+        """``{i: row}`` of the tasks ``which``, simulated (batched, over the workers)."""
+        if not which:
+            return {}
+        rows = run_batches(
             self.simulate_batch,
-            tasks,
+            [tasks[i] for i in which],
             key=self.batch_key,
             jobs=jobs,
             desc=self.name,
             progress=progress,
             cluster=cluster,
         )
+        return dict(zip(which, rows, strict=True))
 
     def run_study(
         self,

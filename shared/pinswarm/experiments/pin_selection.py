@@ -37,6 +37,7 @@ import numpy as np
 from pinswarm.experiments import metrics, pin_selection_report, stats
 from pinswarm.experiments.common import (
     PAPER_MODEL,
+    REPLAYABLE,
     Study,
     StudyConfig,
     StudyOutput,
@@ -248,10 +249,56 @@ def measure(task: Task, scenario, result) -> dict:
         "distance_travelled": float(dist.mean()),
         "waypoints_reached": int(_waypoint_index(a, scenario)),
         "progress": metrics.centroid_progress(a, scenario.goal),
+        REPLAYABLE: all(e["tick"] == 0 for e in result.events),  # no decision after tick 0 (see replays)
     }
     if task.series:
         out["series"] = {"t": a["t"], "error": err, "effort": eff}
     return out
+
+
+def replays(tasks: list[Task]) -> dict[int, int]:
+    """The tasks whose run is provably the Gramian run of the same iteration, reading and variant
+    (task index -> index of that Gramian task): the two scenarios differ only in
+    ``control.pin_selection`` and make the same tick-0 decisions (groups, pins, plans; the engine's
+    tick-0 events). The method is consulted only when a pin is chosen, and every choice after tick 0
+    is an event; so when the Gramian run has no event after tick 0 (its row's ``REPLAYABLE``) the other
+    run is the same run, tick for tick, and :meth:`~pinswarm.experiments.common.Study.run` copies its
+    row instead of simulating it (otherwise it simulates it). Same numbers, fewer simulations: a random
+    or degree pin often is the Gramian pin."""
+    from pinswarm.engine import Engine
+
+    lead = METHODS[0]
+    refs = {
+        (t.scenario, t.reading, t.variant, t.i, repr(t.overrides), t.series): k
+        for k, t in enumerate(tasks)
+        if t.method == lead
+    }
+    starts: dict[int, tuple] = {}
+
+    def start(k: int) -> tuple:
+        if k not in starts:
+            sc = scenario_for(tasks[k])
+            spec = sc.to_dict()
+            spec["control"].pop("pin_selection")
+            decisions = [
+                (e.kind, {n: v for n, v in e.data.items() if n != "method"}) for e in Engine(sc).events
+            ]
+            starts[k] = (spec, sc.delay_ticks, decisions)
+        return starts[k]
+
+    out = {}
+    for k, t in enumerate(tasks):
+        if t.method == lead:
+            continue
+        j = refs.get((t.scenario, t.reading, t.variant, t.i, repr(t.overrides), t.series))
+        if j is not None and start(k) == start(j):
+            out[k] = j
+    return out
+
+
+def replay_row(task: Task, row: dict) -> dict:
+    """Task ``task``'s row from the row of the run it replays (only the method differs)."""
+    return {**row, "method": task.method}
 
 
 def _waypoint_index(arrays: dict, scenario) -> int:
@@ -537,7 +584,7 @@ def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOu
     return output
 
 
-study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse)
+study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse, replays, replay_row)
 run = study.run_study
 
 
