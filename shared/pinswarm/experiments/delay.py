@@ -288,6 +288,8 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
 
 study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse)
 run = study.run_study
+simulate = study.simulate  # one task alone (tests/engine/test_batched.py)
+simulate_batch = study.simulate_batch
 
 
 def headline(res: dict) -> list[str]:

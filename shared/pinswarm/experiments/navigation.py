@@ -455,6 +455,7 @@ def analyse(config: Config, rows: list[dict], out: str | None) -> StudyOutput:
 
 study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse)
 run = study.run_study
+simulate = study.simulate
 
 
 def paper_splits(summary: dict) -> dict:

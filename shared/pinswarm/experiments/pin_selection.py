@@ -586,6 +586,8 @@ def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOu
 
 study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse, replays, replay_row)
 run = study.run_study
+simulate = study.simulate  # one task alone (tests/engine/test_batched.py compares it with batches)
+simulate_batch = study.simulate_batch
 
 
 def _writer(func, *args):
