@@ -57,6 +57,7 @@ __all__ = [
     "StudyConfig",
     "StudyOutput",
     "TaskError",
+    "bootstrap_seed",
     "default_jobs",
     "fmt",
     "fmt_ci",
@@ -329,7 +330,12 @@ class Study:
 
     def bootstrap_seed(self, seed: int, *names: Any) -> int:
         """The seed of one bootstrap interval of this study: a child stream of the study seed."""
-        return child_seed(int(seed), "bootstrap", self.name, *names)
+        return bootstrap_seed(self.name, seed, *names)
+
+
+def bootstrap_seed(study: str, seed: int, *names: Any) -> int:
+    """The seed of one bootstrap interval of ``study``: a child stream of the study seed."""
+    return child_seed(int(seed), "bootstrap", study, *names)
 
 
 OMIT_DEFAULT = "omit_default"

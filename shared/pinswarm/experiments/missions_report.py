@@ -20,6 +20,7 @@ import io
 import numpy as np
 
 from pinswarm.experiments import stats
+from pinswarm.experiments.common import bootstrap_seed as study_seed
 from pinswarm.experiments.common import fmt, fmt_ci, fmt_p
 
 RATES = {
@@ -95,9 +96,7 @@ CSV_COLUMNS = (
 
 
 def bootstrap_seed(seed: int, *names) -> int:
-    from pinswarm.seeding import child_seed
-
-    return child_seed(seed, "bootstrap", "missions", *names)
+    return study_seed("missions", seed, *names)
 
 
 def _num(v) -> float:
