@@ -116,7 +116,7 @@ class Config(StudyConfig):
         return (
             f"{STUDY}: {self.runs} iterations under both readings ({', '.join(READINGS)}); {sweep} "
             f"(--sensitivity-runs, default {DEFAULT_SENSITIVITY_RUNS}; 0 skips it); "
-            f"{len(build_tasks(self))} simulations"
+            f"{len(build_tasks(self))} runs (one that provably repeats a Gramian run is copied, not rerun)"
         )
 
 
