@@ -16,15 +16,18 @@
 The study protocol. Every study module (``pin_selection``, ``navigation``, ``fragmentation``,
 ``delay``, ``missions``) provides
 
-* ``Config`` — a frozen dataclass of what changes the numbers, with ``command(out)`` (the CLI line that
-  regenerates them) and ``announce()`` (the run's first line: what will run, defaults stated);
-* ``run(config, *, jobs, progress, out) -> StudyOutput`` — results, figure writers, report text;
+* ``Config`` — a frozen :class:`StudyConfig` dataclass of what changes the numbers, with ``command(out)``
+  (the CLI line that regenerates them, rendered from the fields) and ``announce()`` (the run's first
+  line: what will run, defaults stated);
+* ``run(config, *, jobs, progress, out, cluster) -> StudyOutput`` — results, figure writers, report text;
 * ``headline(results) -> list[str]`` — the few lines the CLI prints (the CLI knows no result keys).
 
 A study of runs of the in-process engine describes them once in a :class:`Study` (how a task becomes a
-scenario, how a finished run is measured, which tasks may share a batch); it simulates tasks alone or
-batched, over worker processes, and derives the seeds of its bootstrap intervals. Its report lives in a
-module of its own (``<study>_report``).
+scenario, how a finished run is measured, which tasks may share a batch, the study's tasks and their
+analysis); it simulates tasks alone or batched, over worker processes, derives the seeds of its
+bootstrap intervals, and :meth:`Study.run_study` is the module's ``run``. Its report lives in a module
+of its own (``<study>_report``) that formats the results document and imports nothing of its study: the
+study passes its vocabulary (labels, names) in, so the study imports its report and never the reverse.
 """
 
 from __future__ import annotations
@@ -36,10 +39,11 @@ import os
 import shlex
 import time
 from collections.abc import Callable, Hashable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
+from pinswarm.experiments.code_version import source_fingerprint
 from pinswarm.progress import progress_bar
 from pinswarm.record import dumps_json
 from pinswarm.seeding import child_seed
@@ -48,14 +52,18 @@ __all__ = [
     "BLAS_ENV",
     "PAPER_MODEL",
     "PAPER_MODEL_NOTE",
+    "REPLAYABLE",
     "Study",
+    "StudyConfig",
     "StudyOutput",
     "TaskError",
+    "bootstrap_seed",
     "default_jobs",
     "fmt",
     "fmt_ci",
     "fmt_p",
     "iteration_seed",
+    "omit_default",
     "render_command",
     "run_batches",
     "run_tasks",
@@ -232,17 +240,29 @@ def simulate_in_batch(tasks: list[Any], scenario_for: Callable, measure: Callabl
     return [measure(t, sc, r) for t, sc, r in zip(tasks, scenarios, results, strict=True)]
 
 
+REPLAYABLE = "_replayable"  # a row's flag (set by ``measure``): the run made no decision after tick 0
+
+
 @dataclass(frozen=True)
 class Study:
     """The simulation side of a study: ``scenario_for(task) -> Scenario``, ``measure(task, scenario,
     result) -> dict`` and ``batch_key(task)`` (tasks with equal keys may share one batched engine), all
-    module-level functions (the worker processes import them by name).
+    module-level functions (the worker processes import them by name); ``build_tasks(config)`` (the
+    study's runs) and ``analyse(config, rows, out) -> StudyOutput`` (results, figures, report) make
+    :meth:`run_study`, the study's ``run``.
     """
 
     name: str
     scenario_for: Callable[[Any], Any]
     measure: Callable[[Any, Any, Any], dict]
     batch_key: Callable[[Any], Hashable]
+    build_tasks: Callable[[Any], Sequence[Any]] | None = None
+    analyse: Callable[[Any, list[dict], str | None], StudyOutput] | None = None
+    # Optional: ``replays(tasks) -> {i: j}``, the tasks whose run is task j's run whatever happens after
+    # tick 0 is the same (decided before running), and ``replay_row(task_i, row_j) -> row_i``: see
+    # :meth:`run`.
+    replays: Callable[[list[Any]], dict[int, int]] | None = None
+    replay_row: Callable[[Any, dict], dict] | None = None
 
     def simulate(self, task: Any) -> dict:
         """Run one task alone and measure it."""
@@ -256,20 +276,98 @@ class Study:
         self, tasks: Sequence[Any], *, jobs: int = 1, progress: bool = True, cluster: str | None = None
     ) -> list[dict]:
         """Every task's measures, in task order, batched and spread over ``jobs`` workers (or the Dask
-        scheduler at ``cluster``)."""
-        return run_batches(
+        scheduler at ``cluster``).
+
+        Replays: a task ``i`` that :attr:`replays` maps to ``j`` is not simulated when task j's run is
+        replayable (its row has ``REPLAYABLE`` true: it made no decision after tick 0); its row is then
+        ``replay_row(task_i, row_j)``. Otherwise it is simulated after all. ``REPLAYABLE`` is dropped
+        from every row, so replays change the wall time only, never a number.
+        """
+        tasks = list(tasks)
+        plan = self.replays(tasks) if self.replays is not None else {}
+        if any(j in plan for j in plan.values()):
+            raise ValueError(f"study {self.name}: a replay must refer to a task that is simulated")
+        rows = self._simulate(tasks, [i for i in range(len(tasks)) if i not in plan], jobs, progress, cluster)
+        again = [i for i, j in plan.items() if not rows[j].get(REPLAYABLE, False)]
+        rows |= self._simulate(tasks, again, jobs, progress, cluster)
+        for i, j in plan.items():
+            if i not in rows:
+                rows[i] = self.replay_row(tasks[i], rows[j])  # type: ignore[misc]
+        for row in rows.values():
+            row.pop(REPLAYABLE, None)
+        return [rows[i] for i in range(len(tasks))]
+
+    def _simulate(self, tasks: list[Any], which: list[int], jobs: int, progress: bool, cluster) -> dict:
+        """``{i: row}`` of the tasks ``which``, simulated (batched, over the workers)."""
+        if not which:
+            return {}
+        rows = run_batches(
             self.simulate_batch,
-            tasks,
+            [tasks[i] for i in which],
             key=self.batch_key,
             jobs=jobs,
             desc=self.name,
             progress=progress,
             cluster=cluster,
         )
+        return dict(zip(which, rows, strict=True))
+
+    def run_study(
+        self,
+        config: Any,
+        *,
+        jobs: int = 1,
+        progress: bool = True,
+        out: str | None = None,
+        cluster: str | None = None,
+    ) -> StudyOutput:
+        """The whole study: ``analyse(config, rows, out)`` of the rows of ``build_tasks(config)``
+        (``out`` only names the folder in the recorded command)."""
+        if self.build_tasks is None or self.analyse is None:
+            raise TypeError(f"study {self.name}: run_study needs build_tasks and analyse")
+        rows = self.run(self.build_tasks(config), jobs=jobs, progress=progress, cluster=cluster)
+        return self.analyse(config, rows, out)
 
     def bootstrap_seed(self, seed: int, *names: Any) -> int:
         """The seed of one bootstrap interval of this study: a child stream of the study seed."""
-        return child_seed(int(seed), "bootstrap", self.name, *names)
+        return bootstrap_seed(self.name, seed, *names)
+
+
+def bootstrap_seed(study: str, seed: int, *names: Any) -> int:
+    """The seed of one bootstrap interval of ``study``: a child stream of the study seed."""
+    return child_seed(int(seed), "bootstrap", study, *names)
+
+
+OMIT_DEFAULT = "omit_default"
+
+
+def omit_default(default: Any) -> Any:
+    """A :class:`StudyConfig` field whose flag the command leaves out while it has its default value."""
+    return field(default=default, metadata={OMIT_DEFAULT: True})
+
+
+class StudyConfig:
+    """Base of a study's frozen ``Config`` dataclass: :meth:`command` renders its fields, in declaration
+    order, as the CLI flags that regenerate the numbers (``--field-name value``; ``None`` and ``False``
+    left out; a field made with :func:`omit_default` left out at its default; a field with metadata
+    ``flag`` and ``negate`` rendered as that bare flag when false, like ``--no-ablation``)."""
+
+    study: ClassVar[str]
+
+    def announce(self) -> str:
+        """The run's first line: what will run (a study states its defaults in its own)."""
+        return f"{self.study}: {self.runs} runs"  # type: ignore[attr-defined]
+
+    def command(self, out: str | None = None) -> str:
+        options: list[tuple[str, Any]] = []
+        for f in fields(self):  # type: ignore[arg-type]
+            value = getattr(self, f.name)
+            if f.metadata.get(OMIT_DEFAULT) and value == f.default:
+                value = None
+            if f.metadata.get("negate"):
+                value = not value
+            options.append((f.metadata.get("flag", "--" + f.name.replace("_", "-")), value))
+        return render_command(self.study, [*options, ("--out", out)])
 
 
 def render_command(study: str, options: Sequence[tuple[str, Any]]) -> str:
@@ -293,20 +391,6 @@ class StudyOutput:
     results: dict
     figures: dict[str, Callable[[Path], None]] = field(default_factory=dict)  # file name -> writer(path)
     report: str = ""
-
-
-def source_fingerprint() -> str:
-    """SHA-1 (16 hex digits) of the core's sources (``shared/pinswarm``): which code made the numbers."""
-    import hashlib
-
-    import pinswarm.engine
-
-    root = Path(pinswarm.engine.__file__).resolve().parents[1]
-    h = hashlib.sha1()
-    for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
 
 
 def write_output(out: str | Path, output: StudyOutput, wall_time: float) -> list[Path]:

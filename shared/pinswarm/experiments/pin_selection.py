@@ -34,27 +34,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pinswarm.experiments import metrics, stats
+from pinswarm.experiments import metrics, pin_selection_report, stats
 from pinswarm.experiments.common import (
     PAPER_MODEL,
+    REPLAYABLE,
     Study,
+    StudyConfig,
     StudyOutput,
     fmt,
     fmt_ci,
     fmt_p,
     iteration_seed,
-    render_command,
+    omit_default,
 )
+from pinswarm.network.pins import PIN_SELECTIONS
 
 STUDY = "pin-selection"
 SCENARIO = "paper-pin-selection"
-METHODS = ("gramian", "random", "degree")
-MEASURES = ("rms_error", "pin_effort", "distance_travelled")
+# §4.2 compares the Gramian rule (eq 12) with a random pin; the degree rule runs beside them as a baseline.
+# The names are the pin-selection registry's (pinswarm.network.pins.PIN_SELECTIONS): a rule renamed or
+# removed there fails here, at import, instead of silently running another.
+METHODS = tuple(PIN_SELECTIONS.get(name).name for name in ("gramian", "random", "degree"))
 MEASURE_LABEL = {
     "rms_error": "RMS tracking error [m]",
     "pin_effort": "mean pin effort ‖u_pin‖ [m/s²]",
     "distance_travelled": "mean distance travelled [m]",
 }
+MEASURES = tuple(MEASURE_LABEL)
 PAPER = {
     "source": "Cabral, Givigi, Jardine, §4.2, Table 2, Figs 6-8",
     "iterations": 100,
@@ -92,25 +98,13 @@ DELAY_KEY = "@delay_ticks"  # pseudo-override applied with Scenario.replace(dela
 
 
 @dataclass(frozen=True)
-class Config:
+class Config(StudyConfig):
+    study = STUDY
     runs: int = 100
     seed: int = 0
     duration: float | None = None  # None: the scenario's 30 s
     sensitivity_runs: int = DEFAULT_SENSITIVITY_RUNS
-    scenario: str = SCENARIO
-
-    def command(self, out: str | None = None) -> str:
-        return render_command(
-            STUDY,
-            [
-                ("--runs", self.runs),
-                ("--seed", self.seed),
-                ("--duration", self.duration),
-                ("--sensitivity-runs", self.sensitivity_runs),
-                ("--scenario", None if self.scenario == SCENARIO else self.scenario),
-                ("--out", out),
-            ],
-        )
+    scenario: str = omit_default(SCENARIO)
 
     def announce(self) -> str:
         n_sens = min(self.sensitivity_runs, self.runs)
@@ -122,7 +116,7 @@ class Config:
         return (
             f"{STUDY}: {self.runs} iterations under both readings ({', '.join(READINGS)}); {sweep} "
             f"(--sensitivity-runs, default {DEFAULT_SENSITIVITY_RUNS}; 0 skips it); "
-            f"{len(build_tasks(self))} simulations"
+            f"{len(build_tasks(self))} runs (one that provably repeats a Gramian run is copied, not rerun)"
         )
 
 
@@ -255,15 +249,56 @@ def measure(task: Task, scenario, result) -> dict:
         "distance_travelled": float(dist.mean()),
         "waypoints_reached": int(_waypoint_index(a, scenario)),
         "progress": metrics.centroid_progress(a, scenario.goal),
+        REPLAYABLE: all(e["tick"] == 0 for e in result.events),  # no decision after tick 0 (see replays)
     }
     if task.series:
         out["series"] = {"t": a["t"], "error": err, "effort": eff}
     return out
 
 
-study = Study(STUDY, scenario_for, measure, batch_key)
-simulate = study.simulate
-simulate_batch = study.simulate_batch
+def replays(tasks: list[Task]) -> dict[int, int]:
+    """The tasks whose run is provably the Gramian run of the same iteration, reading and variant
+    (task index -> index of that Gramian task): the two scenarios differ only in
+    ``control.pin_selection`` and make the same tick-0 decisions (groups, pins, plans; the engine's
+    tick-0 events). The method is consulted only when a pin is chosen, and every choice after tick 0
+    is an event; so when the Gramian run has no event after tick 0 (its row's ``REPLAYABLE``) the other
+    run is the same run, tick for tick, and :meth:`~pinswarm.experiments.common.Study.run` copies its
+    row instead of simulating it (otherwise it simulates it). Same numbers, fewer simulations: a random
+    or degree pin often is the Gramian pin."""
+    from pinswarm.engine import Engine
+
+    lead = METHODS[0]
+    refs = {
+        (t.scenario, t.reading, t.variant, t.i, repr(t.overrides), t.series): k
+        for k, t in enumerate(tasks)
+        if t.method == lead
+    }
+    starts: dict[int, tuple] = {}
+
+    def start(k: int) -> tuple:
+        if k not in starts:
+            sc = scenario_for(tasks[k])
+            spec = sc.to_dict()
+            spec["control"].pop("pin_selection")
+            decisions = [
+                (e.kind, {n: v for n, v in e.data.items() if n != "method"}) for e in Engine(sc).events
+            ]
+            starts[k] = (spec, sc.delay_ticks, decisions)
+        return starts[k]
+
+    out = {}
+    for k, t in enumerate(tasks):
+        if t.method == lead:
+            continue
+        j = refs.get((t.scenario, t.reading, t.variant, t.i, repr(t.overrides), t.series))
+        if j is not None and start(k) == start(j):
+            out[k] = j
+    return out
+
+
+def replay_row(task: Task, row: dict) -> dict:
+    """Task ``task``'s row from the row of the run it replays (only the method differs)."""
+    return {**row, "method": task.method}
 
 
 def _waypoint_index(arrays: dict, scenario) -> int:
@@ -306,18 +341,6 @@ def build_tasks(config: Config) -> list[Task]:
             for m in v.methods
         ]
     return tasks
-
-
-def run(
-    config: Config,
-    *,
-    jobs: int = 1,
-    progress: bool = True,
-    out: str | None = None,
-    cluster: str | None = None,
-) -> StudyOutput:
-    rows = study.run(build_tasks(config), jobs=jobs, progress=progress, cluster=cluster)
-    return analyse(config, rows, out=out)
 
 
 # ------------------------------------------------------------------------------------------- analysis
@@ -492,7 +515,7 @@ def example_iteration(g: list[dict], r: list[dict]) -> int:
 
 
 def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOutput:
-    from pinswarm.experiments import pin_selection_report, plots
+    from pinswarm.experiments import plots
 
     n = config.runs
     readings = {reading: analyse_reading(config, reading, rows) for reading in READINGS}
@@ -557,8 +580,14 @@ def analyse(config: Config, rows: list[dict], out: str | None = None) -> StudyOu
         output.figures["fig_sensitivity.png"] = _writer(
             plots.sensitivity_figure, sens, MEASURES, MEASURE_LABEL
         )
-    output.report = pin_selection_report.report(results)
+    output.report = pin_selection_report.report(results, MEASURE_LABEL, READINGS)
     return output
+
+
+study = Study(STUDY, scenario_for, measure, batch_key, build_tasks, analyse, replays, replay_row)
+run = study.run_study
+simulate = study.simulate  # one task alone (tests/engine/test_batched.py compares it with batches)
+simulate_batch = study.simulate_batch
 
 
 def _writer(func, *args):
