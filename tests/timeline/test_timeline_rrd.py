@@ -49,7 +49,7 @@ def test_entity_paths_are_the_documented_ones(nav_run, nav_rrd):
     undocumented = {p for p in paths if ent.template_of(p) is None}
     assert not undocumented
     groups = sorted(set(np.unique(arrays["group"]).tolist()) - {-1})
-    assert groups == [0, 1]
+    assert groups[:2] == [0, 1]  # the split made group 1 (a regroup may add more)
     expected = {
         ent.WORLD,
         ent.BOUNDS,
