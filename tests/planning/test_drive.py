@@ -57,7 +57,7 @@ finite = st.floats(-50, 50, allow_nan=False)
 @given(st.tuples(finite, finite), st.tuples(finite, finite), st.tuples(finite, finite), st.floats(0.1, 5))
 def test_the_reference_makes_the_pins_eq16_term_equal_the_force(force, q_pin, p_pin, c1):
     params = Params(c1_gamma=c1)
-    q_ref, p_ref = drive.pin_reference(force, c1, False, 30, q_pin, p_pin, (0, 0), (0, 0))
+    q_ref, p_ref = drive.pin_reference(force, c1, q_pin, p_pin)
     term = gamma_term(np.array([q_pin]), np.array([p_pin]), np.array([q_ref]), np.array([p_ref]), params)
     np.testing.assert_allclose(term[0], force, atol=1e-9 * (1 + np.abs(force).max()))
 

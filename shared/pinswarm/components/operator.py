@@ -405,9 +405,7 @@ class Operator:
         v_limit = drive.speed_limit(self.waypoints, self.arc, self.progress, a, max(radius, cfg.d))
         v_des = drive.desired_velocity(centre, target, v_limit, a, final)
         force = drive.drive_force(n, v_centre, v_des, drive.F_SHARE * cfg.u_max)
-        return drive.pin_reference(
-            force, cfg.c1_gamma, False, n, state.q[info.pin], state.p[info.pin], centre, v_centre
-        )
+        return drive.pin_reference(force, cfg.c1_gamma, state.q[info.pin], state.p[info.pin])
 
     def _gather(self, tick, state, info, members, centre, goal, rejoin, events) -> tuple:
         """Members the gathering leads onto the goal (:func:`pinswarm.planning.drive.gather`), minus those

@@ -8,7 +8,7 @@ metres ahead reaches ~1 m/s and then needs u_max/N = 0.05 m/s² to stop: 10 m of
 paper's operator serves waypoints and leaves the speed to chance; this one serves the *force* the centre
 needs, encoded as the pin's eq 16 reference:
 
-* a speed limit along the path (:func:`speed_limit`): at deceleration ``a = F_SHARE·u_max / N`` the
+* a speed limit along the path (:func:`speed_limit`): at deceleration ``a = A_SHARE·u_max / N`` the
   centre can still slow to each vertex's turn speed and stop at the goal, ``v ≤ √(v_j² + 2 a (s_j − s))``;
   a turn of angle θ at a vertex is taken at ``v_j = √(a ρ / (2 sin(θ/2)))`` with ρ the group's radius (at
   least d), the speed at which the centre's lateral acceleration over an arc of the group's size stays
@@ -19,10 +19,9 @@ needs, encoded as the pin's eq 16 reference:
   centre's damping ratio is c₂ᵞ / (2 √(c₁ᵞ N)), 0.16 at N = 40);
 * the force (:func:`drive_force`): ``F = N (v_des − v̄) / TAU``, its norm capped at ``F_SHARE·u_max``;
 * the reference (:func:`pin_reference`): eq 16's non-minimal case ``−c₁(q − q_ref) − c₂(p − p_ref)``
-  equals F for ``q_ref = q_pin + F / c₁``, ``p_ref = p_pin``; in a minimal group the pin's term acts on
-  its virtual-node estimate (≈ the centre) and is scaled by N (``minimal_pin_scale``), so
-  ``q_ref = q̄ + F / (N c₁)``, ``p_ref = v̄``.
-
+  equals F for ``q_ref = q_pin + F / c₁``, ``p_ref = p_pin``. Minimal groups keep their waypoint: their
+  members are held together by eq 15 and packed at d_safe by the safety layer, and a pin pushing such a
+  pack is stopped by the filter (tried: the group stalled or ran off the map);
 * the gathering (:func:`gather`): once the centre is at rest on the goal (within ``GATHER_AT`` m, slower
   than ``GATHER_SPEED``), members farther than ``GATHER_SHARE`` of the arrival radius from the goal are
   led to it with eq 16's plain form (``Reference.rejoin``), until they are inside: a group that streamed
@@ -107,15 +106,10 @@ def drive_force(n: int, v_centre, v_desired, f_max: float) -> np.ndarray:
     return force
 
 
-def pin_reference(force, c1: float, minimal: bool, n: int, q_pin, p_pin, centre, v_centre):
-    """(q_ref, p_ref) for which the pin's eq 16 term equals ``force`` (module docstring)."""
-    force = np.asarray(force, dtype=float)
-    if minimal:
-        q_ref = np.asarray(centre, dtype=float) + force / (max(int(n), 1) * c1)
-        p_ref = np.asarray(v_centre, dtype=float)
-    else:
-        q_ref = np.asarray(q_pin, dtype=float) + force / c1
-        p_ref = np.asarray(p_pin, dtype=float)
+def pin_reference(force, c1: float, q_pin, p_pin):
+    """(q_ref, p_ref) for which the pin's eq 16 term (non-minimal case) equals ``force``."""
+    q_ref = np.asarray(q_pin, dtype=float) + np.asarray(force, dtype=float) / c1
+    p_ref = np.asarray(p_pin, dtype=float)
     return (float(q_ref[0]), float(q_ref[1])), (float(p_ref[0]), float(p_ref[1]))
 
 
