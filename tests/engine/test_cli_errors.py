@@ -1,5 +1,6 @@
 """Bad input: exit code 2, a message naming the field, and nothing written."""
 
+import os
 import re
 import subprocess
 import sys
@@ -267,3 +268,21 @@ def test_up_shows_a_progress_bar_on_a_terminal(tmp_path):
     )
     assert code == 0, text
     assert re.search(r"paper-pin-selection: +\d+%\|.*\| \d+/200 ", text), text
+
+
+def test_a_closed_output_pipe_ends_the_command_quietly_with_sigpipes_code():
+    """``pinswarm scenarios | head -1``: the reader went away; no traceback, exit 128 + SIGPIPE."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # every write now fails with EPIPE
+    try:
+        writer = subprocess.run(
+            [sys.executable, "-m", "pinswarm.cli.main", "scenarios"],
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+        )
+    finally:
+        os.close(write_end)
+    assert "Traceback" not in writer.stderr, writer.stderr
+    assert writer.returncode == 141

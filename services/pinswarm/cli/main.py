@@ -1,12 +1,15 @@
 """``pinswarm``: entry point. Each sub-command lives in its own module and registers itself here.
 
-Exit codes: 0 success, 1 a run that failed, 2 bad input (a message names the field).
+Exit codes: 0 success, 1 a run that failed, 2 bad input (a message names the field); 141 (128 + SIGPIPE)
+when the reader of the output closed the pipe.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
 
 from pinswarm.cli.errors import UsageError
@@ -61,6 +64,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pinswarm: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader of our output went away (``pinswarm scenarios | head -1``): end quietly, as a
+        # process killed by SIGPIPE would, without a traceback from the final flush either.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

@@ -512,7 +512,8 @@ def _agents(a: M.Agents, seed: int, bounds, layout: ObstacleLayout, params, errs
             if a.start == "lattice":
                 q = lattice_start(rng, n, region, params.d, a.jitter, params.r, obstacles, a.max_attempts)
             else:
-                q = random_connected_start(rng, n, region, params.r, obstacles, a.max_attempts)
+                d_min = params.d_safe if params.safe else 0.0  # the safe model starts collision-free
+                q = random_connected_start(rng, n, region, params.r, obstacles, a.max_attempts, d_min)
         except StartError as exc:
             errs.add(f"agents.{exc.key}", str(exc))
             return None

@@ -77,12 +77,15 @@ def random_connected_start(
     r: float,
     obstacles: ObstacleSet,
     max_attempts: int,
+    d_min: float = 0.0,
 ) -> np.ndarray:
     """Uniform positions in ``region`` whose proximity graph (range ``r``) is connected.
 
     Each attempt draws all ``n`` points afresh (``rng.uniform`` over the region, redrawing the points that
     fall inside an obstacle) and keeps them if the graph is connected; after ``max_attempts`` failures it
-    raises :class:`StartError`.
+    raises :class:`StartError`. With ``d_min`` > 0 (the safe model's d_safe) the draw is a hard core:
+    each point closer than ``d_min`` to an earlier one is redrawn, so that no run starts in a collision.
+    A draw without such a pair is the plain draw, number for number.
     """
     for _ in range(max_attempts):
         q = _uniform(rng, n, region)
@@ -94,6 +97,8 @@ def random_connected_start(
                 raise StartError("region", "region is (almost) entirely covered by obstacles")
             q[bad] = _uniform(rng, int(bad.sum()), region)
             bad = _inside(q, obstacles)
+        if d_min > 0.0:
+            _hard_core(rng, q, region, obstacles, d_min)
         if is_connected(q, r):
             return q
     raise StartError(
@@ -101,6 +106,24 @@ def random_connected_start(
         f"no connected random start of {n} agents (range r={r}) found in {max_attempts} attempts; "
         "use a smaller region, raise agents.max_attempts or use start = 'lattice'",
     )
+
+
+def _hard_core(rng: np.random.Generator, q: np.ndarray, region: Bounds, obstacles: ObstacleSet, d_min: float):
+    """Redraw, in index order, every point of ``q`` closer than ``d_min`` to an earlier one (in place)."""
+    d2 = d_min * d_min
+    for i in range(1, len(q)):
+        for _ in range(POINT_REDRAWS):
+            gap = q[:i] - q[i]
+            if (gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]).min() >= d2:
+                break
+            candidate = _uniform(rng, 1, region)
+            if not _inside(candidate, obstacles)[0]:
+                q[i] = candidate[0]
+        else:
+            raise StartError(
+                "region",
+                f"too small for {len(q)} agents at least d_safe = {d_min} m apart; use a larger region",
+            )
 
 
 def lattice_points(n: int, region: Bounds, spacing: float) -> np.ndarray:
