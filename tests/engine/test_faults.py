@@ -26,3 +26,31 @@ def test_failed_pin_is_replaced_and_run_completes():
     # No live agent senses the failed one as a neighbour any more: it is out of the graph.
     assert any(e["kind"] == "fault" and e["agent"] == pin0 for e in result.events)
     assert len(a["t"]) == sc.n_ticks
+
+
+def test_the_summary_counts_every_injected_fault_also_one_at_tick_zero():
+    sc = load_scenario(
+        "paper-navigation",
+        overrides={"world.duration": 3.0, "faults": {"agent": [{"id": 2, "at": 0.0}, {"id": 5, "at": 1.0}]}},
+    )
+    result = Engine(sc).run()
+    assert result.summary["faults"] == 2
+    assert [e["kind"] for e in result.events].count("fault") == 1  # agent 2 never joined a group
+
+
+def test_the_summary_reports_agents_off_the_map_over_the_whole_run():
+    from pinswarm.components import WorldState
+    from pinswarm.engine.summary import summarize
+
+    sc = load_scenario("paper-navigation", overrides={"world.duration": 1.0})
+    result = Engine(sc).run()
+    assert result.summary["off_map_agent_rows"] == 0 and result.summary["max_off_map_distance"] == 0.0
+    arrays = {k: v.copy() for k, v in result.arrays.items()}
+    arrays["q"][10, 3] = (sc.bounds.xmax + 2.0, 7.0)  # 2 m beyond the right edge
+    arrays["q"][20, 4] = (5.0, sc.bounds.ymin - 0.5)  # 0.5 m below the bottom
+    final = WorldState(
+        sc.n_ticks, result.final_q, result.final_p, np.zeros(sc.n_agents, dtype=bool), np.zeros((0, 2))
+    )
+    s = summarize(sc, arrays, result.events, final)
+    assert s["off_map_agent_rows"] == 2
+    assert abs(s["max_off_map_distance"] - 2.0) < 1e-9

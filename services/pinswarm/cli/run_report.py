@@ -38,15 +38,26 @@ def summary_lines(s: dict, operators: int) -> list[str]:
     )
     filtered = s.get("safety_filter_agent_ticks", 0)
     infeasible = s.get("safety_infeasible_agent_ticks", 0)
+    off_map = (
+        [
+            f"  off the map: {s['off_map_agent_rows']} agent-rows outside world.bounds "
+            f"(farthest {_m(s.get('max_off_map_distance'), 2)} outside)"
+        ]
+        if s.get("off_map_agent_rows")
+        else []
+    )
     return [
-        f"  splits {s['splits']}, max groups {s['max_groups']} (operators {operators}), "
+        f"  splits {s['splits']}, regroups {s.get('regroups', 0)}, merges {s.get('merges', 0)}, "
+        f"max groups {s['max_groups']} (operators {operators}), final groups {s.get('final_groups', '?')}, "
         f"min group size {s['min_group_size']} agents (N_min {s['n_min']})",
+        f"  pin changes {s.get('pin_changes', 0)}, faults {s.get('faults', 0)}",
         f"  model {s.get('model')}: min separation {_m(s.get('min_separation'))}{sep_at}, "
         f"{s.get('agent_ticks_below_d_safe', 0)} agent-ticks below d_safe = {_m(s.get('d_safe'), 2)}",
         f"  min obstacle clearance {_m(s.get('min_obstacle_clearance'))}{clear_at}, penetrations "
         f"{s['obstacle_penetrations']} agent-ticks (deepest {_m(s.get('max_penetration_depth'))}), "
         f"wall crossings {s.get('wall_crossings', 0)}",
         f"  safety filter bound {filtered} agent-ticks ({infeasible} infeasible)",
+        *off_map,
         "  " + arrival_line(s),
     ]
 

@@ -104,6 +104,8 @@ class RunSummary:
         self.min_size: int | None = None
         self.arrival: float | None = None
         self.max_stranded = 0
+        self.off_map_rows = 0  # agent-rows of live agents outside world.bounds
+        self.off_map_max = 0.0  # m: the farthest any live agent got outside them
         self.last_q: np.ndarray | None = None
         self.trail = ThinnedRows(max(THIN_MIN_ROWS, THIN_BUDGET // max(1, scenario.n_agents)))
 
@@ -124,6 +126,19 @@ class RunSummary:
             if len(arrived_rows):
                 self.arrival = float(arrays["t"][arrived_rows[0]])
         self.max_stranded = max(self.max_stranded, int(arrays["stranded"].sum(axis=1).max()))
+        b = self.scenario.bounds
+        outside = np.maximum.reduce(
+            [
+                b.xmin - q[..., 0],
+                q[..., 0] - b.xmax,
+                b.ymin - q[..., 1],
+                q[..., 1] - b.ymax,
+                np.zeros(q.shape[:2]),
+            ]
+        )
+        outside[group < 0] = 0.0
+        self.off_map_rows += int(np.count_nonzero(outside > 0.0))
+        self.off_map_max = max(self.off_map_max, float(outside.max()))
         self.last_q = q[-1].copy()
         self.trail.add(self.rows, arrays["t"], q, group)
         self.rows += len(q)
@@ -137,9 +152,11 @@ class RunSummary:
             "ticks": int(sc.n_ticks),
             "splits": sum(1 for e in events if e["kind"] == "split"),
             "merges": sum(1 for e in events if e["kind"] == "merge"),
+            "regroups": sum(1 for e in events if e["kind"] == "regroup"),
             "final_groups": self.final_groups,
             "pin_changes": sum(1 for e in events if e["kind"] == "pin_change"),
-            "faults": sum(1 for e in events if e["kind"] == "fault"),
+            # every injected fault, also one at tick 0 (its agent never joins a group: no "fault" event)
+            "faults": sum(1 for e in events if e["kind"] == "fault_injected"),
             "max_groups": self.max_groups,
             "min_group_size": self.min_size or 0,
             "n_min": int(sc.n_agents // sc.operators),
@@ -154,6 +171,8 @@ class RunSummary:
             "arrived": self.arrival is not None,
             **progress_figures(*self.trail.arrays(), events, sc.goal, sc.params.d),
             "max_stranded": self.max_stranded,
+            "off_map_agent_rows": self.off_map_rows,
+            "max_off_map_distance": self.off_map_max,
             "final_min_inter_agent_distance": _min_pair_distance(self.last_q[~final.failed]),
         }
 
