@@ -95,10 +95,22 @@ def _broken_edges_in_force(events, tick):
     return broken
 
 
+def _out_of_sight(a, b, circles) -> bool:
+    """The segment a-b passes closer than its radius to a circle's centre (written out here, apart from
+    pinswarm.geometry.sight_blocked)."""
+    d = b - a
+    for c in circles:
+        t = min(max(float(np.dot(np.asarray(c.center) - a, d) / np.dot(d, d)), 0.0), 1.0)
+        if np.linalg.norm(a + t * d - np.asarray(c.center)) < c.radius:
+            return True
+    return False
+
+
 def test_recorded_u_nominal_is_exactly_eq_17_for_agents_without_delayed_terms(nav_run):
     """Recompute eq 17 independently (brute-force neighbours, β-agents, γ) for non-minimal agents.
 
-    Under the safe default a broken edge keeps the repulsive part of its α term (docs/choices.md).
+    Under the safe default a broken edge, and a pair out of sight, keeps only the repulsive part of its
+    α term (docs/choices.md).
     """
     _, arrays, doc = nav_run
     sc = parse_scenario(doc["scenario"])
@@ -113,17 +125,12 @@ def test_recorded_u_nominal_is_exactly_eq_17_for_agents_without_delayed_terms(na
         qk, pk = q[k], p[k]
         rows = [i for i in range(n) if arrays["group"][k, i] >= 0 and not arrays["minimal"][k, i]]
         for i in rows:
-            nbrs = [
-                j
-                for j in range(n)
-                if j != i and np.linalg.norm(qk[j] - qk[i]) < params.r and tuple(sorted((i, j))) not in broken
-            ]
+            # a pair out of sight (a circle on the line between them) is cut like a broken edge
+            close = [j for j in range(n) if j != i and np.linalg.norm(qk[j] - qk[i]) < params.r]
+            hidden = {j for j in close if _out_of_sight(qk[i], qk[j], sc.obstacles.circles)}
+            nbrs = [j for j in close if tuple(sorted((i, j))) not in broken and j not in hidden]
             ua = alpha_pairs(qk[nbrs] - qk[i], pk[nbrs] - pk[i], params).sum(axis=0) if nbrs else np.zeros(2)
-            cut = [
-                j
-                for j in range(n)
-                if j != i and np.linalg.norm(qk[j] - qk[i]) < params.r and tuple(sorted((i, j))) in broken
-            ]
+            cut = [j for j in close if tuple(sorted((i, j))) in broken or j in hidden]
             if cut:
                 ua = ua + alpha_repulsion_pairs(qk[cut] - qk[i], params).sum(axis=0)
             ba = beta_agents_for_params(qk[i : i + 1], pk[i : i + 1], sc.obstacles, params)
@@ -167,8 +174,9 @@ def test_references_are_waypoints_of_the_logged_plans_or_the_centre_drive(nav_ru
     for k, i in zip(rows[::50], agents[::50], strict=True):
         ref = arrays["q_ref"][k, i]
         if tuple(np.round(ref, 12)) in waypoints:
-            # served on the assignment in force at k - 1, or at k
-            assert arrays["minimal"][max(k - 1, 0) : k + 1, i].any()
+            # a minimal group's waypoint, served on the assignment in force at k - 1 or at k, or the goal
+            # for a member the gathering leads onto it
+            assert arrays["minimal"][max(k - 1, 0) : k + 1, i].any() or not arrays["pin"][k, i]
             continue
         offset = np.hypot(*(ref - arrays["q"][max(k - 1, 0), i]))
         assert offset <= drive.F_SHARE * params.u_max / params.c1_gamma + 1e-9

@@ -117,3 +117,15 @@ def test_gather_leads_the_outer_members_but_not_the_pin_once_the_centre_rests_on
     assert drive.gather(q, members, 1, goal, centre, (0.0, 0.0), radius) == ((3, 0.0, 0.0),)  # not the pin
     assert drive.gather(q, members, 4, goal, centre, (0.2, 0.0), radius) == ()  # still moving
     assert drive.gather(q, members, 4, (5.0, 0.0), centre, (0.0, 0.0), radius) == ()  # not on the goal
+
+
+def test_a_gathering_under_way_leads_its_members_into_the_inner_band_and_holds_through_small_drift():
+    q = np.array([[0.0, 0.0], [2.5, 0.0], [-1.0, 0.0], [0.0, -1.0], [0.5, 0.5]])
+    members, goal, radius = [0, 1, 2, 3, 4], (0.0, 0.0), 4.0  # start beyond 2.8 m, release within 2.0 m
+    centre = q.mean(axis=0)
+    assert drive.gather(q, members, 4, goal, centre, (0.0, 0.0), radius) == ()  # 2.5 m: not started
+    # agent 1 was led and is still beyond 2.0 m: it is led on, even with the centre drifting at 0.15 m/s
+    assert drive.gather(q, members, 4, goal, centre, (0.15, 0.0), radius, led=(1,)) == ((1, 0.0, 0.0),)
+    assert drive.gather(q, members, 4, goal, centre, (0.25, 0.0), radius, led=(1,)) == ()  # beyond the hold
+    q[1] = (1.9, 0.0)
+    assert drive.gather(q, members, 4, goal, q.mean(axis=0), (0.0, 0.0), radius, led=(1,)) == ()  # released

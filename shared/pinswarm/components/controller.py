@@ -67,13 +67,15 @@ class ControlTerms:
 
 
 def alpha_neighbour_mask(sense: SenseFrame, assignment: Assignment, n_total: int) -> np.ndarray:
-    """True for the sensed pairs that are α-edges: not broken by a split."""
+    """True for the sensed pairs that are α-edges: not broken by a split, and (safe model) in sight."""
+    visible = sense.nbr_visible
     if len(assignment.broken_keys) == 0 or len(sense.nbr_id) == 0:
-        return np.ones(len(sense.nbr_id), dtype=bool)
+        return np.ones(len(sense.nbr_id), dtype=bool) if visible is None else visible.copy()
     i = sense.ids[sense.nbr_owner]
     j = sense.nbr_id
     keys = np.minimum(i, j).astype(np.int64) * n_total + np.maximum(i, j)
-    return ~np.isin(keys, assignment.broken_keys)
+    mask = ~np.isin(keys, assignment.broken_keys)
+    return mask if visible is None else mask & visible
 
 
 def minimal_pin_scale(sense: SenseFrame, assignment: Assignment, rows, q_vn, params: Params) -> np.ndarray:

@@ -53,6 +53,9 @@ class SenseFrame:
     beta_dq: np.ndarray  # (K, 2) q_hat - q_i
     beta_dp: np.ndarray  # (K, 2) p_hat - p_i
     beta_inside: np.ndarray  # (K,) bool
+    # Safe model: False for a sensed pair whose line of sight an obstacle blocks (no α attraction, no
+    # table relay; the pair keeps its repulsion and its safety row). None: every pair is in sight.
+    nbr_visible: np.ndarray | None = None  # (E,) bool
     # Static hazards for the safety filter (pinswarm.model.safety), sensed within r: obstacles (a circle
     # by its centre, a wall by its closest point) and failed agents. Empty under the paper model.
     static_owner: np.ndarray = field(default_factory=_no_rows(dtype=np.int64))  # (S,) int

@@ -45,6 +45,7 @@ import numpy as np
 
 from pinswarm.arrival import arrival_radius
 from pinswarm.components.messages import Assignment, Event, GroupInfo, WorldState
+from pinswarm.components.pieces import pin_cut_off
 from pinswarm.geometry import ObstacleSet
 from pinswarm.network import (
     components,
@@ -63,6 +64,9 @@ MERGE_GOAL_TOLERANCE = 1.0  # m: goals this close count as the same goal
 MERGE_COOLDOWN_SECONDS = 5.0  # a group split this recently does not merge
 STUCK_DISTANCE = 0.5  # m: a group whose centre moves less than this ...
 STUCK_SECONDS = 10.0  # ... in this long, away from its goal and beside an obstacle, may be split
+PIN_CHECK_TICKS = 25  # safe model: ticks between two looks at whether a pin is cut off from its group
+PIN_CUT_SECONDS = 4.0  # a pin cut off this long without closing in by PIN_CLOSING is replaced
+PIN_CLOSING = 1.0  # m
 
 
 @dataclass
@@ -78,6 +82,7 @@ class _Group:
     fragment_count: int = 0  # consecutive ticks the group's own graph has been in pieces
     last_split: int = -(10**9)
     anchor: tuple[int, np.ndarray] | None = None  # (tick, centre) of the stuck test
+    cut_mark: tuple[int, float] | None = None  # (tick, gap) since the pin was seen cut off (safe model)
 
 
 @dataclass(frozen=True)
@@ -126,6 +131,7 @@ class NetworkMonitor:
         self.settle_ticks = int(round(SETTLE_SECONDS / dt))
         self.merge_cooldown = int(round(MERGE_COOLDOWN_SECONDS / dt))
         self.stuck_ticks = int(round(STUCK_SECONDS / dt))
+        self.dt = float(dt)
         self._merge_count: dict[tuple[int, int], int] = {}
         self._pending_merges: list[tuple[int, int]] = []
 
@@ -269,6 +275,8 @@ class NetworkMonitor:
         events.extend(merges)
         if self.safe_rules:
             events.extend(self._regroup_fragments(k, graph))
+            if k % PIN_CHECK_TICKS == 0:
+                events.extend(self._repin_cut_off(k, state, graph))
         stranded = self._stranded_and_fragments(k, graph, events)
         self._assignment = self._assignment_for(k + 1)
         return MonitorOutput(assignment=self._assignment, metric=metric, stranded=stranded, events=events)
@@ -316,6 +324,46 @@ class NetworkMonitor:
                         "operator": g.operator,
                         "new_operator": op,
                         "reason": "cut off from the pin",
+                    },
+                )
+            )
+        return events
+
+    def _repin_cut_off(self, k: int, state: WorldState, graph: np.ndarray) -> list[Event]:
+        """Safe model: a pin cut off from the largest piece of its group (members in sight of one
+        another within r, :func:`pinswarm.components.pieces.pin_cut_off`) for ``PIN_CUT_SECONDS``
+        without closing in by ``PIN_CLOSING`` is replaced by a pin of that piece, chosen by the
+        scenario's method. A minimal group's pin steers its estimate of the centre, which goes stale
+        once it has no neighbour in the group, so a cut-off pin leads nobody; its old piece is then the
+        stranded one that the operator leads back (:mod:`pinswarm.components.rejoin`)."""
+        events: list[Event] = []
+        for gid in sorted(self.groups):
+            g = self.groups[gid]
+            cut = pin_cut_off(state.q, g.members, g.pin, self.params.r, self.obstacles)
+            if cut is None:
+                g.cut_mark = None
+                continue
+            main, _ = cut
+            gap = float(np.hypot(*(state.q[g.pin] - state.q[main].mean(axis=0))))
+            if g.cut_mark is None or gap <= g.cut_mark[1] - PIN_CLOSING:
+                g.cut_mark = (k, gap)
+                continue
+            if (k - g.cut_mark[0]) * self.dt < PIN_CUT_SECONDS:
+                continue
+            old = g.pin
+            g.pin = self._choose_pin(main, graph)
+            g.cut_mark = None
+            events.append(
+                Event(
+                    k + 1,
+                    "pin_change",
+                    {
+                        "group": g.gid,
+                        "old": int(old),
+                        "new": int(g.pin),
+                        "reason": "cut off",
+                        "gap": gap,
+                        "method": self.pin_selection,
                     },
                 )
             )

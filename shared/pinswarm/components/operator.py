@@ -25,7 +25,9 @@ Group-aware operators (``OperatorConfig.group_aware``, on under the safe model; 
 * the plan is for the group's footprint (``footprint``, scenario ``control.plan_clearance``): it
   keeps ``r' + R`` off obstacles (R the group's radius about its centre, capped at
   ``MAX_FOOTPRINT``), else ``r' + R/2``, else r' (a passage too narrow for the group, where the
-  split or a single file is expected); wider attempts get ``WIDE_BUDGET`` of the iteration budget;
+  split or a single file is expected), and last ``NARROW_SHARE · r'`` (a gap narrower than 2 r', which the
+  agents pass in single file: they keep only the safety clearance); wider attempts get ``WIDE_BUDGET``
+  of the iteration budget; a failed plan's message lists the clearances tried;
 * the served waypoint follows the group's progress along the path (:mod:`pinswarm.planning.progress`):
   the first waypoint ``lookahead`` (the spacing, or R/2 if larger) beyond the centre's progress;
 * a group whose progress grows by less than ``STUCK_PROGRESS`` in ``STUCK_SECONDS`` is stuck: event
@@ -64,6 +66,7 @@ STUCK_PROGRESS = 0.5  # m
 STUCK_SECONDS = 8.0
 BLOCK_RADIUS = 1.0  # m
 MAX_RETRY_TICKS = 3000
+NARROW_SHARE = 0.5  # part of r' the last plan keeps off obstacles (a passage narrower than 2 r')
 
 
 @dataclass(frozen=True)
@@ -114,6 +117,7 @@ class Operator:
         self.block: tuple[float, float] | None = None  # the stretch a stuck group failed on
         self.rejoin = RejoinGuide(self.op_id, config)
         self.gathering = False  # the centre drive's gathering is leading members onto the goal
+        self.gathered_led: tuple[int, ...] = ()  # the members it led on the last tick
 
     @staticmethod
     def tracked_point(info: GroupInfo, state: WorldState, on: str = "pin") -> np.ndarray:
@@ -208,22 +212,27 @@ class Operator:
             blocked = dataclasses.replace(cfg.obstacles, circles=circles)
         extras = sorted({footprint, footprint / 2, 0.0}, reverse=True)
         attempts = [
-            (obstacles, extra, wide if extra > 0 else cfg.max_iterations)
+            (obstacles, cfg.inflate + extra, wide if extra > 0 else cfg.max_iterations)
             for obstacles in ([blocked] if blocked is not None else []) + [cfg.obstacles]
             for extra in extras
         ]
+        # Last, a passage narrower than 2 r' (single file: the agents keep only the safety clearance).
+        attempts.append((cfg.obstacles, NARROW_SHARE * cfg.inflate, cfg.max_iterations))
         result, used = None, None
         iterations = 0
-        for obstacles, extra, budget in attempts:
-            req = dataclasses.replace(
-                request, obstacles=obstacles, inflate=cfg.inflate + extra, max_iterations=budget
-            )
+        for obstacles, inflate, budget in attempts:
+            req = dataclasses.replace(request, obstacles=obstacles, inflate=inflate, max_iterations=budget)
             result = plan(refined(req) if cfg.refine else req)
             iterations += int(result.iterations)
             if result.status == "ok":
-                used = (extra, obstacles is blocked)
+                used = (inflate, obstacles is blocked)
                 break
         self.block = None
+        if result.status != "ok":
+            tried = ", ".join(f"{inflate:.2f}" for inflate in sorted({a[1] for a in attempts}, reverse=True))
+            result = dataclasses.replace(
+                result, message=f"{result.message} (clearances tried: {tried} m off obstacles)"
+            )
         self._take(tick, result)
         ok = result.status == "ok"
         self.arc = arc_lengths(self.waypoints)
@@ -238,7 +247,7 @@ class Operator:
             request,
             result,
             iterations,
-            clearance=float(cfg.inflate + used[0]) if used else None,
+            clearance=float(used[0]) if used else None,
             route_blocked=bool(used[1]) if used else False,
             group_radius=float(radius),
         )
@@ -322,6 +331,7 @@ class Operator:
             self.failures, self.retry = 0, cfg.retry_ticks
         if info.gid != self.gid:
             self.rejoin.reset()
+            self.gathering, self.gathered_led = False, ()
         if self.status == "no_path" and k - self.last_plan_tick >= self.retry:
             replan = True
         self.gid, self.members, self.goal = info.gid, info.members, info.goal
@@ -415,9 +425,12 @@ class Operator:
         radius = arrival_radius(len(members), self.config.d)
         entries = tuple(
             e
-            for e in drive.gather(state.q, members, info.pin, goal, centre, v_centre, radius)
+            for e in drive.gather(
+                state.q, members, info.pin, goal, centre, v_centre, radius, self.gathered_led
+            )
             if e[0] not in led
         )
+        self.gathered_led = tuple(a for a, _, _ in entries)
         if bool(entries) != self.gathering:
             self.gathering = bool(entries)
             data = {"operator": self.op_id, "group": info.gid}

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pinswarm.geometry import ObstacleSet
+from pinswarm.geometry import ObstacleSet, sight_blocked
 from pinswarm.network import components, proximity_edges
 
-__all__ = ["Pieces", "group_pieces", "sight_blocked"]
+__all__ = ["Pieces", "group_pieces", "piece_labels", "pin_cut_off", "sight_blocked"]
 
 
 @dataclass(frozen=True)
@@ -37,37 +37,32 @@ class Pieces:
         return len(self.stranded) == 0
 
 
-def sight_blocked(a: np.ndarray, b: np.ndarray, obstacles: ObstacleSet) -> np.ndarray:
-    """(E,) bool: the segment a[e]-b[e] crosses a wall or passes through a circle."""
-    a = np.asarray(a, dtype=float).reshape(-1, 2)
-    b = np.asarray(b, dtype=float).reshape(-1, 2)
-    out = np.zeros(len(a), dtype=bool)
-    if len(a) == 0:
-        return out
-    if obstacles.n_walls:
-        s, e = obstacles.wall_starts[None, :, :], obstacles.wall_ends[None, :, :]
-        p, q = a[:, None, :], b[:, None, :]
+def piece_labels(pts: np.ndarray, r: float, obstacles: ObstacleSet | None = None) -> np.ndarray:
+    """(M,) piece label of each point: points within ``r`` of one another (transitively) with no
+    obstacle on the straight line between them share a label."""
+    edges = proximity_edges(pts, r)
+    if obstacles is not None and len(edges):
+        edges = edges[~sight_blocked(pts[edges[:, 0]], pts[edges[:, 1]], obstacles)]
+    return components(len(pts), edges)
 
-        def orient(u, v, w):
-            return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (
-                w[..., 0] - u[..., 0]
-            )
 
-        d1, d2 = orient(p, q, s), orient(p, q, e)
-        d3, d4 = orient(s, e, p), orient(s, e, q)
-        out |= ((d1 * d2 <= 0) & (d3 * d4 <= 0)).any(axis=1)
-    if obstacles.n_circles:
-        c = obstacles.circle_centers[None, :, :]
-        d = (b - a)[:, None, :]
-        length2 = d[..., 0] ** 2 + d[..., 1] ** 2
-        t = ((c[..., 0] - a[:, None, 0]) * d[..., 0] + (c[..., 1] - a[:, None, 1]) * d[..., 1]) / np.where(
-            length2 > 0, length2, 1.0
-        )
-        t = np.clip(t, 0.0, 1.0)
-        cx = a[:, None, 0] + t * d[..., 0] - c[..., 0]
-        cy = a[:, None, 1] + t * d[..., 1] - c[..., 1]
-        out |= (cx**2 + cy**2 < obstacles.circle_radii[None, :] ** 2).any(axis=1)
-    return out
+def pin_cut_off(
+    q: np.ndarray, members: np.ndarray, pin: int, r: float, obstacles: ObstacleSet | None = None
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(main, pin_piece)`` when the group's pin is cut off from its largest piece: the largest piece
+    (member ids; ties: the smallest member id) is strictly larger than the piece holding the pin.
+    None when the pin is in a largest piece, or is not a member."""
+    members = np.asarray(members, dtype=np.int64)
+    where = np.flatnonzero(members == pin)
+    if len(where) == 0 or len(members) < 2:
+        return None
+    labels = piece_labels(np.asarray(q, dtype=float)[members], r, obstacles)
+    counts = np.bincount(labels)
+    main_label = int(np.argmax(counts))
+    pin_label = int(labels[where[0]])
+    if counts[pin_label] >= counts[main_label]:
+        return None
+    return members[labels == main_label], members[labels == pin_label]
 
 
 def group_pieces(
@@ -82,10 +77,7 @@ def group_pieces(
     """
     members = np.asarray(members, dtype=np.int64)
     pts = np.asarray(q, dtype=float)[members]
-    edges = proximity_edges(pts, r)
-    if obstacles is not None and len(edges):
-        edges = edges[~sight_blocked(pts[edges[:, 0]], pts[edges[:, 1]], obstacles)]
-    labels = components(len(members), edges)
+    labels = piece_labels(pts, r, obstacles)
     counts = np.bincount(labels)
     if len(counts) < 2:
         return Pieces(members, members[:0], 0.0, None, None)

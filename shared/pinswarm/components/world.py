@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from pinswarm.components.messages import SenseFrame, WorldState
-from pinswarm.geometry import ObstacleSet, closest_point_on_segments
+from pinswarm.geometry import ObstacleSet, closest_point_on_segments, sight_blocked
 from pinswarm.model import beta_agents_for_params
 from pinswarm.network import block_proximity_edges, proximity_edges
 from pinswarm.params import Params
@@ -132,6 +132,7 @@ def sense(
     b_owner, b_dq, b_dp, b_inside = _stack_parts(parts, starts)
     statics = {}
     if params.safe:
+        statics["nbr_visible"] = _visible(state.q, src, dst, owner, spans)
         failed_ids = np.flatnonzero(state.failed)
         swarm = swarm or n_total // len(obstacles)  # agents of one swarm (the batched engine's block)
         parts = [
@@ -139,7 +140,7 @@ def sense(
             for a, b, obs in spans
         ]
         owner_s, dq_s, reach_s, dir_s = _stack_parts(parts, starts)
-        statics = {"static_owner": owner_s, "static_dq": dq_s, "static_reach": reach_s, "static_dir": dir_s}
+        statics |= {"static_owner": owner_s, "static_dq": dq_s, "static_reach": reach_s, "static_dir": dir_s}
     return SenseFrame(
         tick=state.tick,
         ids=ids,
@@ -156,6 +157,20 @@ def sense(
         beta_inside=b_inside,
         **statics,
     )
+
+
+def _visible(q_all, src, dst, owner, spans) -> np.ndarray | None:
+    """(E,) bool: no obstacle of the owner's swarm blocks the line of sight of the pair src-dst (safe
+    model; docs/choices.md, "Navigation"). None when no obstacle could (every pair in sight)."""
+    if not any(obs.n_walls + obs.n_circles for _, _, obs in spans) or len(src) == 0:
+        return None
+    visible = np.ones(len(src), dtype=bool)
+    for a, b, obs in spans:
+        if obs.n_walls + obs.n_circles == 0:
+            continue
+        rows = np.flatnonzero((owner >= a) & (owner < b)) if len(spans) > 1 else np.arange(len(src))
+        visible[rows] = ~sight_blocked(q_all[src[rows]], q_all[dst[rows]], obs)
+    return visible
 
 
 def _stack_parts(parts, starts):

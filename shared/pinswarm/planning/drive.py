@@ -24,7 +24,8 @@ needs, encoded as the pin's eq 16 reference:
   pack is stopped by the filter (tried: the group stalled or ran off the map);
 * the gathering (:func:`gather`): once the centre is at rest on the goal (within ``GATHER_AT`` m, slower
   than ``GATHER_SPEED``), members farther than ``GATHER_SHARE`` of the arrival radius from the goal are
-  led to it with eq 16's plain form (``Reference.rejoin``), until they are inside: a group that streamed
+  led to it with eq 16's plain form (``Reference.rejoin``), until they are within ``RELEASE_SHARE`` of it
+  (a band against members on the edge starting and ending gatherings every few ticks): a group that streamed
   in through a passage otherwise rests as an elongated lattice (the α potential is as low for it as for
   a round one), whose ends lie outside the arrival disc.
 
@@ -47,6 +48,10 @@ TAU_GOAL = 2.0  # s: time constant of the last metres to the goal
 GATHER_AT = 1.0  # m: the centre this close to the goal ...
 GATHER_SPEED = 0.1  # m/s: ... and this slow is at rest on it
 GATHER_SHARE = 0.7  # members beyond this part of the arrival radius are gathered
+RELEASE_SHARE = 0.5  # ... and led until they are within this part of it (hysteresis)
+HOLD = (
+    2.0  # a gathering under way holds while the centre is within HOLD x GATHER_AT, below HOLD x GATHER_SPEED
+)
 
 
 def group_deceleration(n: int, u_max: float) -> float:
@@ -113,16 +118,24 @@ def pin_reference(force, c1: float, q_pin, p_pin):
     return (float(q_ref[0]), float(q_ref[1])), (float(p_ref[0]), float(p_ref[1]))
 
 
-def gather(q, members, pin: int, goal, centre, v_centre, arrival_radius: float) -> tuple:
+def gather(q, members, pin: int, goal, centre, v_centre, arrival_radius: float, led=()) -> tuple:
     """``(agent, x, y)`` for the members the gathering leads to the goal (module docstring), the pin
-    excepted; () while the centre is not at rest on the goal."""
+    excepted; () while the centre is not at rest on the goal.
+
+    With hysteresis, so that members on the edge do not start and end a gathering every few ticks:
+    ``led`` (the agents led on the last tick) are led on until they are within ``RELEASE_SHARE`` of the
+    arrival radius, and while any is, the centre counts as at rest up to ``HOLD`` times the distance and
+    speed that start a gathering."""
     goal = np.asarray(goal, dtype=float)
     off = np.asarray(centre, dtype=float) - goal
-    if math.hypot(float(off[0]), float(off[1])) > GATHER_AT:
+    hold = HOLD if len(led) else 1.0
+    if math.hypot(float(off[0]), float(off[1])) > hold * GATHER_AT:
         return ()
-    if math.hypot(float(v_centre[0]), float(v_centre[1])) > GATHER_SPEED:
+    if math.hypot(float(v_centre[0]), float(v_centre[1])) > hold * GATHER_SPEED:
         return ()
     members = np.asarray(members, dtype=np.int64)
     d = np.asarray(q, dtype=float)[members] - goal
-    far = members[(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2) > GATHER_SHARE * arrival_radius) & (members != pin)]
+    dist = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+    still = np.isin(members, np.asarray(tuple(led), dtype=np.int64)) & (dist > RELEASE_SHARE * arrival_radius)
+    far = members[((dist > GATHER_SHARE * arrival_radius) | still) & (members != pin)]
     return tuple((int(i), float(goal[0]), float(goal[1])) for i in far)
