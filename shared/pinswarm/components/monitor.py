@@ -29,6 +29,9 @@ the paper's literal rule (``"paper"`` keeps it):
   becomes a group of its own when an operator is free (event ``regroup``), so that it is led to the
   goal and can merge there, instead of drifting; it may be smaller than N_min, but the groups never
   outnumber the operators;
+* a pin cut off from the largest piece of its group (members in sight of one another within r) for
+  ``PIN_CUT_SECONDS`` without closing in by ``PIN_CLOSING`` is replaced by a pin of that piece
+  (``pin_change``, reason ``cut off``);
 * groups merge again: two groups with the same goal (within ``MERGE_GOAL_TOLERANCE``) whose members
   sense each other for ``debounce`` consecutive ticks, while no member of either would trigger a split
   (stretched near an obstacle) and ``MERGE_COOLDOWN_SECONDS`` after either was last split, become one

@@ -98,7 +98,8 @@ def sense(
 
     Neighbours are the active agents within r (strict); β-agents are the obstacle projections within r'.
     Under the safe model the frame also holds the static hazards within r (obstacles and failed agents,
-    for :mod:`pinswarm.model.safety`). ``obstacles`` may also be one obstacle set per swarm of the
+    for :mod:`pinswarm.model.safety`) and which neighbours are in sight (``nbr_visible``: no wall or
+    circle on the line between the pair). ``obstacles`` may also be one obstacle set per swarm of the
     batched engine (``ids`` is then every agent, in swarms of ``len(ids) // len(obstacles)``); each
     swarm's β-agents are then exactly the ones it would sense alone. ``swarm``: the agents form
     independent swarms of this size (the batched engine; default: one swarm, or one per obstacle set).
