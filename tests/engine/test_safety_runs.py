@@ -83,9 +83,12 @@ def _same_goal(model):
 
 
 def _minimal(model):
-    # Paper §4.2's group with one operator (N_min = 9: minimal) from its random start, where two agents
-    # begin 9.5 cm apart: eq 15 pulls every member towards the centre.
-    return Engine(load_scenario("paper-pin-selection", overrides={"params.model": model})).run()
+    # Paper §4.2's group with one operator (N_min = 9: minimal) from the paper model's random start, where
+    # two agents begin 9.5 cm apart (the safe model's own random start is a hard core, so it is given
+    # that start explicitly): eq 15 pulls every member towards the centre.
+    paper = load_scenario("paper-pin-selection", overrides={"params.model": "paper"})
+    sc = paper if model == "paper" else paper.replace(params={"model": model}, initial_q=paper.initial_q)
+    return Engine(sc).run()
 
 
 def _near_wall(model):
