@@ -116,8 +116,7 @@ class Operator:
         self.retry = config.retry_ticks
         self.block: tuple[float, float] | None = None  # the stretch a stuck group failed on
         self.rejoin = RejoinGuide(self.op_id, config)
-        self.gathering = False  # the centre drive's gathering is leading members onto the goal
-        self.gathered_led: tuple[int, ...] = ()  # the members it led on the last tick
+        self.gathered_led: tuple[int, ...] = ()  # the members the goal gathering led on the last tick
 
     @staticmethod
     def tracked_point(info: GroupInfo, state: WorldState, on: str = "pin") -> np.ndarray:
@@ -331,7 +330,7 @@ class Operator:
             self.failures, self.retry = 0, cfg.retry_ticks
         if info.gid != self.gid:
             self.rejoin.reset()
-            self.gathering, self.gathered_led = False, ()
+            self.gathered_led = ()
         if self.status == "no_path" and k - self.last_plan_tick >= self.retry:
             replan = True
         self.gid, self.members, self.goal = info.gid, info.members, info.goal
@@ -392,9 +391,12 @@ class Operator:
         final = self.index == len(self.waypoints) - 1
         status = "arrived" if final else "ok"
         if cfg.drive and not info.minimal and info.pin >= 0:
-            q_ref, p_ref = self._drive(state, info, members, centre, radius, wp, final)
+            v_centre = state.p[members].mean(axis=0)
+            q_ref, p_ref = self._drive(state, info, members, centre, v_centre, radius, wp, final)
             if final:
-                rejoin = rejoin + self._gather(tick, state, info, members, centre, wp, rejoin, events)
+                rejoin = rejoin + self._gather(
+                    tick, state, info, members, centre, v_centre, wp, rejoin, events
+                )
             return Reference(tick, self.op_id, info.gid, q_ref, p_ref, self.index, status, rejoin), events
         near_goal = np.hypot(*(centre - wp)) <= arrival_radius(len(members), cfg.d)
         if final and near_goal and not info.minimal and info.pin >= 0:
@@ -406,22 +408,20 @@ class Operator:
             tick, self.op_id, info.gid, (float(wp[0]), float(wp[1])), (0.0, 0.0), self.index, status, rejoin
         ), events
 
-    def _drive(self, state: WorldState, info: GroupInfo, members, centre, radius, target, final):
+    def _drive(self, state: WorldState, info: GroupInfo, members, centre, v_centre, radius, target, final):
         """The centre drive's reference for the pin (:mod:`pinswarm.planning.drive`)."""
         cfg = self.config
         n = len(members)
-        v_centre = state.p[members].mean(axis=0)
         a = drive.group_deceleration(n, cfg.u_max)
         v_limit = drive.speed_limit(self.waypoints, self.arc, self.progress, a, max(radius, cfg.d))
         v_des = drive.desired_velocity(centre, target, v_limit, a, final)
         force = drive.drive_force(n, v_centre, v_des, drive.F_SHARE * cfg.u_max)
         return drive.pin_reference(force, cfg.c1_gamma, state.q[info.pin], state.p[info.pin])
 
-    def _gather(self, tick, state, info, members, centre, goal, rejoin, events) -> tuple:
+    def _gather(self, tick, state, info, members, centre, v_centre, goal, rejoin, events) -> tuple:
         """Members the gathering leads onto the goal (:func:`pinswarm.planning.drive.gather`), minus those
         already led back to the group; events ``gather`` when it starts and ``gathered`` when it ends."""
         led = {a for a, _, _ in rejoin}
-        v_centre = state.p[members].mean(axis=0)
         radius = arrival_radius(len(members), self.config.d)
         entries = tuple(
             e
@@ -430,9 +430,9 @@ class Operator:
             )
             if e[0] not in led
         )
+        was_gathering = bool(self.gathered_led)
         self.gathered_led = tuple(a for a, _, _ in entries)
-        if bool(entries) != self.gathering:
-            self.gathering = bool(entries)
+        if bool(entries) != was_gathering:
             data = {"operator": self.op_id, "group": info.gid}
             if entries:
                 data |= {
