@@ -1,7 +1,9 @@
 """Operators plan with the plain setting unless the scenario asks for the refined one."""
 
+import numpy as np
 import pytest
 
+from pinswarm.components.operator import CLEARANCE_LADDER, MAX_FOOTPRINT
 from pinswarm.engine import Engine
 from pinswarm.scenario import ScenarioError, load_scenario
 
@@ -71,3 +73,21 @@ def test_a_gap_narrower_than_two_r_prime_gets_a_single_file_route_and_a_closed_w
     else:
         assert first["status"] != "ok" and first["clearance"] is None
         assert f"{sc.params.r_prime / 2:.2f}" in first["message"] and "clearances tried" in first["message"]
+
+
+@pytest.mark.parametrize("gap", [4.0, 4.5])
+def test_a_group_wider_than_a_gap_is_routed_with_the_widest_clearance_of_the_ladder_that_fits(tmp_path, gap):
+    """The plan keeps r' + s·R off the gap's ends for the largest ladder share s with r' + s·R < gap / 2
+    (a 4 m gap: r' + R/4, where the plan used to fall back to r' and hug the wall's ends)."""
+    path = tmp_path / "gap.toml"
+    path.write_text(_wall_with_gap(gap))
+    sc = load_scenario(path)
+    result = Engine(sc).run()
+    q0 = result.arrays["q"][0]
+    radius = min(float(np.sqrt(((q0 - q0.mean(axis=0)) ** 2).sum(axis=1)).max()), MAX_FOOTPRINT)
+    rungs = [sc.params.r_prime + share * radius for share in CLEARANCE_LADDER]
+    fitting = [c for c in rungs if c < gap / 2]
+    first = next(e for e in result.events if e["kind"] == "plan")
+    assert first["status"] == "ok"
+    assert first["clearance"] == pytest.approx(max(fitting))
+    assert first["clearance"] > sc.params.r_prime  # wider than r': the group's centre keeps off the ends

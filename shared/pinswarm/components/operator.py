@@ -23,11 +23,14 @@ Group-aware operators (``OperatorConfig.group_aware``, on under the safe model; 
 "Navigation"), each a departure from the paper's literal operator:
 
 * the plan is for the group's footprint (``footprint``, scenario ``control.plan_clearance``): it
-  keeps ``r' + R`` off obstacles (R the group's radius about its centre, capped at
-  ``MAX_FOOTPRINT``), else ``r' + R/2``, else r' (a passage too narrow for the group, where the
-  split or a single file is expected), and last ``NARROW_SHARE · r'`` (a gap narrower than 2 r', which the
-  agents pass in single file: they keep only the safety clearance); wider attempts get ``WIDE_BUDGET``
-  of the iteration budget; a failed plan's message lists the clearances tried;
+  keeps ``r' + s·R`` off obstacles (R the group's radius about its centre, capped at
+  ``MAX_FOOTPRINT``) for the largest share s of ``CLEARANCE_LADDER`` (1, 1/2, 1/4, 1/8) that has a
+  route, else r' (a passage too narrow for the group, where the split or a single file is expected),
+  and last ``NARROW_SHARE · r'`` (a gap narrower than 2 r', which the agents pass in single file: they
+  keep only the safety clearance). In a passage a little narrower than the group, the route thus runs
+  as far from its ends as the passage allows instead of hugging them at r' (a group whose centre grazes
+  a wall's end straddles it and stalls there). Wider attempts get ``WIDE_BUDGET`` of the iteration
+  budget; a failed plan's message lists the clearances tried;
 * the served waypoint follows the group's progress along the path (:mod:`pinswarm.planning.progress`):
   the first waypoint ``lookahead`` (the spacing, or R/2 if larger) beyond the centre's progress;
 * a group whose progress grows by less than ``STUCK_PROGRESS`` in ``STUCK_SECONDS`` is stuck: event
@@ -66,6 +69,7 @@ STUCK_PROGRESS = 0.5  # m
 STUCK_SECONDS = 8.0
 BLOCK_RADIUS = 1.0  # m
 MAX_RETRY_TICKS = 3000
+CLEARANCE_LADDER = (1.0, 0.5, 0.25, 0.125, 0.0)  # parts of the footprint the plans try, widest first
 NARROW_SHARE = 0.5  # part of r' the last plan keeps off obstacles (a passage narrower than 2 r')
 
 
@@ -209,7 +213,7 @@ class Operator:
         if self.block is not None:
             circles = (*cfg.obstacles.circles, Circle(self.block, BLOCK_RADIUS))
             blocked = dataclasses.replace(cfg.obstacles, circles=circles)
-        extras = sorted({footprint, footprint / 2, 0.0}, reverse=True)
+        extras = sorted({footprint * share for share in CLEARANCE_LADDER}, reverse=True)
         attempts = [
             (obstacles, cfg.inflate + extra, wide if extra > 0 else cfg.max_iterations)
             for obstacles in ([blocked] if blocked is not None else []) + [cfg.obstacles]
