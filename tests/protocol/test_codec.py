@@ -97,6 +97,9 @@ def _batch(sent: int) -> TableBatch:
         stamps=np.array([4, 3, 4]),
         q=np.arange(6.0).reshape(3, 2),
         p=np.zeros((3, 2)),
+        ref_group=np.array([0, -1]),
+        ref_stamp=np.array([4, -1]),
+        ref=np.array([[1.0, 2.0, 0.5, 0.0], [0.0, 0.0, 0.0, 0.0]]),
     )
 
 
@@ -111,6 +114,8 @@ def test_a_command_carries_its_tables_and_the_world_checks_their_senders():
     shard, _, tables = pm.cmd_from(msg, 4, shards)
     assert shard == 0 and tables.sent_tick == 4
     np.testing.assert_array_equal(tables.q, _batch(4).q)
+    for name in ("ref_group", "ref_stamp", "ref"):  # the relayed references (protocol v4)
+        np.testing.assert_array_equal(getattr(tables, name), getattr(_batch(4), name))
     # The same tables claimed by shard 1, whose agents are 2 and 3: refused.
     bad = decode(encode("cmd", "r", 4, pm.cmd_body(1, _cmd([2, 3]), _batch(4))), run="r")
     with pytest.raises(ProtocolError, match="cmd.tables"):
@@ -121,4 +126,11 @@ def test_table_offsets_must_be_consistent():
     body = pm.tables_body(0, _batch(1))
     body["entry_start"] = np.array([0, 3, 2])
     with pytest.raises(ProtocolError, match="entry_start"):
+        pm.tables_from({"tick": 1, "body": body}, 4)
+
+
+def test_relayed_references_must_have_one_row_per_sender():
+    body = pm.tables_body(0, _batch(1))
+    body["ref"] = np.zeros((3, 4))
+    with pytest.raises(ProtocolError, match="tables.ref"):
         pm.tables_from({"tick": 1, "body": body}, 4)

@@ -5,7 +5,10 @@ u_i = u_i^α + u_i^β + u_i^γ + u_i^c  (eq 17), with
 * u^α over the α-neighbours: sensed within r, minus the edges broken by splits (eq 3, 6, 7, 10);
 * u^β over the β-agents within r' (eq 3, 8, 10);
 * u^γ only for the pin (g_i = 1; every agent when ``informed``), eq 16 (or eq 3 by ``Params.gamma_form``);
-  in a minimal group it steers the pin's own virtual-node estimate (eq 16, first case);
+  in a minimal group it steers the pin's own virtual-node estimate (eq 16, first case). Under the safe
+  model every member of a minimal group steers its own estimate so, by the reference its pin relays
+  through the tables (:mod:`pinswarm.components.state_table`): one agent's bounded input moves the
+  group's centre by at most u_max / N_s, and not at all once its neighbours pack against it;
 * u^c for every member of a minimal group, towards its own virtual-node estimate (eq 15).
 
 A member its operator leads back to its group (``Reference.rejoin``, safe model:
@@ -78,21 +81,6 @@ def alpha_neighbour_mask(sense: SenseFrame, assignment: Assignment, n_total: int
     return mask if visible is None else mask & visible
 
 
-def minimal_pin_scale(sense: SenseFrame, assignment: Assignment, rows, q_vn, params: Params) -> np.ndarray:
-    """The safe model's factor on a minimal group's pin term (eq 16, first case; docs/choices.md).
-
-    The group's centre moves by u_pin / N_s, so eq 16's gains reach the virtual node only when the pin's
-    term is scaled by N_s. A leash keeps the pin with its group: with R = 0.6 d sqrt(N_s) (about the
-    radius of N_s agents at the lattice distance), the factor falls linearly from N_s to 0 as the pin's
-    distance to its own virtual-node estimate grows from R + r to R + 2r.
-    """
-    groups = assignment.group[sense.ids[rows]]
-    sizes = np.array([np.count_nonzero(assignment.group == g) for g in groups], dtype=float)
-    lead = np.sqrt(((sense.q[rows] - q_vn[rows]) ** 2).sum(axis=1))
-    extent = 0.6 * params.d * np.sqrt(sizes)
-    return sizes * np.clip(2.0 - (lead - extent) / params.r, 0.0, 1.0)
-
-
 def compute_terms(
     sense: SenseFrame,
     assignment: Assignment,
@@ -105,7 +93,8 @@ def compute_terms(
     n_total: int,
     rejoin: np.ndarray | None = None,
 ) -> ControlTerms:
-    """Eq 17 for the shard. ``gains`` is g_i (0/1); ``q_vn``/``p_vn`` are NaN outside minimal groups;
+    """Eq 17 for the shard. ``gains`` is g_i (0/1: the pins, and under the safe model every member of
+    a minimal group that knows its group's reference); ``q_vn``/``p_vn`` are NaN outside minimal groups;
     ``rejoin`` (n,) bool marks members led back to their group (module docstring)."""
     n = len(sense.ids)
     mask = alpha_neighbour_mask(sense, assignment, n_total)
@@ -130,8 +119,6 @@ def compute_terms(
         u_gamma[mini_pin] = gamma_term_minimal(
             q_vn[mini_pin], p_vn[mini_pin], refs_q[mini_pin], refs_p[mini_pin], params
         )
-        if params.safe:
-            u_gamma[mini_pin] *= minimal_pin_scale(sense, assignment, mini_pin, q_vn, params)[:, None]
     u_coh = np.zeros((n, 2))
     cohesive = minimal & ~rejoin
     if cohesive.any():
@@ -230,7 +217,9 @@ class AgentController:
         order = np.argsort(sense.nbr_owner[sel], kind="stable")
         return owner_ids[sel][order], sense.nbr_id[sel][order]
 
-    def _references(self, sense: SenseFrame, assignment: Assignment, references: dict[int, Reference]):
+    def _references(
+        self, sense: SenseFrame, assignment: Assignment, references: dict[int, Reference], q_vn: np.ndarray
+    ):
         """g_i, the navigation reference (q_goal, p_goal of eq 16) of every shard agent, and the rows
         led back to their group (``Reference.rejoin``)."""
         n = len(self.ids)
@@ -247,9 +236,9 @@ class AgentController:
             if ref is None or ref.status in ("idle", "no_path"):
                 if self.params.safe and ref is not None:
                     # Safe model: a pin without a route holds its group where it is (brakes) instead
-                    # of letting it drift on at its last velocity.
+                    # of letting it drift on at its last velocity (a minimal group: its virtual node).
                     gains[r] = 1.0
-                    refs_q[r] = sense.q[r]
+                    refs_q[r] = q_vn[r] if np.isfinite(q_vn[r]).all() else sense.q[r]
                 continue
             gains[r] = 1.0
             refs_q[r] = ref.q_ref
@@ -264,6 +253,38 @@ class AgentController:
                     refs_p[r] = 0.0
                     rejoin[r] = True
         return gains, refs_q, refs_p, rejoin
+
+    def _relayed_references(self, k, sense, assignment, references, gains, refs_q, refs_p, rejoin, q_vn):
+        """Safe model: the members of minimal groups take their group's reference as their pin relays it
+        (:mod:`pinswarm.components.state_table`), in place in ``gains``, ``refs_q``, ``refs_p``.
+
+        With c > 0 the pins write theirs into the tables and the others read the freshest they hold
+        (``h * c`` ticks old); with c = 0 there is no delay and every member reads it as its pin does.
+        """
+        group = assignment.group
+        minimal = assignment.minimal[self.ids] & ~sense.failed & ~rejoin
+        pins = np.flatnonzero(minimal & (gains > 0))
+        members = np.flatnonzero(minimal & (gains == 0))
+        if self.delay_ticks > 0:
+            if len(pins):
+                both = np.concatenate([refs_q[pins], refs_p[pins]], axis=1)
+                self.tables.write_references(self.ids[pins], k, group, both)
+            relayed = self.tables.references_of(self.ids[members], group)
+        else:
+            relayed = np.full((len(members), 4), np.nan)
+            for i, r in enumerate(members):
+                ref = references.get(int(group[self.ids[r]]))
+                if ref is None:
+                    continue
+                if ref.status in ("idle", "no_path"):
+                    relayed[i] = (*q_vn[r], 0.0, 0.0)  # the pin's hold: the exact centre, as the pin's own
+                else:
+                    relayed[i] = (*ref.q_ref, *ref.p_ref)
+        known = np.isfinite(relayed).all(axis=1)
+        rows = members[known]
+        gains[rows] = 1.0
+        refs_q[rows] = relayed[known, :2]
+        refs_p[rows] = relayed[known, 2:]
 
     def step(
         self,
@@ -289,7 +310,7 @@ class AgentController:
         if self.delay_ticks > 0 and inbox:
             relaying = np.zeros(self.n_total, dtype=bool)
             relaying[self.ids[minimal_rows]] = True
-            self.tables.merge_all(inbox, relaying)
+            self.tables.merge_all(inbox, relaying, group=group)
         relay_rows = np.flatnonzero(minimal_rows)
         if len(relay_rows):
             agents = self.ids[relay_rows]
@@ -306,7 +327,10 @@ class AgentController:
                     members = np.flatnonzero(member_mask[i]) + agents[i] // self.block * self.block
                     q_vn[r] = exact_state.q[members].sum(axis=0) / len(members)
                     p_vn[r] = exact_state.p[members].sum(axis=0) / len(members)
-        gains, refs_q, refs_p, rejoin = self._references(sense, assignment, references)
+        gains, refs_q, refs_p, rejoin = self._references(sense, assignment, references, q_vn)
+        from_operator = gains > 0
+        if self.params.safe and not self.informed and len(relay_rows):
+            self._relayed_references(k, sense, assignment, references, gains, refs_q, refs_p, rejoin, q_vn)
         terms = compute_terms(
             sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total, rejoin
         )
@@ -327,7 +351,7 @@ class AgentController:
             tick=k,
             ids=self.ids,
             u=u,
-            q_ref=np.where(gains[:, None] > 0, refs_q, np.nan),
+            q_ref=np.where(from_operator[:, None], refs_q, np.nan),
             q_vn=q_vn,
             p_vn=p_vn,
             u_nominal=u_nominal,

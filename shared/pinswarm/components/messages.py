@@ -136,6 +136,11 @@ class TableBatch:
     ``ids[e]`` with the tick ``stamps[e]`` of the state ``q[e]``, ``p[e]``) to the agents
     ``recipients[recipient_start[m]:recipient_start[m + 1]]``. One batch carries every table a shard
     sends at a tick, so the merge and the wire handle a tick in a fixed number of array operations.
+
+    Each sender also passes on the freshest navigation reference of its group it knows (safe model,
+    minimal groups: the pin's q_goal, p_goal of eq 16 relayed to the members, docs/model.md §3):
+    ``ref_group[m]`` (-1: none), the tick ``ref_stamp[m]`` the pin wrote it and ``ref[m]`` (q_goal,
+    p_goal).
     """
 
     sent_tick: int
@@ -147,6 +152,16 @@ class TableBatch:
     stamps: np.ndarray  # (E,) int
     q: np.ndarray  # (E, 2)
     p: np.ndarray  # (E, 2)
+    ref_group: np.ndarray = field(default_factory=_no_rows(dtype=np.int64))  # (M,) int
+    ref_stamp: np.ndarray = field(default_factory=_no_rows(dtype=np.int64))  # (M,) int
+    ref: np.ndarray = field(default_factory=_no_rows(4))  # (M, 4): q_goal, p_goal
+
+    def __post_init__(self):
+        m = len(self.senders)
+        if len(self.ref_group) != m:  # a batch without relayed references: none known
+            object.__setattr__(self, "ref_group", np.full(m, -1, dtype=np.int64))
+            object.__setattr__(self, "ref_stamp", np.full(m, -1, dtype=np.int64))
+            object.__setattr__(self, "ref", np.zeros((m, 4)))
 
     def __len__(self) -> int:
         return len(self.senders)

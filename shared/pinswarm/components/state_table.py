@@ -11,6 +11,12 @@ Protocol, identical in every wiring (c = Δt/dt ticks, c >= 1):
 
 So j's state reaches i exactly ``h_ij * c`` ticks late along the shortest hop path.
 Only members of minimal groups relay: eqs 13-15 are defined for minimal groups only.
+
+Relayed reference (safe model, docs/choices.md "Minimal groups"): with its table each agent passes on
+the freshest navigation reference of its group it knows, stamped with the tick its pin wrote it. The
+pin writes the operator's reference every tick; a recipient keeps the one with the larger stamp, and
+forgets one of another group. So the goal reaches a member ``h * c`` ticks after the pin, through its
+neighbours, like the states.
 With c = 0 there is no delay at all and the estimate is the exact centroid (eq 13); the caller supplies it.
 
 The merge is order-independent (an entry is a pure function of (agent, stamp)), so every batch of a tick
@@ -41,6 +47,9 @@ def concat_batches(batches: list[TableBatch]) -> TableBatch:
         stamps=np.concatenate([b.stamps for b in batches]),
         q=np.concatenate([b.q for b in batches]),
         p=np.concatenate([b.p for b in batches]),
+        ref_group=np.concatenate([b.ref_group for b in batches]),
+        ref_stamp=np.concatenate([b.ref_stamp for b in batches]),
+        ref=np.concatenate([b.ref for b in batches]),
     )
 
 
@@ -71,6 +80,10 @@ class StateTables:
         self._q = np.zeros((0, width, 2))
         self._p = np.zeros((0, width, 2))
         self._sent: tuple | None = None
+        # The freshest relayed reference each agent knows: its group, the pin's stamp, (q_goal, p_goal).
+        self._ref_group = np.full(n_total, -1, dtype=np.int64)
+        self._ref_stamp = np.full(n_total, -1, dtype=np.int64)
+        self._ref = np.zeros((n_total, 4))
 
     def _rows(self, agents: np.ndarray) -> np.ndarray:
         """Table rows of ``agents`` (int array), allocating a fresh row (all entries unknown) if needed."""
@@ -94,16 +107,24 @@ class StateTables:
     def drop_except(self, keep: np.ndarray) -> None:
         """Forget the tables of the agents that stopped relaying (``keep[agent]`` False)."""
         gone = np.flatnonzero((self._row_of >= 0) & ~keep)
+        self._ref_group[gone] = -1
+        self._ref_stamp[gone] = -1
         for agent in gone.tolist():
             self._free.append(int(self._row_of[agent]))
             self._row_of[agent] = -1
 
     def merge_all(
-        self, batches: list[TableBatch], accept: np.ndarray, sender_ok: np.ndarray | None = None
+        self,
+        batches: list[TableBatch],
+        accept: np.ndarray,
+        sender_ok: np.ndarray | None = None,
+        group: np.ndarray | None = None,
     ) -> None:
         """Merge every (recipient, entry) of ``batches`` whose recipient is set in ``accept`` (bool, N).
 
-        ``sender_ok`` (bool, N), if given, drops the tables of senders where it is False.
+        ``sender_ok`` (bool, N), if given, drops the tables of senders where it is False. ``group`` (N,
+        int), if given, is every agent's group: a recipient takes a relayed reference of its own group
+        only, and the freshest one (module docstring).
         """
         batches = [b for b in batches if len(b)]
         if not batches:
@@ -117,6 +138,8 @@ class StateTables:
         if not ok.any():
             return
         pm = msg_of[ok]
+        if group is not None:
+            self._merge_references(b, b.recipients[ok], pm, group)
         pair_row = self._rows(b.recipients[ok])
         counts = np.diff(b.entry_start)[pm]
         entry = _expand(b.entry_start[pm], counts)
@@ -133,6 +156,36 @@ class StateTables:
         cell, src = cell[won], entry[won]
         self._q.reshape(-1, 2)[cell] = b.q[src]
         self._p.reshape(-1, 2)[cell] = b.p[src]
+
+    def _merge_references(self, b: TableBatch, recipients: np.ndarray, msgs: np.ndarray, group) -> None:
+        """Each recipient keeps the freshest reference of its own group among those it received."""
+        stale = (self._ref_group[recipients] != group[recipients]) & (self._ref_group[recipients] >= 0)
+        self._ref_group[recipients[stale]] = -1
+        self._ref_stamp[recipients[stale]] = -1
+        same = (b.ref_group[msgs] == group[recipients]) & (b.ref_group[msgs] >= 0)
+        rec, src = recipients[same], msgs[same]
+        if len(rec) == 0:
+            return
+        stamp = b.ref_stamp[src]
+        before = self._ref_stamp[rec]
+        np.maximum.at(self._ref_stamp, rec, stamp)
+        won = (stamp > before) & (stamp == self._ref_stamp[rec])
+        # Equal stamps of one group carry equal references (the pin wrote one per tick).
+        self._ref_group[rec[won]] = b.ref_group[src[won]]
+        self._ref[rec[won]] = b.ref[src[won]]
+
+    def write_references(self, agents: np.ndarray, tick: int, group: np.ndarray, refs: np.ndarray) -> None:
+        """Pins write their operator's reference (q_goal, p_goal), stamped ``tick``, for their group."""
+        agents = np.asarray(agents, dtype=np.int64)
+        self._ref_group[agents] = group[agents]
+        self._ref_stamp[agents] = tick
+        self._ref[agents] = refs
+
+    def references_of(self, agents: np.ndarray, group: np.ndarray) -> np.ndarray:
+        """The relayed reference (R, 4) each agent knows for its group, NaN where it knows none."""
+        agents = np.asarray(agents, dtype=np.int64)
+        known = (self._ref_stamp[agents] >= 0) & (self._ref_group[agents] == group[agents])
+        return np.where(known[:, None], self._ref[agents], np.nan)
 
     def relay(
         self, agents: np.ndarray, tick: int, q_own: np.ndarray, p_own: np.ndarray, member_mask: np.ndarray
@@ -181,6 +234,9 @@ class StateTables:
             stamps=self._stamp[rows[r_idx], cols],
             q=self._q[rows[r_idx], cols],
             p=self._p[rows[r_idx], cols],
+            ref_group=self._ref_group[agents].copy(),
+            ref_stamp=self._ref_stamp[agents].copy(),
+            ref=self._ref[agents].copy(),
         )
 
     def stamps_of(self, agent: int) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 Envelope (schema version ``PROTOCOL_VERSION``)::
 
-    {"v": 3, "kind": <str>, "run": <run id>, "tick": <int>, "body": {...}}
+    {"v": 4, "kind": <str>, "run": <run id>, "tick": <int>, "body": {...}}
 
 Arrays travel as the msgpack extension type ``ARRAY_EXT`` (1) whose data is ``<dtype code: u8>
 <ndim: u8> <shape: ndim x u32 little-endian> <raw little-endian bytes>``; only the dtypes of
@@ -20,7 +20,7 @@ from typing import Any
 import msgpack
 import numpy as np
 
-PROTOCOL_VERSION = 3
+PROTOCOL_VERSION = 4
 ARRAY_EXT = 1
 ALLOWED_DTYPES = {"<f8": 0, "<i8": 1, "|b1": 2, "<i4": 3, "|i1": 4}  # dtype -> code on the wire
 _DTYPE_OF_CODE = {code: np.dtype(name) for name, code in ALLOWED_DTYPES.items()}

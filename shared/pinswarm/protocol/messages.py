@@ -1,4 +1,4 @@
-"""Message kinds of protocol v2: component messages <-> validated msgpack bodies.
+"""Message kinds of protocol v4: component messages <-> validated msgpack bodies.
 
 =========  ==============================  ======================================================
 kind       key (see ``keys``)              body
@@ -9,7 +9,8 @@ tick       ``world/tick``                  state (a state body), assignment (the
 cmd        ``agents/<shard>/cmd``          shard, ids (n,), u, u_nominal, q_ref, q_vn, p_vn (n,2) f8,
                                            safety (n,) i1, tables or nil
 (tables)   inside cmd and tick             shard, senders (M,), recipient_start (M+1,), recipients,
-                                           entry_start (M+1,), ids, stamps (E,) i8, q, p (E,2) f8
+                                           entry_start (M+1,), ids, stamps (E,) i8, q, p (E,2) f8,
+                                           ref_group, ref_stamp (M,) i8, ref (M,4) f8
 assign     ``monitor/assign``              assignment {group, pin, minimal, broken, groups[]},
                                            observed (tick seen, -1 initial), metric, stranded, events
 ref        ``operator/<op>/ref``           operator, observed, ref {gid, q_ref, p_ref, index, status, rejoin}
@@ -162,6 +163,9 @@ def tables_body(shard: int, batch: TableBatch) -> dict:
         "stamps": batch.stamps,
         "q": batch.q,
         "p": batch.p,
+        "ref_group": batch.ref_group,
+        "ref_stamp": batch.ref_stamp,
+        "ref": batch.ref,
     }
 
 
@@ -190,6 +194,9 @@ def tables_from(msg: dict, n: int, where: str = "tables") -> tuple[int, TableBat
         stamps=_arr(b, "stamps", where, "<i8", (e,)),
         q=_arr(b, "q", where, "<f8", (e, 2)),
         p=_arr(b, "p", where, "<f8", (e, 2)),
+        ref_group=_arr(b, "ref_group", where, "<i8", (m,)),
+        ref_stamp=_arr(b, "ref_stamp", where, "<i8", (m,)),
+        ref=_arr(b, "ref", where, "<f8", (m, 4)),
     )
     return shard, batch
 
