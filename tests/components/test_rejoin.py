@@ -47,6 +47,55 @@ def test_a_pin_that_leads_alone_is_not_a_stranded_piece():
     assert far.stranded.tolist() == [3] and far.main.tolist() == [0, 1, 2]
 
 
+def test_every_cut_off_piece_is_listed_largest_first():
+    # Main piece of 3 (with the pin) left of x = 6; behind the wall a pair and, lower, a single member.
+    q = np.array([[4.0, 2.0], [4.5, 3.0], [5.0, 2.0], [7.0, 5.0], [7.5, 5.8], [7.0, 1.0]])
+    pieces = group_pieces(q, np.arange(6), pin=0, r=1.3, obstacles=WALL)
+    assert pieces.main.tolist() == [0, 1, 2]
+    assert [p.tolist() for p in pieces.others] == [[3, 4], [5]]
+    assert pieces.stranded.tolist() == [3, 4]
+
+
+def _guide_world():
+    """A group whose main piece stands left of a wall at x = 6, with a pair behind the wall and a
+    member shut in a box of walls (no route out)."""
+    from pinswarm.components.operator import OperatorConfig
+    from pinswarm.geometry import Bounds
+
+    box = (
+        Wall((8.0, 10.0), (12.0, 10.0)),
+        Wall((12.0, 10.0), (12.0, 14.0)),
+        Wall((12.0, 14.0), (8.0, 14.0)),
+        Wall((8.0, 14.0), (8.0, 10.0)),
+    )
+    obstacles = ObstacleSet(walls=(*WALL.walls, *box))
+    config = OperatorConfig(obstacles=obstacles, bounds=Bounds(0.0, 16.0, -4.0, 16.0), inflate=0.78, seed=3)
+    q = np.array([[3.0, 2.0], [3.5, 3.0], [4.0, 2.0], [8.0, 3.0], [8.5, 3.8], [10.0, 12.0]])
+    return config, q
+
+
+def test_pieces_are_led_back_at_once_and_one_without_a_route_does_not_hold_up_the_others():
+    from pinswarm.components import GroupInfo, WorldState
+    from pinswarm.components.rejoin import REJOIN_SECONDS, RejoinGuide
+
+    config, q = _guide_world()
+    info = GroupInfo(0, tuple(range(6)), 0, True, 0, (3.0, 2.0))
+    guide = RejoinGuide(0, config)
+    events, entries = [], ()
+    for k in range(int(REJOIN_SECONDS / config.dt) + 2 * 25):
+        state = WorldState(k, q, np.zeros_like(q), np.zeros(6, dtype=bool), np.zeros((0, 2), dtype=np.int64))
+        entries = guide.step(k, k + 1, state, info, events)
+    kinds = [(e.kind, tuple(e.data["members"])) for e in events]
+    assert ("rejoin", (3, 4)) in kinds and ("rejoin_no_route", (5,)) in kinds
+    assert sorted(a for a, _, _ in entries) == [3, 4]  # the pair is led; the boxed member is not
+    route = guide.routes[0]
+    assert route.members == (3, 4)
+    # The pair's route leaves from its centre and ends at the main piece's centre, round the wall.
+    np.testing.assert_allclose(route.waypoints[0], q[[3, 4]].mean(axis=0), atol=1e-9)
+    np.testing.assert_allclose(route.waypoints[-1], q[:3].mean(axis=0), atol=1e-9)
+    assert route.waypoints[:, 1].max() > 7.0 + 0.78 - 1e-9  # over the wall's end (y = 7) at r' clearance
+
+
 def test_the_rejoin_entries_cross_the_wire_and_bad_ones_are_refused():
     ref = Reference(7, 0, 2, (1.0, 2.0), (0.0, 0.0), 3, "ok", ((5, 4.25, -1.5), (9, 0.1, 0.2)))
     body = pm.ref_body(0, 6, ref, [])
@@ -65,7 +114,7 @@ def test_a_led_member_gets_eq16_towards_its_waypoint_in_place_of_cohesion():
     engine = Engine(scenario)
     for _ in range(200):  # the straggler is cut off from tick 0; its route comes at 3 s (150 ticks)
         engine.step()
-    assert engine.operators[0].rejoin.route.members == (5,)
+    assert [r.members for r in engine.operators[0].rejoin.routes] == [(5,)]
     state, refs = engine.world.state(), dict(engine.references)
     engine.step()  # tick k = state.tick, under refs
     [(agent, x, y)] = refs[0].rejoin

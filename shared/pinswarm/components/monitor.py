@@ -37,7 +37,12 @@ the paper's literal rule (``"paper"`` keeps it):
   (stretched near an obstacle) and ``MERGE_COOLDOWN_SECONDS`` after either was last split, become one
   group (the lower id
   keeps its id and operator; the edges broken between them are restored; the pin is chosen anew by the
-  scenario's method; the other operator returns to the pool).
+  scenario's method; the other operator returns to the pool). Only if the merged group can stop at
+  its goal: its centre's speed v̄ obeys v̄² <= 2 a D + ``MERGE_REST_SPEED``², with D the centre's
+  distance to the goal and a the deceleration the centre drive budgets for the merged size
+  (:func:`pinswarm.planning.drive.group_deceleration`): one pin's bounded input decelerates N agents
+  by at most u_max / N, so two groups that meet at speed just short of their goal would coast past it
+  as one (they merge once at rest there instead). An operator's merge request is not gated.
 """
 
 from __future__ import annotations
@@ -60,10 +65,12 @@ from pinswarm.network import (
     select_pin_in_graph,
 )
 from pinswarm.params import Params
+from pinswarm.planning.drive import group_deceleration
 from pinswarm.seeding import child_rng
 
 SETTLE_SECONDS = 3.0  # safe model: no split before this much simulated time
 MERGE_GOAL_TOLERANCE = 1.0  # m: goals this close count as the same goal
+MERGE_REST_SPEED = 0.1  # m/s: a merged group this slow counts as at rest, wherever it is
 MERGE_COOLDOWN_SECONDS = 5.0  # a group split this recently does not merge
 STUCK_DISTANCE = 0.5  # m: a group whose centre moves less than this ...
 STUCK_SECONDS = 10.0  # ... in this long, away from its goal and beside an obstacle, may be split
@@ -411,7 +418,7 @@ class NetworkMonitor:
             goal_gap = np.hypot(ga.goal[0] - gb.goal[0], ga.goal[1] - gb.goal[1])
             clear = not stretched[ga.members].any() and not stretched[gb.members].any()
             cooled = min(k - ga.last_split, k - gb.last_split) >= self.merge_cooldown
-            if goal_gap <= MERGE_GOAL_TOLERANCE and clear and cooled:
+            if goal_gap <= MERGE_GOAL_TOLERANCE and clear and cooled and self._can_stop(state, ga, gb):
                 counts[pair] = self._merge_count.get(pair, 0) + 1
         self._merge_count = counts
         merged: set[int] = set()
@@ -421,6 +428,15 @@ class NetworkMonitor:
             events.extend(self._merge(k, state, a, b, reason="met"))
             merged.update((a, b))
         return events
+
+    def _can_stop(self, state: WorldState, ga: _Group, gb: _Group) -> bool:
+        """The merged group of ``ga`` and ``gb`` can stop at ``ga``'s goal (module docstring)."""
+        members = np.concatenate([ga.members, gb.members])
+        centre = state.q[members].mean(axis=0)
+        v = state.p[members].mean(axis=0)
+        distance = float(np.hypot(centre[0] - ga.goal[0], centre[1] - ga.goal[1]))
+        a = group_deceleration(len(members), self.params.u_max)
+        return float(v[0] * v[0] + v[1] * v[1]) <= 2.0 * a * distance + MERGE_REST_SPEED**2
 
     def request_merge(self, a: int, b: int) -> None:
         """Queue an operator's request to merge groups ``a`` and ``b``; decided with the next tick."""

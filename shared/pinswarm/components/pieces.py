@@ -30,6 +30,7 @@ class Pieces:
     gap: float  # distance between the two pieces' centres (0 when whole)
     target: tuple[float, float] | None  # the main piece's centre (None when whole)
     start: tuple[float, float] | None  # the stranded piece's centre (None when whole)
+    others: tuple[np.ndarray, ...] = ()  # every piece but the main one and the pin's, largest first
 
     @property
     def whole(self) -> bool:
@@ -73,7 +74,8 @@ def group_pieces(
     ``q`` is every agent's position, ``members`` the group's ids (ascending), ``pin`` its pin (-1: none).
     The main piece is the largest (ties: the one with the smallest member id); the stranded piece is
     the largest of the others (same tie rule) that does not hold the pin: a pin that leads its group
-    is where the group is going, not a piece cut off from it.
+    is where the group is going, not a piece cut off from it. ``others`` lists all such pieces in that
+    order.
     """
     members = np.asarray(members, dtype=np.int64)
     pts = np.asarray(q, dtype=float)[members]
@@ -89,7 +91,8 @@ def group_pieces(
         others[labels[where[0]]] = -1
     if others.max() <= 0:
         return Pieces(members, members[:0], 0.0, None, None)
-    stranded_label = int(np.argmax(others))
+    order = sorted(np.flatnonzero(others > 0).tolist(), key=lambda label: (-counts[label], label))
+    stranded_label = order[0]  # labels number pieces by their smallest member: the tie rule
     main = labels == main_label
     stranded = labels == stranded_label
     c_main = pts[main].mean(axis=0)
@@ -101,4 +104,5 @@ def group_pieces(
         gap,
         (float(c_main[0]), float(c_main[1])),
         (float(c_stranded[0]), float(c_stranded[1])),
+        tuple(members[labels == label] for label in order),
     )

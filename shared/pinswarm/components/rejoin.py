@@ -1,19 +1,23 @@
-"""Routes that lead a group's stranded piece back to the rest (safe model; docs/choices.md, "Navigation").
+"""Routes that lead a group's stranded pieces back to the rest (safe model; docs/choices.md, "Navigation").
 
 A group rounding the end of a wall can leave a few members on its far side
 (:mod:`pinswarm.components.pieces`: members in one piece are within r of one another with no obstacle
-between them). A group-aware operator, which knows the map, then plans a route
-for that piece from its centre to the centre of the rest (the group's plan clearance r', a quarter of
-the planning budget) and serves it with the group's reference (``Reference.rejoin``): each member of
-the piece is steered by eq 16's plain form towards the route's waypoint ``spacing`` ahead of the
-piece's progress, in place of eq 15's cohesion, which pulls straight through the wall. Decisions:
+between them). A group-aware operator, which knows the map, then plans a route for such a piece from
+its centre to the centre of the rest (the group's plan clearance r', a quarter of the planning budget,
+then the whole budget if that found none) and serves it with the group's reference
+(``Reference.rejoin``): each member of the piece is steered by eq 16's plain form towards the route's
+waypoint ``spacing`` ahead of the piece's progress, in place of eq 15's cohesion, which pulls straight
+through the wall. Decisions:
 
+* up to ``MAX_PIECES`` pieces are led at once, each on its own route (the largest first: a piece
+  without a route does not hold up the others);
 * a piece cut off for ``REJOIN_SECONDS`` without closing in by 1 m gets a route (event ``rejoin``);
 * a piece whose members change, that makes no progress for ``STUCK_SECONDS``, or that reaches the end
   of its route while still cut off, gets a new route from where it is;
 * a piece with no route is left to the plain law and tried again after ``RETRY_SECONDS``
   (event ``rejoin_no_route``);
-* once no piece is cut off the guidance ends (event ``rejoined``).
+* a led piece that is no longer cut off has rejoined (event ``rejoined``), and once no piece is cut
+  off the guidance ends.
 
 The group is looked at every ``CHECK_TICKS`` ticks; between looks the waypoint follows the piece's
 progress every tick. Deterministic: seeds derive from the scenario seed, the operator and a count.
@@ -21,6 +25,7 @@ progress every tick. Deterministic: seeds derive from the scenario seed, the ope
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +45,7 @@ STUCK_SECONDS = 8.0
 STUCK_PROGRESS = 0.5  # m
 RETRY_SECONDS = 10.0
 CLOSING = 1.0  # m: a gap that shrank this much since the last mark is closing by itself
+MAX_PIECES = 4  # stranded pieces led back at once
 
 
 @dataclass
@@ -51,39 +57,56 @@ class _Route:
     mark: tuple[int, float] = (0, 0.0)  # (tick, progress) when progress last grew by STUCK_PROGRESS
 
 
+@dataclass
+class _Piece:
+    """A stranded piece the guide follows from look to look."""
+
+    members: tuple[int, ...]
+    mark: tuple[int, float]  # (tick, gap) since it was cut off without closing in by CLOSING
+    route: _Route | None = None
+    retry_at: int = -1
+
+
 class RejoinGuide:
     """One operator's rejoin guidance for its group (module docstring)."""
 
     def __init__(self, op_id: int, config) -> None:
         self.op_id = op_id
         self.config = config  # an OperatorConfig
-        self.route: _Route | None = None
-        self.mark: tuple[int, float] | None = None  # (tick, gap) since the piece was cut off
-        self.retry_at = -1
+        self.pieces: list[_Piece] = []
         self.count = 0
 
+    @property
+    def routes(self) -> tuple[_Route, ...]:
+        """The routes being served, largest piece first."""
+        return tuple(p.route for p in self.pieces if p.route is not None)
+
     def reset(self) -> None:
-        self.route, self.mark, self.retry_at = None, None, -1
+        self.pieces = []
 
     def step(self, k: int, tick: int, state: WorldState, info: GroupInfo, events: list[Event]):
         """Look at the group (every ``CHECK_TICKS``) and return the rejoin entries for ``tick``:
         ``((agent, x, y), ...)``, empty when no piece is led."""
         if k % CHECK_TICKS == 0 and len(info.members) > 1:
             self._look(k, tick, state, info, events)
-        route = self.route
-        if route is None:
-            return ()
-        live = [m for m in route.members if not state.failed[m] and m in info.members]
-        if not live:
-            self.route = None
-            return ()
-        centre = state.q[live].mean(axis=0)
+        entries: list[tuple[int, float, float]] = []
         spacing = self.config.spacing
-        route.progress = project_progress(route.waypoints, route.arc, centre, route.progress, spacing)
-        if route.progress - route.mark[1] >= STUCK_PROGRESS:
-            route.mark = (k, route.progress)
-        wp = route.waypoints[lookahead_index(route.arc, route.progress, spacing)]
-        return tuple((int(m), float(wp[0]), float(wp[1])) for m in live)
+        in_group = set(info.members)
+        for piece in self.pieces:
+            route = piece.route
+            if route is None:
+                continue
+            live = [m for m in route.members if not state.failed[m] and m in in_group]
+            if not live:
+                piece.route = None
+                continue
+            centre = state.q[live].mean(axis=0)
+            route.progress = project_progress(route.waypoints, route.arc, centre, route.progress, spacing)
+            if route.progress - route.mark[1] >= STUCK_PROGRESS:
+                route.mark = (k, route.progress)
+            wp = route.waypoints[lookahead_index(route.arc, route.progress, spacing)]
+            entries.extend((int(m), float(wp[0]), float(wp[1])) for m in live)
+        return tuple(entries)
 
     def _look(self, k: int, tick: int, state: WorldState, info: GroupInfo, events: list[Event]) -> None:
         cfg = self.config
@@ -91,32 +114,66 @@ class RejoinGuide:
         pieces = group_pieces(state.q, members, info.pin, cfg.sense_range, cfg.obstacles)
         base = {"operator": self.op_id, "group": info.gid}
         if pieces.whole:
-            if self.route is not None:
-                events.append(Event(tick, "rejoined", {**base, "members": list(self.route.members)}))
+            led = sorted(m for p in self.pieces if p.route is not None for m in p.route.members)
+            if led:
+                events.append(Event(tick, "rejoined", {**base, "members": led}))
             self.reset()
             return
-        if self.mark is None or pieces.gap <= self.mark[1] - CLOSING:
-            self.mark = (k, pieces.gap)
-        stranded = tuple(int(m) for m in pieces.stranded)
-        route = self.route
-        if route is not None:
-            stuck = (k - route.mark[0]) * cfg.dt >= STUCK_SECONDS
-            done = route.progress >= route.arc[-1] - STUCK_PROGRESS
-            if route.members == stranded and not stuck and not done:
-                return
-            reason = "members changed" if route.members != stranded else ("stuck" if stuck else "route ended")
-        else:
-            if (k - self.mark[0]) * cfg.dt < REJOIN_SECONDS or k < self.retry_at:
-                return
-            reason = f"cut off for {REJOIN_SECONDS} s without closing in"
-        self._plan(k, tick, pieces, stranded, base, reason, events)
+        target = np.asarray(pieces.target)
+        previous, now = list(self.pieces), []
+        for ids in pieces.others[:MAX_PIECES]:
+            stranded = tuple(int(m) for m in ids)
+            centre = state.q[ids].mean(axis=0)
+            gap = float(np.hypot(*(centre - target)))
+            piece = self._match(previous, stranded)
+            if piece is None:
+                piece = _Piece(stranded, (k, gap))
+            elif gap <= piece.mark[1] - CLOSING:
+                piece.mark = (k, gap)
+            now.append(piece)
+            route = piece.route
+            if route is not None:
+                stuck = (k - route.mark[0]) * cfg.dt >= STUCK_SECONDS
+                done = route.progress >= route.arc[-1] - STUCK_PROGRESS
+                if route.members == stranded and not stuck and not done:
+                    piece.members = stranded
+                    continue
+                reason = (
+                    "members changed" if route.members != stranded else ("stuck" if stuck else "route ended")
+                )
+            else:
+                if (k - piece.mark[0]) * cfg.dt < REJOIN_SECONDS or k < piece.retry_at:
+                    piece.members = stranded
+                    continue
+                reason = f"cut off for {REJOIN_SECONDS} s without closing in"
+            piece.members = stranded
+            self._plan(
+                k, tick, piece, (float(centre[0]), float(centre[1])), pieces.target, base, reason, events
+            )
+        for gone in previous:  # a led piece no longer cut off has rejoined
+            if gone.route is not None:
+                events.append(Event(tick, "rejoined", {**base, "members": list(gone.route.members)}))
+        self.pieces = now
 
-    def _plan(self, k, tick, pieces, stranded, base, reason, events) -> None:
+    @staticmethod
+    def _match(previous: list[_Piece], stranded: tuple[int, ...]) -> _Piece | None:
+        """Take from ``previous`` the piece sharing the most members with ``stranded`` (first on ties)."""
+        ids = set(stranded)
+        best, shared = None, 0
+        for piece in previous:
+            n = len(ids.intersection(piece.members))
+            if n > shared:
+                best, shared = piece, n
+        if best is not None:
+            previous.remove(best)
+        return best
+
+    def _plan(self, k, tick, piece: _Piece, start, target, base, reason, events) -> None:
         cfg = self.config
         self.count += 1
         request = PlanRequest(
-            start=pieces.start,
-            goal=self._reachable(pieces.target),
+            start=start,
+            goal=self._reachable(target),
             obstacles=cfg.obstacles,
             bounds=cfg.bounds,
             inflate=cfg.inflate,
@@ -126,14 +183,17 @@ class RejoinGuide:
             spacing=cfg.spacing,
         )
         result = plan(request)
-        data = {**base, "members": list(stranded), "reason": reason, "message": result.message}
+        if result.status != "ok" and request.max_iterations < cfg.max_iterations:
+            # A winding channel can take RRT more than the quarter budget: then the whole budget.
+            result = plan(dataclasses.replace(request, max_iterations=cfg.max_iterations))
+        data = {**base, "members": list(piece.members), "reason": reason, "message": result.message}
         if result.status != "ok" or len(result.waypoints) < 2:
-            self.route = None
-            self.retry_at = k + int(round(RETRY_SECONDS / cfg.dt))
+            piece.route = None
+            piece.retry_at = k + int(round(RETRY_SECONDS / cfg.dt))
             events.append(Event(tick, "rejoin_no_route", data))
             return
         w = np.asarray(result.waypoints, dtype=float)
-        self.route = _Route(stranded, w, arc_lengths(w), 0.0, (k, 0.0))
+        piece.route = _Route(piece.members, w, arc_lengths(w), 0.0, (k, 0.0))
         data.update(length=float(result.length), waypoints=w.tolist())
         events.append(Event(tick, "rejoin", data))
 
