@@ -134,3 +134,41 @@ def test_a_cut_off_pin_that_closes_in_is_kept():
     assert not [e for e in events if e.kind == "pin_change"] and groups[0].pin == 0
     events, groups = _monitor_run(q_of_tick, 380)  # from 3 s on it does not close in by 1 m: 7 s
     assert [e.data["reason"] for e in events if e.kind == "pin_change"] == ["cut off"]
+
+
+@pytest.mark.parametrize("model", ["safe", "paper"])
+def test_cohesion_across_a_wall_keeps_only_its_velocity_part_under_the_safe_model(model):
+    # Three agents of a minimal group: 0 left of the wall, 1 and 2 right of it. Each one's virtual-node
+    # estimate is the centre; 0's line to it crosses the wall, 2's does not (both on the right).
+    params = Params(model=model)
+    q = np.array([[-0.6, 0.0], [0.6, 0.0], [1.4, 0.3]])
+    state = _state(q)
+    frame = sense(state, np.arange(3), WALL, params)
+    monitor = NetworkMonitor(3, 1, params, 0, (5.0, 0.0), obstacles=WALL)
+    assignment, _ = monitor.initial(state)
+    assert assignment.minimal.all()
+    q_vn = np.tile(q.mean(axis=0), (3, 1))
+    p_vn = np.tile([0.2, -0.1], (3, 1))
+
+    def cohesion(obstacles):
+        return compute_terms(
+            frame,
+            assignment,
+            np.zeros((3, 2)),
+            np.zeros((3, 2)),
+            np.zeros(3),
+            q_vn,
+            p_vn,
+            params,
+            3,
+            obstacles=obstacles,
+        ).cohesion
+
+    whole = params.c1_vn * (q_vn - q) + params.c2_vn * p_vn  # eq 15 (the agents are at rest)
+    np.testing.assert_allclose(cohesion(None), whole)
+    got = cohesion(WALL)
+    if model == "safe":
+        np.testing.assert_allclose(got[0], params.c2_vn * p_vn[0])  # behind the wall: velocity part only
+        np.testing.assert_allclose(got[1:], whole[1:])
+    else:
+        np.testing.assert_allclose(got, whole)

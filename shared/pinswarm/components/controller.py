@@ -9,7 +9,11 @@ u_i = u_i^α + u_i^β + u_i^γ + u_i^c  (eq 17), with
   model every member of a minimal group steers its own estimate so, by the reference its pin relays
   through the tables (:mod:`pinswarm.components.state_table`): one agent's bounded input moves the
   group's centre by at most u_max / N_s, and not at all once its neighbours pack against it;
-* u^c for every member of a minimal group, towards its own virtual-node estimate (eq 15).
+* u^c for every member of a minimal group, towards its own virtual-node estimate (eq 15). Under the
+  safe model a member whose straight line to its estimate crosses a wall or a circle keeps only eq 15's
+  velocity part: the position part would press it into the obstacle (or a slot beside it), where the
+  operator leads it back instead (:mod:`pinswarm.components.rejoin`), as the α attraction is dropped
+  across an obstacle (``nbr_visible``).
 
 A member its operator leads back to its group (``Reference.rejoin``, safe model:
 :mod:`pinswarm.components.rejoin`) gets eq 16's plain form towards its rejoin waypoint in place of
@@ -33,6 +37,7 @@ import numpy as np
 from pinswarm.components.messages import Assignment, Command, Reference, SenseFrame, TableBatch, WorldState
 from pinswarm.components.state_table import StateTables
 from pinswarm.components.terms import extra_input
+from pinswarm.geometry import ObstacleSet, sight_blocked
 from pinswarm.model import (
     alpha_pairs,
     alpha_repulsion_pairs,
@@ -81,6 +86,19 @@ def alpha_neighbour_mask(sense: SenseFrame, assignment: Assignment, n_total: int
     return mask if visible is None else mask & visible
 
 
+def cohesion_blocked(q, q_vn, obstacles, swarms: np.ndarray | None = None) -> np.ndarray:
+    """(R,) bool: the straight line from each member ``q`` to its own virtual-node estimate ``q_vn``
+    crosses a wall or a circle. ``obstacles`` is one set, or one per swarm (the batched engine) with
+    ``swarms`` (R,) each row's swarm."""
+    if isinstance(obstacles, ObstacleSet):
+        return sight_blocked(q, q_vn, obstacles)
+    out = np.zeros(len(q), dtype=bool)
+    for swarm in np.unique(swarms).tolist():
+        rows = swarms == swarm
+        out[rows] = sight_blocked(q[rows], q_vn[rows], obstacles[swarm])
+    return out
+
+
 def compute_terms(
     sense: SenseFrame,
     assignment: Assignment,
@@ -92,10 +110,14 @@ def compute_terms(
     params: Params,
     n_total: int,
     rejoin: np.ndarray | None = None,
+    obstacles=None,
+    swarms: np.ndarray | None = None,
 ) -> ControlTerms:
     """Eq 17 for the shard. ``gains`` is g_i (0/1: the pins, and under the safe model every member of
     a minimal group that knows its group's reference); ``q_vn``/``p_vn`` are NaN outside minimal groups;
-    ``rejoin`` (n,) bool marks members led back to their group (module docstring)."""
+    ``rejoin`` (n,) bool marks members led back to their group (module docstring). ``obstacles`` (the
+    map, or one per swarm with ``swarms`` (n,) each row's swarm) serves the safe model's cohesion
+    sight rule; without it eq 15 is applied whole."""
     n = len(sense.ids)
     mask = alpha_neighbour_mask(sense, assignment, n_total)
     a_pairs = alpha_pairs(sense.nbr_dq[mask], sense.nbr_dp[mask], params)
@@ -125,6 +147,11 @@ def compute_terms(
         u_coh[cohesive] = cohesion_term(
             sense.q[cohesive], sense.p[cohesive], q_vn[cohesive], p_vn[cohesive], params
         )
+        if params.safe and obstacles is not None:
+            rows = np.flatnonzero(cohesive)
+            where = None if swarms is None else swarms[rows]
+            behind = rows[cohesion_blocked(sense.q[rows], q_vn[rows], obstacles, where)]
+            u_coh[behind] = params.c2_vn * (p_vn[behind] - sense.p[behind])
     failed = sense.failed
     if failed.any():
         for arr in (u_alpha, u_beta, u_gamma, u_coh):
@@ -293,11 +320,13 @@ class AgentController:
         references: dict[int, Reference],
         inbox: list[TableBatch],
         exact_state: WorldState | None = None,
+        obstacles=None,
     ) -> tuple[Command, list[TableBatch]]:
         """Tick k = ``sense.tick``: merge tables sent at k - c, compute eq 17, send tables for k + c.
 
         ``references`` maps group id -> operator reference in force at k. ``exact_state`` is used only
-        when c = 0 (no delay: eq 13's exact centroid).
+        when c = 0 (no delay: eq 13's exact centroid). ``obstacles``: the map the frame was sensed in
+        (one set, or one per swarm of ``block`` agents), for the cohesion sight rule (module docstring).
         """
         k = sense.tick
         n = len(self.ids)
@@ -331,8 +360,20 @@ class AgentController:
         from_operator = gains > 0
         if self.params.safe and not self.informed and len(relay_rows):
             self._relayed_references(k, sense, assignment, references, gains, refs_q, refs_p, rejoin, q_vn)
+        swarms = None if isinstance(obstacles, ObstacleSet) or obstacles is None else self.ids // self.block
         terms = compute_terms(
-            sense, assignment, refs_q, refs_p, gains, q_vn, p_vn, self.params, self.n_total, rejoin
+            sense,
+            assignment,
+            refs_q,
+            refs_p,
+            gains,
+            q_vn,
+            p_vn,
+            self.params,
+            self.n_total,
+            rejoin,
+            obstacles,
+            swarms,
         )
         self.last_terms = terms
         u_nominal = terms.total

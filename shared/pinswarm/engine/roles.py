@@ -51,7 +51,7 @@ def controller_command(
 ):
     """(Command of k, tables sent at k) of the controller's agents from the state of k."""
     frame = sense(state, controller.ids, obstacles, params, swarm=swarm)
-    return controller.step(frame, assignment, references, inbox, exact_state=state)
+    return controller.step(frame, assignment, references, inbox, exact_state=state, obstacles=obstacles)
 
 
 class MonitorRole:

@@ -46,11 +46,10 @@ then separates the whole obstacle, so no tick can jump through a wall.
 
 A row with h >= u_max can never bind under ‖u‖ <= u_max and is dropped. The rows keep D + ``BUFFER``
 (1 cm): in a squeeze the least-violation fallback below lets rows slip. Measured on the mission
-benchmark's 200 default missions: usually by less than a millimetre, which the buffer keeps clear of the
-margins; at worst (a pin pressed towards a wall by a neighbour, 40 agents in a slalom) by 9.5 mm on the
-pair row (0.3005 m apart, above d_safe) and 24.5 mm on the wall row (0.0855 m off the wall, inside the
-0.1 m clearance margin but outside the wall). The run's ``agent_ticks_below_clearance`` counts such
-ticks.
+benchmark's 200 default missions: by less than the buffer (closest approach 0.3002 m, lowest clearance
+0.1049 m); an earlier version of the navigation layer, which pressed a pin towards a wall through its
+neighbour, slipped 24.5 mm on a wall row (0.0855 m off the wall, inside the 0.1 m clearance margin but
+outside the wall). The run's ``agent_ticks_below_clearance`` counts such ticks.
 
 **The QP.** Two unknowns: the optimum is u_nom itself, its radial projection onto ‖u‖ = u_max, its
 projection onto one row's line, the intersection of two rows' lines, or the intersection of one line
