@@ -131,22 +131,20 @@ class RejoinGuide:
             elif gap <= piece.mark[1] - CLOSING:
                 piece.mark = (k, gap)
             now.append(piece)
+            piece.members = stranded
             route = piece.route
             if route is not None:
                 stuck = (k - route.mark[0]) * cfg.dt >= STUCK_SECONDS
                 done = route.progress >= route.arc[-1] - STUCK_PROGRESS
                 if route.members == stranded and not stuck and not done:
-                    piece.members = stranded
                     continue
                 reason = (
                     "members changed" if route.members != stranded else ("stuck" if stuck else "route ended")
                 )
             else:
                 if (k - piece.mark[0]) * cfg.dt < REJOIN_SECONDS or k < piece.retry_at:
-                    piece.members = stranded
                     continue
                 reason = f"cut off for {REJOIN_SECONDS} s without closing in"
-            piece.members = stranded
             self._plan(
                 k, tick, piece, (float(centre[0]), float(centre[1])), pieces.target, base, reason, events
             )
