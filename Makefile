@@ -10,6 +10,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pinswarm.kernels >/dev/null  # compile the tick kernels into their cache once
 	touch $(STAMP)
 
 setup: $(STAMP)

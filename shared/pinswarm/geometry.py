@@ -146,33 +146,21 @@ def segment_distance(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -
 
 
 def sight_blocked(a: np.ndarray, b: np.ndarray, obstacles: ObstacleSet) -> np.ndarray:
-    """(E,) bool: the segment a[e]-b[e] crosses a wall or passes through a circle."""
-    a = np.asarray(a, dtype=float).reshape(-1, 2)
-    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    """(E,) bool: the segment a[e]-b[e] crosses a wall or passes through a circle.
+
+    A wall s-e is crossed when the orientations of (a, b, s) and (a, b, e) differ or vanish, and those of
+    (s, e, a) and (s, e, b) too (products <= 0); a circle is passed through when the segment's closest
+    point to its centre lies strictly inside it. Compiled (``pk_sight_blocked``, :mod:`pinswarm.kernels`).
+    """
+    from pinswarm.kernels import f64, lib, ptr
+
+    a = f64(a).reshape(-1, 2)
+    b = f64(b).reshape(-1, 2)
     out = np.zeros(len(a), dtype=bool)
-    if len(a) == 0:
+    if len(a) == 0 or obstacles.n_walls + obstacles.n_circles == 0:
         return out
-    if obstacles.n_walls:
-        s, e = obstacles.wall_starts[None, :, :], obstacles.wall_ends[None, :, :]
-        p, q = a[:, None, :], b[:, None, :]
-
-        def orient(u, v, w):
-            return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (
-                w[..., 0] - u[..., 0]
-            )
-
-        d1, d2 = orient(p, q, s), orient(p, q, e)
-        d3, d4 = orient(s, e, p), orient(s, e, q)
-        out |= ((d1 * d2 <= 0) & (d3 * d4 <= 0)).any(axis=1)
-    if obstacles.n_circles:
-        c = obstacles.circle_centers[None, :, :]
-        d = (b - a)[:, None, :]
-        length2 = d[..., 0] ** 2 + d[..., 1] ** 2
-        t = ((c[..., 0] - a[:, None, 0]) * d[..., 0] + (c[..., 1] - a[:, None, 1]) * d[..., 1]) / np.where(
-            length2 > 0, length2, 1.0
-        )
-        t = np.clip(t, 0.0, 1.0)
-        cx = a[:, None, 0] + t * d[..., 0] - c[..., 0]
-        cy = a[:, None, 1] + t * d[..., 1] - c[..., 1]
-        out |= (cx**2 + cy**2 < obstacles.circle_radii[None, :] ** 2).any(axis=1)
+    lib().sight_blocked(
+        len(a), ptr(a), ptr(b), obstacles.n_walls, ptr(obstacles.wall_starts), ptr(obstacles.wall_ends),
+        obstacles.n_circles, ptr(obstacles.circle_centers), ptr(obstacles.circle_radii), ptr(out),
+    )  # fmt: skip
     return out

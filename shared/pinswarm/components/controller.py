@@ -38,15 +38,8 @@ from pinswarm.components.messages import Assignment, Command, Reference, SenseFr
 from pinswarm.components.state_table import StateTables
 from pinswarm.components.terms import extra_input
 from pinswarm.geometry import ObstacleSet, sight_blocked
-from pinswarm.model import (
-    alpha_pairs,
-    alpha_repulsion_pairs,
-    beta_pairs,
-    cohesion_term,
-    gamma_term,
-    gamma_term_minimal,
-    sum_by_owner,
-)
+from pinswarm.kernels import ALPHA, BETA
+from pinswarm.model import cohesion_term, gamma_term, gamma_term_minimal, pair_sum
 from pinswarm.model.safety import (
     BUFFER,
     FilterResult,
@@ -120,15 +113,9 @@ def compute_terms(
     sight rule; without it eq 15 is applied whole."""
     n = len(sense.ids)
     mask = alpha_neighbour_mask(sense, assignment, n_total)
-    a_pairs = alpha_pairs(sense.nbr_dq[mask], sense.nbr_dp[mask], params)
-    u_alpha = sum_by_owner(a_pairs, sense.nbr_owner[mask], n)
-    if params.safe and not mask.all():
-        broken = ~mask
-        u_alpha += sum_by_owner(
-            alpha_repulsion_pairs(sense.nbr_dq[broken], params), sense.nbr_owner[broken], n
-        )
-    b_pairs = beta_pairs(sense.beta_dq, sense.beta_dp, params)
-    u_beta = sum_by_owner(b_pairs, sense.beta_owner, n)
+    repulse = params.safe and not mask.all()  # the safe model keeps the broken pairs' repulsion
+    u_alpha = pair_sum(ALPHA, sense.nbr_dq, sense.nbr_dp, sense.nbr_owner, n, params, mask, repulse)
+    u_beta = pair_sum(BETA, sense.beta_dq, sense.beta_dp, sense.beta_owner, n, params)
     minimal = assignment.minimal[sense.ids]
     rejoin = np.zeros(n, dtype=bool) if rejoin is None else rejoin
     u_gamma = np.zeros((n, 2))
@@ -168,13 +155,17 @@ def safety_rows(sense: SenseFrame, params: Params, dt: float) -> SafetyRows:
     owner, nbr_id, dq, dp = (
         (a if keep is None else a[keep]) for a in (sense.nbr_owner, sense.nbr_id, sense.nbr_dq, sense.nbr_dp)
     )
-
-    def coincident(rows):  # a coincident pair takes opposite unit vectors, by id order
-        towards = np.where(nbr_id[rows] > sense.ids[owner[rows]], 1.0, -1.0)
-        return np.stack([towards, np.zeros_like(towards)], axis=1)
-
+    # a coincident pair takes opposite unit vectors, by id order
     pairs = pair_rows(
-        owner, dq, dp, coincident, reach=params.d_safe + BUFFER, a_brake=params.a_brake, dt=dt, share=0.5
+        owner,
+        dq,
+        dp,
+        nbr_id,
+        reach=params.d_safe + BUFFER,
+        a_brake=params.a_brake,
+        dt=dt,
+        share=0.5,
+        ids=sense.ids,
     )
     statics = pair_rows(
         sense.static_owner,

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from pinswarm.components.messages import SenseFrame, WorldState
-from pinswarm.geometry import ObstacleSet, closest_point_on_segments, sight_blocked
+from pinswarm.geometry import ObstacleSet, sight_blocked
+from pinswarm.kernels import f64, i64, lib, ptr, u8
 from pinswarm.model import beta_agents_for_params
 from pinswarm.network import block_proximity_edges, proximity_edges
 from pinswarm.params import Params
@@ -183,59 +184,33 @@ def _stack_parts(parts, starts):
 
 
 def _static_part(q_own, ids, active_rows, obstacles: ObstacleSet, q_all, failed_ids, swarm: int, params):
-    """The static hazards (owner row, point - q, reach, fallback n) the active agents sense within r.
+    """The static hazards (owner row, point - q, reach, fallback n) the active agents sense within r
+    (compiled: ``pk_static_hazards``).
 
     Circles by their centre (reach R + clearance), walls by their closest point (reach clearance),
     failed agents of the same swarm (reach d_safe); rows ordered by owner, then circles, walls, failed.
     The fallback n (used where the agent sits exactly on the point) points into the obstacle, opposite
     to the β-agents' outward default, and along -x for a failed agent.
     """
-    rng = params.r
-    owners, dqs, reaches, dirs = [], [], [], []
-    if obstacles.n_circles:
-        dq = obstacles.circle_centers[None, :, :] - q_own[:, None, :]
-        dist = np.sqrt(dq[..., 0] * dq[..., 0] + dq[..., 1] * dq[..., 1])
-        rows, cols = np.nonzero((dist - obstacles.circle_radii[None, :] < rng) & active_rows[:, None])
-        owners.append(rows)
-        dqs.append(dq[rows, cols])
-        reaches.append(obstacles.circle_radii[cols] + params.clearance)
-        dirs.append(np.tile([-1.0, 0.0], (len(rows), 1)))
-    if obstacles.n_walls:
-        closest, _ = closest_point_on_segments(q_own, obstacles.wall_starts, obstacles.wall_ends)
-        dq = closest - q_own[:, None, :]
-        dist = np.sqrt(dq[..., 0] * dq[..., 0] + dq[..., 1] * dq[..., 1])
-        rows, cols = np.nonzero((dist < rng) & active_rows[:, None])
-        seg = obstacles.wall_ends - obstacles.wall_starts
-        length = np.sqrt(seg[:, 0] * seg[:, 0] + seg[:, 1] * seg[:, 1])
-        unit = seg / np.where(length > 0.0, length, 1.0)[:, None]
-        owners.append(rows)
-        dqs.append(dq[rows, cols])
-        reaches.append(np.full(len(rows), params.clearance))
-        dirs.append(np.stack([unit[cols, 1], -unit[cols, 0]], axis=1))  # minus the left normal
-    if len(failed_ids):
-        same = failed_ids[None, :] // swarm == ids[:, None] // swarm
-        dq = q_all[failed_ids][None, :, :] - q_own[:, None, :]
-        dist = np.sqrt(dq[..., 0] * dq[..., 0] + dq[..., 1] * dq[..., 1])
-        rows, cols = np.nonzero(same & (dist < rng) & active_rows[:, None])
-        owners.append(rows)
-        dqs.append(dq[rows, cols])
-        reaches.append(np.full(len(rows), params.d_safe))
-        dirs.append(np.tile([-1.0, 0.0], (len(rows), 1)))
-    if not owners:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2))
-    owner = np.concatenate(owners)
-    order = np.argsort(owner, kind="stable")
-    return (
-        owner[order].astype(np.int64),
-        np.concatenate(dqs)[order],
-        np.concatenate(reaches)[order],
-        np.concatenate(dirs)[order],
-    )
+    n = len(q_own)
+    nf = len(failed_ids)
+    size = n * (obstacles.n_circles + obstacles.n_walls + nf)
+    owner, reach = np.empty(size, dtype=np.int64), np.empty(size)
+    dq, direction = np.empty((size, 2)), np.empty((size, 2))
+    failed_q = f64(q_all[failed_ids]) if nf else np.zeros((0, 2))
+    count = lib().static_hazards(
+        n, ptr(q_own), ptr(i64(ids)), ptr(u8(active_rows)),
+        obstacles.n_circles, ptr(obstacles.circle_centers), ptr(obstacles.circle_radii),
+        obstacles.n_walls, ptr(obstacles.wall_starts), ptr(obstacles.wall_ends),
+        nf, ptr(failed_q), ptr(i64(failed_ids)), int(swarm),
+        float(params.r), float(params.clearance), float(params.d_safe),
+        ptr(owner), ptr(dq), ptr(reach), ptr(direction),
+    )  # fmt: skip
+    return owner[:count], dq[:count], reach[:count], direction[:count]
 
 
 def _beta_part(q_own, p_own, active_rows, obstacles: ObstacleSet, params: Params):
     """(owner row, q̂ - q, p̂ - p, inside) of the β-agents the active agents sense within r'."""
-    ba = beta_agents_for_params(q_own, p_own, obstacles, params)
-    keep = active_rows[ba.agent]
-    owner = ba.agent[keep]
-    return owner, ba.q_hat[keep] - q_own[owner], ba.p_hat[keep] - p_own[owner], ba.inside[keep]
+    ba = beta_agents_for_params(q_own, p_own, obstacles, params, active=active_rows)
+    owner = ba.agent
+    return owner, ba.q_hat - q_own[owner], ba.p_hat - p_own[owner], ba.inside

@@ -35,6 +35,7 @@ from pinswarm.model.terms import (
     cohesion_term,
     gamma_term,
     gamma_term_minimal,
+    pair_sum,
     sum_by_owner,
 )
 
@@ -63,5 +64,6 @@ __all__ = [
     "sigma_grad",
     "sigma_norm",
     "sigma_norm_of_distance",
+    "pair_sum",
     "sum_by_owner",
 ]

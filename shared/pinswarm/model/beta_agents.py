@@ -39,7 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pinswarm.geometry import ObstacleSet, closest_point_on_segments
+from pinswarm.geometry import ObstacleSet
+from pinswarm.kernels import f64, lib, ptr, u8
 from pinswarm.model.functions import phi_beta, sigma_norm_of_distance
 from pinswarm.params import Params
 
@@ -56,7 +57,6 @@ __all__ = [
 CIRCLE = 0
 WALL = 1
 COINCIDENT_TOL = 1e-12
-_OUTWARD_DEFAULT = np.array([1.0, 0.0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,62 +112,6 @@ def _empty() -> BetaAgents:
     return BetaAgents(i, i.copy(), i.copy(), v, v.copy(), np.zeros(0, dtype=bool))
 
 
-def _circle_part(q, p, centers, radii, r_prime, s_in):
-    diff = q[:, None, :] - centers[None, :, :]  # (n, m, 2)
-    dist = np.sqrt(np.einsum("nmd,nmd->nm", diff, diff))
-    inside_all = dist < radii[None, :]
-    rows, cols = np.nonzero(inside_all | (dist - radii[None, :] < r_prime))
-    d = diff[rows, cols]
-    dd = dist[rows, cols]
-    R = radii[cols]
-    y = centers[cols]
-    qi, pi = q[rows], p[rows]
-    inside = inside_all[rows, cols]
-
-    coincident = dd <= COINCIDENT_TOL
-    safe = np.where(coincident, 1.0, dd)
-    a = np.where(coincident[:, None], _OUTWARD_DEFAULT, d / safe[:, None])
-    pn = np.einsum("kd,kd->k", pi, a)
-    p_tan = pi - pn[:, None] * a  # P p
-    # Outside: q̂ = μ q + (1 - μ) y = y + R a, p̂ = μ P p. A coincident outside agent means R = 0: μ = 0.
-    mu = np.where(coincident, 0.0, R / safe)
-    q_out = y + R[:, None] * a
-    p_out = mu[:, None] * p_tan
-    # Inside: mirror through q, depth clamped at s_in.
-    depth = np.minimum(R - dd, s_in)
-    q_in = qi - depth[:, None] * a
-    p_in = p_tan + np.maximum(pn, 0.0)[:, None] * a
-    q_hat = np.where(inside[:, None], q_in, q_out)
-    p_hat = np.where(inside[:, None], p_in, p_out)
-    return rows, cols, q_hat, p_hat, inside
-
-
-def _wall_part(q, p, starts, ends, r_prime, s_in):
-    closest, t = closest_point_on_segments(q, starts, ends)  # (n, m, 2), (n, m)
-    diff = q[:, None, :] - closest
-    dist = np.sqrt(np.einsum("nmd,nmd->nm", diff, diff))
-    rows, cols = np.nonzero(dist < r_prime)
-    seg = ends - starts
-    length = np.sqrt(np.einsum("md,md->m", seg, seg))
-    u = np.where(length[:, None] > 0.0, seg / np.where(length > 0.0, length, 1.0)[:, None], _OUTWARD_DEFAULT)
-    normals = np.stack([-u[:, 1], u[:, 0]], axis=1)  # left normal, unit
-
-    c = closest[rows, cols]
-    tt = t[rows, cols]
-    a = normals[cols]
-    qi, pi = q[rows], p[rows]
-    on = dist[rows, cols] <= COINCIDENT_TOL
-    interior = (tt > 0.0) & (tt < 1.0)
-    pn = np.einsum("kd,kd->k", pi, a)
-    p_tan = pi - pn[:, None] * a  # P p
-    p_off = np.where(interior[:, None], p_tan, 0.0)  # endpoint: circle of radius 0, μ = 0
-    q_on = qi - s_in * a
-    p_on = p_tan + np.maximum(pn, 0.0)[:, None] * a
-    q_hat = np.where(on[:, None], q_on, c)
-    p_hat = np.where(on[:, None], p_on, p_off)
-    return rows, cols, q_hat, p_hat, on
-
-
 def beta_agents(
     q, p, obstacles: ObstacleSet, r_prime: float, *, inside_distance: float | None = None
 ) -> BetaAgents:
@@ -178,10 +122,10 @@ def beta_agents(
     :func:`beta_agents_for_params`. Default: ``inside_push_distance(Params())`` (Table 1, ≈ 0.435 m),
     lowered to ``r_prime / 2`` if that is not below ``r_prime``.
 
-    Vectorised over agents x obstacles; memory O(n m).
+    One compiled loop over agents x obstacles (:mod:`pinswarm.kernels`); memory O(n m).
     """
-    q = np.asarray(q, dtype=float).reshape(-1, 2)
-    p = np.asarray(p, dtype=float).reshape(-1, 2)
+    q = f64(q).reshape(-1, 2)
+    p = f64(p).reshape(-1, 2)
     if q.shape != p.shape:
         raise ValueError(f"q and p must have the same shape, got {q.shape} and {p.shape}")
     r_prime = float(r_prime)
@@ -196,31 +140,32 @@ def beta_agents(
         if not 0.0 < s_in < r_prime:
             raise ValueError(f"inside_distance must lie in (0, r_prime={r_prime}), got {inside_distance!r}")
 
-    parts = []
-    if obstacles.n_circles and len(q):
-        rows, cols, qh, ph, ins = _circle_part(
-            q, p, obstacles.circle_centers, obstacles.circle_radii, r_prime, s_in
-        )
-        parts.append((rows, np.full(len(rows), CIRCLE), cols, qh, ph, ins))
-    if obstacles.n_walls and len(q):
-        rows, cols, qh, ph, ins = _wall_part(q, p, obstacles.wall_starts, obstacles.wall_ends, r_prime, s_in)
-        parts.append((rows, np.full(len(rows), WALL), cols, qh, ph, ins))
-    if not parts:
+    return _sensed(q, p, None, obstacles, r_prime, s_in)
+
+
+def _sensed(q, p, active, obstacles: ObstacleSet, r_prime: float, s_in: float) -> BetaAgents:
+    """The kernel's β-agents (``pk_beta_agents``; module docstring's formulas), rows of ``active`` agents."""
+    n, mc, mw = len(q), obstacles.n_circles, obstacles.n_walls
+    size = n * (mc + mw)
+    if size == 0:
         return _empty()
-    agent, kind, index, q_hat, p_hat, inside = (np.concatenate(col) for col in zip(*parts, strict=True))
-    # Each part is already in (agent, index) order and circles precede walls: a stable sort on the agent
-    # gives (agent, kind, index).
-    order = np.argsort(agent, kind="stable")
+    agent, kind, index = (np.empty(size, dtype=np.int64) for _ in range(3))
+    q_hat, p_hat = np.empty((size, 2)), np.empty((size, 2))
+    inside = np.empty(size, dtype=bool)
+    count = lib().beta_agents(
+        n, ptr(q), ptr(p), ptr(active), mc, ptr(obstacles.circle_centers), ptr(obstacles.circle_radii),
+        mw, ptr(obstacles.wall_starts), ptr(obstacles.wall_ends), r_prime, s_in,
+        ptr(agent), ptr(kind), ptr(index), ptr(q_hat), ptr(p_hat), ptr(inside),
+    )  # fmt: skip
     return BetaAgents(
-        agent=agent[order].astype(np.int64),
-        obstacle_kind=kind[order].astype(np.int64),
-        obstacle_index=index[order].astype(np.int64),
-        q_hat=q_hat[order],
-        p_hat=p_hat[order],
-        inside=inside[order].astype(bool),
-    )
+        agent=agent[:count], obstacle_kind=kind[:count], obstacle_index=index[:count],
+        q_hat=q_hat[:count], p_hat=p_hat[:count], inside=inside[:count],
+    )  # fmt: skip
 
 
-def beta_agents_for_params(q, p, obstacles: ObstacleSet, params: Params) -> BetaAgents:
-    """:func:`beta_agents` with r' and the inside saturation depth taken from ``params``."""
-    return beta_agents(q, p, obstacles, params.r_prime, inside_distance=inside_push_distance(params))
+def beta_agents_for_params(q, p, obstacles: ObstacleSet, params: Params, active=None) -> BetaAgents:
+    """:func:`beta_agents` with r' and the inside saturation depth taken from ``params``; ``active``
+    (n,) bool, if given, keeps only the rows of the active agents."""
+    q, p = f64(q).reshape(-1, 2), f64(p).reshape(-1, 2)
+    mask = None if active is None else u8(active)
+    return _sensed(q, p, mask, obstacles, float(params.r_prime), inside_push_distance(params))

@@ -66,6 +66,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pinswarm.kernels import f64, i64, lib, ptr, u8
+
 __all__ = [
     "CONSTRAINED",
     "INFEASIBLE",
@@ -103,15 +105,15 @@ def barrier_min_accel(s, v, reach, brake, dt: float):
     """The least relative opening acceleration that keeps the next tick in the safe set S1 (S2).
 
     ``s`` distance, ``v`` opening speed (negative when closing), ``reach`` D, ``brake`` A, all
-    broadcastable arrays; ``dt`` the world's step.
+    broadcastable arrays; ``dt`` the world's step. Compiled (``min_accel`` of kernels/safety.c, the
+    function the rows use).
     """
-    s = np.asarray(s, dtype=float)
-    v = np.asarray(v, dtype=float)
-    gap = s - reach
-    ad = brake * dt
-    closing_ok = ad - np.sqrt(ad * ad + 2.0 * brake * np.maximum(gap, 0.0))
-    v_next = np.where(gap >= 0.0, closing_ok, -gap / dt)
-    return (v_next - v) / dt
+    s, v, reach, brake = (
+        f64(x) for x in np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (s, v, reach, brake)))
+    )
+    out = np.empty(s.shape)
+    lib().min_accel(s.size, ptr(s), ptr(v), ptr(reach), ptr(brake), float(dt), ptr(out))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,17 +134,6 @@ class FilterResult:
     mode: np.ndarray  # (n,) int8: UNTOUCHED, SATURATED, CONSTRAINED or INFEASIBLE
 
 
-def _unit(dq: np.ndarray, fallback) -> tuple[np.ndarray, np.ndarray]:
-    """(‖dq‖, dq / ‖dq‖); rows where dq = 0 take ``fallback(rows)`` (an (m, 2) array of unit vectors)."""
-    s = np.sqrt(dq[:, 0] * dq[:, 0] + dq[:, 1] * dq[:, 1])
-    zero = np.flatnonzero(s <= 0.0)
-    if len(zero) == 0:
-        return s, dq / s[:, None]
-    n = dq / np.where(s > 0.0, s, 1.0)[:, None]
-    n[zero] = fallback(zero)
-    return s, n
-
-
 def speed_limit(a_brake: float, sensing: float, d_safe: float, clearance: float, dt: float) -> float:
     """The largest speed v_max at which the barrier holds from first sensing (module docstring).
 
@@ -158,27 +149,36 @@ def speed_limit(a_brake: float, sensing: float, d_safe: float, clearance: float,
 
 def speed_rows(p, v_max: float, u_max: float, dt: float) -> SafetyRows:
     """One row per moving agent: p̂ᵀ(p + u dt) <= sqrt(v_max² - (u_max dt)²) (module docstring)."""
-    p = np.asarray(p, dtype=float).reshape(-1, 2)
-    speed = np.sqrt(p[:, 0] * p[:, 0] + p[:, 1] * p[:, 1])
-    moving = np.flatnonzero(speed > 0.0)
+    p = f64(p).reshape(-1, 2)
     v_row = np.sqrt(max(v_max * v_max - (u_max * dt) ** 2, 0.0))
-    g = p[moving] / speed[moving, None]
-    return SafetyRows(owner=moving.astype(np.int64), g=g, h=(v_row - speed[moving]) / dt)
+    owner, g, h = np.empty(len(p), dtype=np.int64), np.empty((len(p), 2)), np.empty(len(p))
+    k = lib().speed_rows(len(p), ptr(p), float(v_row), float(dt), ptr(owner), ptr(g), ptr(h))
+    return SafetyRows(owner=owner[:k], g=g[:k], h=h[:k])
 
 
-def pair_rows(owner, dq, dp, coincident_dir, *, reach, a_brake: float, dt: float, share: float):
+def pair_rows(owner, dq, dp, coincident_dir, *, reach, a_brake: float, dt: float, share: float, ids=None):
     """Rows for hazards at ``dq`` (hazard minus agent) moving at ``dp`` relative to the agent.
 
     ``share`` is the agent's part of the relative acceleration (1/2 between two filtered agents, 1 for a
     hazard that does not brake); the barrier's A is ``a_brake / share``. ``coincident_dir`` gives n where
-    dq = 0: a (K, 2) array, or a function of the row indices returning their (m, 2) unit vectors.
+    dq = 0: a (K, 2) array, or, with ``ids`` (the shard's global ids), the neighbours' ids (K,): a
+    coincident pair then takes opposite unit vectors by id order (+x towards the larger id).
+    ``reach``: D, a scalar or (K,). Compiled (``pk_barrier_rows``).
     """
-    fallback = coincident_dir if callable(coincident_dir) else (lambda rows: np.asarray(coincident_dir)[rows])
-    s, n = _unit(np.asarray(dq, dtype=float).reshape(-1, 2), fallback)
-    dp = np.asarray(dp, dtype=float).reshape(-1, 2)
-    v = n[:, 0] * dp[:, 0] + n[:, 1] * dp[:, 1]
-    a_min = barrier_min_accel(s, v, reach, a_brake / share, dt)
-    return SafetyRows(owner=np.asarray(owner, dtype=np.int64), g=n, h=-share * a_min)
+    owner = i64(owner)
+    dq, dp = f64(dq).reshape(-1, 2), f64(dp).reshape(-1, 2)
+    k = len(dq)
+    reach_arr = None if np.ndim(reach) == 0 else f64(reach)
+    g, h = np.empty((k, 2)), np.empty(k)
+    if ids is None:
+        fallback, nbr_id = f64(coincident_dir).reshape(-1, 2), None
+    else:
+        fallback, nbr_id, ids = None, i64(coincident_dir), i64(ids)
+    lib().barrier_rows(
+        k, ptr(dq), ptr(dp), ptr(reach_arr), float(reach) if reach_arr is None else 0.0, ptr(fallback),
+        ptr(owner), ptr(nbr_id), ptr(ids), float(a_brake / share), float(dt), float(share), ptr(g), ptr(h),
+    )  # fmt: skip
+    return SafetyRows(owner=owner, g=g, h=h)
 
 
 def concat_rows(parts: list[SafetyRows]) -> SafetyRows:
@@ -193,124 +193,41 @@ def concat_rows(parts: list[SafetyRows]) -> SafetyRows:
     )
 
 
-def _dot(g, u):
-    return g[..., 0] * u[..., 0] + g[..., 1] * u[..., 1]
-
-
-def _candidates(u_nom, g, h, valid, u_max):
-    """Candidate optima (m, C, 2) for agents with rows (m, M) padded by ``valid`` (see module doc)."""
-    m, width = h.shape
-    norm = np.sqrt(_dot(u_nom, u_nom))
-    scale = np.where(norm > u_max, u_max / np.where(norm > 0, norm, 1.0), 1.0)
-    radial = u_nom * scale[:, None]
-    excess = _dot(g, u_nom[:, None, :]) - h
-    proj = u_nom[:, None, :] - excess[..., None] * g
-    proj = np.where(valid[..., None], proj, np.nan)
-    # Line ∩ circle: h g ± sqrt(u_max² - h²) t, t ⟂ g.
-    t = np.stack([-g[..., 1], g[..., 0]], axis=-1)
-    rad2 = u_max * u_max - h * h
-    ok = valid & (rad2 >= 0.0)
-    root = np.sqrt(np.where(ok, rad2, 0.0))
-    base = h[..., None] * g
-    circ_a = np.where(ok[..., None], base + root[..., None] * t, np.nan)
-    circ_b = np.where(ok[..., None], base - root[..., None] * t, np.nan)
-    parts = [radial[:, None, :], proj, circ_a, circ_b]
-    if width >= 2:
-        k, l = np.triu_indices(width, 1)
-        g1, g2, h1, h2 = g[:, k], g[:, l], h[:, k], h[:, l]
-        det = g1[..., 0] * g2[..., 1] - g1[..., 1] * g2[..., 0]
-        ok2 = valid[:, k] & valid[:, l] & (np.abs(det) > 1e-12)
-        safe_det = np.where(ok2, det, 1.0)
-        x = (h1 * g2[..., 1] - h2 * g1[..., 1]) / safe_det
-        y = (g1[..., 0] * h2 - g2[..., 0] * h1) / safe_det
-        parts.append(np.where(ok2[..., None], np.stack([x, y], axis=-1), np.nan))
-    return np.concatenate(parts, axis=1)
-
-
-def _best_feasible(u_nom, cand, g, h, valid, u_max):
-    """Index of the feasible candidate closest to u_nom, the candidates' feasibility, per agent."""
-    lhs = _dot(g[:, None, :, :], cand[:, :, None, :])  # (m, C, M)
-    row_ok = (lhs <= h[:, None, :] + FEASIBILITY_TOL) | ~valid[:, None, :]
-    norm2 = _dot(cand, cand)
-    feasible = row_ok.all(axis=2) & (norm2 <= (u_max * u_max) * (1.0 + 1e-12)) & ~np.isnan(cand[..., 0])
-    diff = cand - u_nom[:, None, :]
-    dist = np.where(feasible, _dot(diff, diff), np.inf)
-    return np.argmin(dist, axis=1), feasible.any(axis=1)
-
-
 def solve_qp(u_nom, g, h, valid, u_max: float) -> tuple[np.ndarray, np.ndarray]:
     """Solve the per-agent QP of the module docstring for m agents with rows padded to width M.
 
     ``u_nom`` (m, 2); ``g`` (m, M, 2); ``h`` (m, M); ``valid`` (m, M) bool marks real rows. Returns
     ``(u (m, 2), feasible (m,) bool)``; infeasible agents get the least-common-slack fallback.
+    Compiled (``solve_one`` of kernels/safety.c, which :func:`filter_inputs` runs too).
     """
-    u_nom = np.asarray(u_nom, dtype=float)
+    u_nom = f64(u_nom).reshape(-1, 2)
     m = len(u_nom)
     if m == 0:
         return np.zeros((0, 2)), np.zeros(0, dtype=bool)
-    cand = _candidates(u_nom, g, h, valid, u_max)
-    best, feasible = _best_feasible(u_nom, cand, g, h, valid, u_max)
-    u = cand[np.arange(m), best]
-    bad = np.flatnonzero(~feasible)
-    if len(bad):
-        u[bad] = _least_violation(u_nom[bad], g[bad], h[bad], valid[bad], u_max)
-    return u, feasible
-
-
-def _least_violation(u_nom, g, h, valid, u_max):
-    """Relax every row by the least common slack t that admits an input, then solve (bisection on t)."""
-    # u = 0 satisfies every row relaxed by max(-h): an upper bound on t.
-    hi = np.max(np.where(valid, np.maximum(-h, 0.0), 0.0), axis=1) + FEASIBILITY_TOL
-    lo = np.zeros(len(u_nom))
-    for _ in range(_BISECTION_STEPS):
-        mid = 0.5 * (lo + hi)
-        hm = h + mid[:, None]
-        cand = _candidates(u_nom, g, hm, valid, u_max)
-        _, ok = _best_feasible(u_nom, cand, g, hm, valid, u_max)
-        hi = np.where(ok, mid, hi)
-        lo = np.where(ok, lo, mid)
-    hm = h + hi[:, None]
-    cand = _candidates(u_nom, g, hm, valid, u_max)
-    best, ok = _best_feasible(u_nom, cand, g, hm, valid, u_max)
-    u = cand[np.arange(len(u_nom)), best]
-    return np.where(ok[:, None], u, 0.0)
+    g, h, valid = f64(g), f64(h), u8(np.asarray(valid, dtype=bool))
+    width = h.shape[1]
+    u, ok = np.empty((m, 2)), np.empty(m, dtype=bool)
+    rg, rh = np.empty((max(width, 1), 2)), np.empty(max(width, 1))
+    lib().solve_qp(
+        m, width, ptr(u_nom), ptr(g), ptr(h), ptr(valid), float(u_max), ptr(u), ptr(ok), ptr(rg), ptr(rh)
+    )
+    return u, ok
 
 
 def filter_inputs(u_nom, rows: SafetyRows, u_max: float, active=None) -> FilterResult:
-    """Filter a shard's nominal inputs (n, 2) through its rows; ``active`` (n,) False rows pass as 0."""
-    u_nom = np.asarray(u_nom, dtype=float).reshape(-1, 2)
-    norm = np.sqrt(_dot(u_nom, u_nom))
-    over = norm > u_max
-    u = np.where(over[:, None], u_nom * (u_max / np.where(over, norm, 1.0))[:, None], u_nom)
-    mode = np.where(over, SATURATED, UNTOUCHED).astype(np.int8)
-    # Rows that can bind under ‖u‖ <= u_max.
-    live = rows.h < u_max
-    owner, g, h = rows.owner[live], rows.g[live], rows.h[live]
-    if len(owner):
-        violated = _dot(g, u[owner]) > h + FEASIBILITY_TOL
-        agents = np.unique(owner[violated])
-    else:
-        agents = np.zeros(0, dtype=np.int64)
-    if active is not None:
-        agents = agents[np.asarray(active, dtype=bool)[agents]]
-    if len(agents):
-        pick = np.flatnonzero(np.isin(owner, agents))
-        pick = pick[np.argsort(owner[pick], kind="stable")]  # grouped by owner, each in table order
-        o, gg, hh = owner[pick], g[pick], h[pick]
-        slot = np.searchsorted(agents, o)
-        counts = np.bincount(slot, minlength=len(agents))
-        width = int(counts.max())
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        col = np.arange(len(o)) - starts[slot]
-        G = np.zeros((len(agents), width, 2))
-        H = np.zeros((len(agents), width))
-        valid = np.zeros((len(agents), width), dtype=bool)
-        G[slot, col] = gg
-        H[slot, col] = hh
-        valid[slot, col] = True
-        solved, feasible = solve_qp(u_nom[agents], G, H, valid, u_max)
-        u[agents] = solved
-        mode[agents] = np.where(feasible, CONSTRAINED, INFEASIBLE)
-    if active is not None:
-        u[~np.asarray(active, dtype=bool)] = 0.0
+    """Filter a shard's nominal inputs (n, 2) through its rows; ``active`` (n,) False rows pass as 0.
+
+    Every input above u_max is scaled onto ‖u‖ = u_max (SATURATED); an active agent with a row that can
+    bind (h < u_max) and is violated gets the QP over those rows, in table order (CONSTRAINED, or
+    INFEASIBLE with the fallback). Compiled (``pk_filter``).
+    """
+    u_nom = f64(u_nom).reshape(-1, 2)
+    n = len(u_nom)
+    u, mode = np.empty((n, 2)), np.empty(n, dtype=np.int8)
+    owner, g, h = i64(rows.owner), f64(rows.g).reshape(-1, 2), f64(rows.h)
+    mask = None if active is None else u8(np.asarray(active, dtype=bool))
+    if lib().filter(
+        n, ptr(u_nom), ptr(mask), len(owner), ptr(owner), ptr(g), ptr(h), float(u_max), ptr(u), ptr(mode)
+    ):
+        raise MemoryError("safety filter: out of memory")
     return FilterResult(u=u, mode=mode)

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pinswarm.model.functions import bump, phi, sigma1, sigma1_vec
+from pinswarm.kernels import ALPHA, BETA, REPULSION, f64, i64, lib, model_constants, ptr, u8
+from pinswarm.model.functions import sigma1_vec
 from pinswarm.params import Params
 
 __all__ = [
@@ -20,6 +21,7 @@ __all__ = [
     "cohesion_term",
     "gamma_term",
     "gamma_term_minimal",
+    "pair_sum",
     "sum_by_owner",
 ]
 
@@ -31,14 +33,11 @@ def _pairs(x, name: str) -> np.ndarray:
     return x
 
 
-def _sigma_parts(z: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """‖z‖_σ (eq 5, corrected) and its gradient n = z / sqrt(1 + ε‖z‖²) (eq 6), sharing one sqrt.
-
-    The same operations as :func:`sigma_norm` and :func:`sigma_grad`, so the values are identical.
-    """
-    z2 = np.einsum("...d,...d->...", z, z)
-    root = np.sqrt(1.0 + eps * z2)
-    return z2 / (root + 1.0), z / root[:, None]
+def _rows(term: int, dq, dp, params: Params) -> np.ndarray:
+    out = np.empty((len(dq), 2))
+    if len(dq):
+        lib().pair_rows(term, len(dq), ptr(dq), ptr(dp), ptr(model_constants(params)), ptr(out))
+    return out
 
 
 def alpha_pairs(dq, dp, params: Params) -> np.ndarray:
@@ -51,17 +50,10 @@ def alpha_pairs(dq, dp, params: Params) -> np.ndarray:
     Rows beyond the sensing range (‖dq‖ >= r) contribute exactly 0, so the caller may pass a superset of
     the neighbours. Antisymmetric: the row for (j, i) is the negation of the row for (i, j).
     φ_α(s) = ρ_h(s / r_α) φ(s - d_α) (eq 7) and a_ij share the bump ρ_h(s / r_α), evaluated once.
+    Compiled: ``alpha_row`` of kernels/terms.c, the row :func:`pinswarm.components.controller.compute_terms`
+    sums.
     """
-    dq = _pairs(dq, "dq")
-    dp = _pairs(dp, "dp")
-    if len(dq) == 0:
-        return np.zeros((0, 2))
-    s, n_ij = _sigma_parts(dq, params.epsilon)
-    a_ij = bump(s / params.r_alpha, params.h)
-    phi_a = a_ij * phi(s - params.d_alpha, params.a, params.b)
-    gradient = params.c1_alpha * phi_a[:, None] * n_ij
-    consensus = params.c2_alpha * a_ij[:, None] * dp
-    return gradient + consensus
+    return _rows(ALPHA, f64(_pairs(dq, "dq")), f64(_pairs(dp, "dp")), params)
 
 
 def alpha_repulsion_pairs(dq, params: Params) -> np.ndarray:
@@ -71,13 +63,10 @@ def alpha_repulsion_pairs(dq, params: Params) -> np.ndarray:
     lattice distance d (φ_α < 0 there), without attraction and without velocity consensus. A split
     removes the edge from the group graph; under ``Params.model == "safe"`` it never removes collision
     avoidance (docs/choices.md). Zero at and beyond d, antisymmetric like :func:`alpha_pairs`.
+    Compiled: ``repulsion_row`` of kernels/terms.c.
     """
-    dq = _pairs(dq, "dq")
-    if len(dq) == 0:
-        return np.zeros((0, 2))
-    s, n_ij = _sigma_parts(dq, params.epsilon)
-    phi_a = bump(s / params.r_alpha, params.h) * phi(s - params.d_alpha, params.a, params.b)
-    return params.c1_alpha * np.minimum(phi_a, 0.0)[:, None] * n_ij
+    dq = f64(_pairs(dq, "dq"))
+    return _rows(REPULSION, dq, dq, params)
 
 
 def beta_pairs(dq_hat, dp_hat, params: Params) -> np.ndarray:
@@ -90,17 +79,24 @@ def beta_pairs(dq_hat, dp_hat, params: Params) -> np.ndarray:
     φ_β <= 0, so the position term points from q̂ towards q_i (away from the obstacle). Agents inside an
     obstacle need no special case here: :func:`pinswarm.model.beta_agents` mirrors their q̂ so that this
     same formula pushes them out. φ_β(s) = ρ_h(s / d_β) (σ₁(s - d_β) - 1) (eq 8) and b_ik share the bump.
+    Compiled: ``beta_row`` of kernels/terms.c.
     """
-    dq_hat = _pairs(dq_hat, "dq_hat")
-    dp_hat = _pairs(dp_hat, "dp_hat")
-    if len(dq_hat) == 0:
-        return np.zeros((0, 2))
-    s, n_ik = _sigma_parts(dq_hat, params.epsilon)
-    b_ik = bump(s / params.d_beta, params.h)
-    phi_b = b_ik * (sigma1(s - params.d_beta) - 1.0)
-    gradient = params.c1_beta * phi_b[:, None] * n_ik
-    damping = params.c2_beta * b_ik[:, None] * dp_hat
-    return gradient + damping
+    return _rows(BETA, f64(_pairs(dq_hat, "dq_hat")), f64(_pairs(dp_hat, "dp_hat")), params)
+
+
+def pair_sum(term: int, dq, dp, owner, n: int, params: Params, select=None, repulse: bool = False):
+    """(n, 2): the rows of ``term`` (``ALPHA`` or ``BETA`` of :mod:`pinswarm.kernels`) summed per owner,
+    as :func:`sum_by_owner` of :func:`alpha_pairs` / :func:`beta_pairs` sums them, over the pairs with
+    ``select`` (all when None); for α with ``repulse``, plus the separately summed
+    :func:`alpha_repulsion_pairs` of the pairs outside ``select``. One compiled pass, no row arrays."""
+    dq, dp, owner = f64(dq), f64(dp), i64(owner)
+    out = np.empty((n, 2))
+    scratch = np.empty((n, 2)) if repulse else None
+    lib().pair_sum(
+        term, n, len(dq), ptr(owner), ptr(dq), ptr(dp), ptr(None if select is None else u8(select)),
+        int(repulse), ptr(model_constants(params)), ptr(out), ptr(scratch),
+    )  # fmt: skip
+    return out
 
 
 def sum_by_owner(values, owner, n: int) -> np.ndarray:

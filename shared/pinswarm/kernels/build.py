@@ -1,0 +1,90 @@
+"""Compile the tick kernels' C sources once and load them with ctypes.
+
+The kernels (``*.c`` beside this module) are plain C99 loops over whole arrays. They are compiled with
+the machine's C compiler (``$CC``, else ``cc``/``gcc``) into a shared library cached under
+``$PINSWARM_KERNEL_CACHE`` (default ``~/.cache/pinswarm/kernels``), named by a digest of the sources, the
+flags and the compiler's version, so a changed source or compiler gives a new library and never a stale
+one. ``make setup`` warms the cache (``python -m pinswarm.kernels``); a cold cache compiles at first use
+with a line on stderr (about 1 s), and concurrent first uses (test workers, service processes) each
+write a private temporary file and rename it into place, so none sees a half-written library.
+
+Floating point stays IEEE: ``-ffp-contract=off`` (no fused multiply-add the numpy expressions do not
+have), no ``-ffast-math``, no ``-march=native``; the results are bit for bit those of the same
+expression evaluated by numpy, and the same on every machine of one architecture (docs/choices.md,
+"Compiled kernels").
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+SOURCES = ("sense.c", "terms.c", "safety.c")
+HEADERS = ("common.h",)
+FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
+_HERE = Path(__file__).resolve().parent
+
+
+class KernelBuildError(RuntimeError):
+    """The C compiler is missing or failed; the message carries its command and output."""
+
+
+def compiler() -> str:
+    for name in (os.environ.get("CC"), "cc", "gcc"):
+        if name and shutil.which(name):
+            return name
+    raise KernelBuildError("no C compiler found (set CC, or install gcc): pinswarm's tick kernels need one")
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("PINSWARM_KERNEL_CACHE")
+    return Path(root) if root else Path.home() / ".cache" / "pinswarm" / "kernels"
+
+
+def _digest(cc: str) -> str:
+    h = hashlib.sha256()
+    for name in SOURCES + HEADERS:
+        h.update(name.encode())
+        h.update((_HERE / name).read_bytes())
+    h.update(" ".join(FLAGS).encode())
+    try:
+        version = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30).stdout
+    except (OSError, subprocess.SubprocessError) as exc:
+        raise KernelBuildError(f"{cc} --version failed: {exc}") from exc
+    h.update(version.encode())
+    return h.hexdigest()[:20]
+
+
+def library_path() -> Path:
+    """The cached library of the current sources (compiled now if absent)."""
+    cc = compiler()
+    path = cache_dir() / f"pinswarm-kernels-{_digest(cc)}.so"
+    if not path.exists():
+        _compile(cc, path)
+    return path
+
+
+def _compile(cc: str, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    print("pinswarm: compiling the tick kernels (once per source change, about 1 s) ...", file=sys.stderr)
+    fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=path.parent)
+    os.close(fd)
+    cmd = [cc, *FLAGS, "-o", tmp, *(str(_HERE / s) for s in SOURCES), "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        if proc.returncode != 0:
+            raise KernelBuildError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def load() -> ctypes.CDLL:
+    return ctypes.CDLL(str(library_path()))
