@@ -44,11 +44,9 @@ from pinswarm.model.safety import (
     BUFFER,
     FilterResult,
     SafetyRows,
-    concat_rows,
     filter_inputs,
-    pair_rows,
+    shard_rows,
     speed_limit,
-    speed_rows,
 )
 from pinswarm.params import Params
 
@@ -155,31 +153,19 @@ def safety_rows(sense: SenseFrame, params: Params, dt: float) -> SafetyRows:
     owner, nbr_id, dq, dp = (
         (a if keep is None else a[keep]) for a in (sense.nbr_owner, sense.nbr_id, sense.nbr_dq, sense.nbr_dp)
     )
-    # a coincident pair takes opposite unit vectors, by id order
-    pairs = pair_rows(
-        owner,
-        dq,
-        dp,
-        nbr_id,
-        reach=params.d_safe + BUFFER,
-        a_brake=params.a_brake,
-        dt=dt,
-        share=0.5,
-        ids=sense.ids,
-    )
-    statics = pair_rows(
+    v_max = speed_limit(params.a_brake, params.r, params.d_safe + BUFFER, params.clearance + BUFFER, dt)
+    pairs = (owner, nbr_id, dq, dp, sense.ids)  # a coincident pair: opposite unit vectors, by id order
+    statics = (
         sense.static_owner,
         sense.static_dq,
         -sense.p[sense.static_owner],
+        sense.static_reach + BUFFER,
         sense.static_dir,
-        reach=sense.static_reach + BUFFER,
-        a_brake=params.a_brake,
-        dt=dt,
-        share=1.0,
     )
-    v_max = speed_limit(params.a_brake, params.r, params.d_safe + BUFFER, params.clearance + BUFFER, dt)
-    speed = speed_rows(sense.p, v_max, params.u_max, dt)
-    return concat_rows([pairs, statics, speed])
+    return shard_rows(
+        pairs, statics, sense.p, d_safe=params.d_safe + BUFFER, a_brake=params.a_brake, v_max=v_max,
+        u_max=params.u_max, dt=dt,
+    )  # fmt: skip
 
 
 def safety_filter(sense: SenseFrame, u_nominal: np.ndarray, params: Params, dt: float) -> FilterResult:

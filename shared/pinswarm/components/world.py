@@ -109,21 +109,9 @@ def sense(
     n_total = len(state.q)
     row_of = np.full(n_total, -1, dtype=np.int64)
     row_of[ids] = np.arange(len(ids))
-    e = state.edges
-    if len(e):
-        # Both directions of every edge that touches the shard. No sort is needed for determinism:
-        # for each owner i the pairs come as (j > i ascending) then (j < i ascending) whatever the
-        # shard, so per-owner sums (bincount, in array order) are identical in every wiring.
-        src = np.concatenate([e[:, 0], e[:, 1]])
-        dst = np.concatenate([e[:, 1], e[:, 0]])
-        if len(ids) < n_total:
-            keep = row_of[src] >= 0
-            src, dst = src[keep], dst[keep]
-    else:
-        src = dst = np.zeros(0, dtype=np.int64)
+    owner, dst, nbr_dq, nbr_dp = _neighbours(state, row_of)
     q_own = state.q[ids]
     p_own = state.p[ids]
-    owner = row_of[src]
     active_rows = ~state.failed[ids]
     if isinstance(obstacles, ObstacleSet):
         obstacles = (obstacles,)
@@ -134,7 +122,7 @@ def sense(
     b_owner, b_dq, b_dp, b_inside = _stack_parts(parts, starts)
     statics = {}
     if params.safe:
-        statics["nbr_visible"] = _visible(state.q, src, dst, owner, spans)
+        statics["nbr_visible"] = _visible(state.q, ids[owner], dst, owner, spans)
         failed_ids = np.flatnonzero(state.failed)
         swarm = swarm or n_total // len(obstacles)  # agents of one swarm (the batched engine's block)
         parts = [
@@ -151,14 +139,30 @@ def sense(
         failed=state.failed[ids].copy(),
         nbr_owner=owner,
         nbr_id=dst,
-        nbr_dq=state.q[dst] - state.q[src],
-        nbr_dp=state.p[dst] - state.p[src],
+        nbr_dq=nbr_dq,
+        nbr_dp=nbr_dp,
         beta_owner=b_owner,
         beta_dq=b_dq,
         beta_dp=b_dp,
         beta_inside=b_inside,
         **statics,
     )
+
+
+def _neighbours(state: WorldState, row_of: np.ndarray):
+    """(owner row, neighbour id, q_j - q_i, p_j - p_i) of every edge that touches the shard, both
+    directions (``pk_neighbours``). No sort is needed for determinism: for each owner i the pairs come
+    as (j > i ascending) then (j < i ascending) whatever the shard, so per-owner sums (in row order) are
+    identical in every wiring."""
+    e = i64(state.edges).reshape(-1, 2)
+    size = 2 * len(e)
+    owner, nbr_id = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)
+    dq, dp = np.empty((size, 2)), np.empty((size, 2))
+    q, p = f64(state.q), f64(state.p)
+    k = lib().neighbours(
+        len(e), ptr(e), ptr(row_of), ptr(q), ptr(p), ptr(owner), ptr(nbr_id), ptr(dq), ptr(dp)
+    )
+    return owner[:k], nbr_id[:k], dq[:k], dp[:k]
 
 
 def _visible(q_all, src, dst, owner, spans) -> np.ndarray | None:

@@ -33,6 +33,8 @@ SIGNATURES = {
     "pk_speed_rows": (_I, [_I, _P, _D, _D, _P, _P, _P]),
     "pk_solve_qp": (None, [_I, _I, _P, _P, _P, _P, _D, _P, _P, _P, _P]),
     "pk_filter": (ctypes.c_int, [_I, _P, _P, _I, _P, _P, _P, _D, _P, _P]),
+    "pk_neighbours": (_I, [_I, _P, _P, _P, _P, _P, _P, _P, _P]),
+    "pk_proximity_edges": (_I, [_I, _P, _P, _I, _D, _I, _P]),
     "pk_pair_rows": (None, [ctypes.c_int, _I, _P, _P, _P, _P]),
     "pk_pair_sum": (None, [ctypes.c_int, _I, _I, _P, _P, _P, _P, ctypes.c_int, _P, _P, _P]),
 }

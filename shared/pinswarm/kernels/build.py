@@ -25,7 +25,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-SOURCES = ("sense.c", "terms.c", "safety.c")
+SOURCES = ("graph.c", "sense.c", "terms.c", "safety.c")
 HEADERS = ("common.h",)
 FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
 _HERE = Path(__file__).resolve().parent

@@ -182,3 +182,28 @@ int64_t pk_static_hazards(int64_t n, const double *q, const int64_t *ids, const 
     }
     return k;
 }
+
+/* The neighbour rows of a shard from the undirected edges (E x 2, i < j, lexicographic): first every
+ * edge as (i -> j), then every edge as (j -> i), each kept when its source is in the shard (row_of >= 0).
+ * So each owner's rows come as its j > i ascending, then its j < i ascending, whatever the shard.
+ * Writes owner (the source's shard row), nbr_id (the target), dq = q[target] - q[source] and
+ * dp = p[target] - p[source]; returns the row count (at most 2 E). */
+int64_t pk_neighbours(int64_t ne, const int64_t *edges, const int64_t *row_of, const double *q, const double *p,
+                      int64_t *owner, int64_t *nbr_id, double *dq, double *dp) {
+    int64_t k = 0;
+    for (int pass = 0; pass < 2; pass++) {
+        for (int64_t e = 0; e < ne; e++) {
+            const int64_t src = edges[2 * e + pass], dst = edges[2 * e + 1 - pass];
+            const int64_t row = row_of[src];
+            if (row < 0) continue;
+            owner[k] = row;
+            nbr_id[k] = dst;
+            dq[2 * k] = q[2 * dst] - q[2 * src];
+            dq[2 * k + 1] = q[2 * dst + 1] - q[2 * src + 1];
+            dp[2 * k] = p[2 * dst] - p[2 * src];
+            dp[2 * k + 1] = p[2 * dst + 1] - p[2 * src + 1];
+            k++;
+        }
+    }
+    return k;
+}

@@ -80,6 +80,7 @@ __all__ = [
     "barrier_value",
     "filter_inputs",
     "solve_qp",
+    "shard_rows",
     "speed_limit",
     "speed_rows",
 ]
@@ -150,10 +151,9 @@ def speed_limit(a_brake: float, sensing: float, d_safe: float, clearance: float,
 def speed_rows(p, v_max: float, u_max: float, dt: float) -> SafetyRows:
     """One row per moving agent: p̂ᵀ(p + u dt) <= sqrt(v_max² - (u_max dt)²) (module docstring)."""
     p = f64(p).reshape(-1, 2)
-    v_row = np.sqrt(max(v_max * v_max - (u_max * dt) ** 2, 0.0))
-    owner, g, h = np.empty(len(p), dtype=np.int64), np.empty((len(p), 2)), np.empty(len(p))
-    k = lib().speed_rows(len(p), ptr(p), float(v_row), float(dt), ptr(owner), ptr(g), ptr(h))
-    return SafetyRows(owner=owner[:k], g=g[:k], h=h[:k])
+    table = _Table(len(p))
+    table.speed(p, v_max, u_max, dt)
+    return table.rows()
 
 
 def pair_rows(owner, dq, dp, coincident_dir, *, reach, a_brake: float, dt: float, share: float, ids=None):
@@ -165,32 +165,61 @@ def pair_rows(owner, dq, dp, coincident_dir, *, reach, a_brake: float, dt: float
     coincident pair then takes opposite unit vectors by id order (+x towards the larger id).
     ``reach``: D, a scalar or (K,). Compiled (``pk_barrier_rows``).
     """
-    owner = i64(owner)
-    dq, dp = f64(dq).reshape(-1, 2), f64(dp).reshape(-1, 2)
-    k = len(dq)
-    reach_arr = None if np.ndim(reach) == 0 else f64(reach)
-    g, h = np.empty((k, 2)), np.empty(k)
-    if ids is None:
-        fallback, nbr_id = f64(coincident_dir).reshape(-1, 2), None
-    else:
-        fallback, nbr_id, ids = None, i64(coincident_dir), i64(ids)
-    lib().barrier_rows(
-        k, ptr(dq), ptr(dp), ptr(reach_arr), float(reach) if reach_arr is None else 0.0, ptr(fallback),
-        ptr(owner), ptr(nbr_id), ptr(ids), float(a_brake / share), float(dt), float(share), ptr(g), ptr(h),
-    )  # fmt: skip
-    return SafetyRows(owner=owner, g=g, h=h)
+    table = _Table(len(owner))
+    table.barrier(owner, dq, dp, coincident_dir, reach=reach, a_brake=a_brake, dt=dt, share=share, ids=ids)
+    return table.rows()
 
 
-def concat_rows(parts: list[SafetyRows]) -> SafetyRows:
-    """Rows of several kinds in one table. Not regrouped: :func:`filter_inputs` groups the few rows it
-    needs by owner with a stable sort, so an owner's rows keep the order of ``parts``."""
-    if not parts:
-        return SafetyRows(np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros(0))
-    return SafetyRows(
-        np.concatenate([p.owner for p in parts]),
-        np.concatenate([p.g for p in parts]),
-        np.concatenate([p.h for p in parts]),
-    )
+class _Table:
+    """A row table filled in place, part after part, by the kernels (no concatenation)."""
+
+    def __init__(self, size: int):
+        self.owner, self.g, self.h = np.empty(size, dtype=np.int64), np.empty((size, 2)), np.empty(size)
+        self.used = 0
+
+    def barrier(self, owner, dq, dp, coincident_dir, *, reach, a_brake, dt, share, ids=None) -> None:
+        """Append :func:`pair_rows`' rows."""
+        k, at = len(owner), self.used
+        dq, dp = f64(dq).reshape(-1, 2), f64(dp).reshape(-1, 2)
+        self.owner[at : at + k] = owner
+        reach_arr = None if np.ndim(reach) == 0 else f64(reach)
+        if ids is None:
+            fallback, nbr_id = f64(coincident_dir).reshape(-1, 2), None
+        else:
+            fallback, nbr_id, ids = None, i64(coincident_dir), i64(ids)
+        lib().barrier_rows(
+            k, ptr(dq), ptr(dp), ptr(reach_arr), float(reach) if reach_arr is None else 0.0, ptr(fallback),
+            ptr(self.owner[at:]), ptr(nbr_id), ptr(ids), float(a_brake / share), float(dt), float(share),
+            ptr(self.g[at:]), ptr(self.h[at:]),
+        )  # fmt: skip
+        self.used += k
+
+    def speed(self, p, v_max: float, u_max: float, dt: float) -> None:
+        """Append :func:`speed_rows`' rows."""
+        v_row = np.sqrt(max(v_max * v_max - (u_max * dt) ** 2, 0.0))
+        at = self.used
+        self.used += lib().speed_rows(
+            len(p), ptr(p), float(v_row), float(dt), ptr(self.owner[at:]), ptr(self.g[at:]), ptr(self.h[at:])
+        )
+
+    def rows(self) -> SafetyRows:
+        k = self.used
+        return SafetyRows(owner=self.owner[:k], g=self.g[:k], h=self.h[:k])
+
+
+def shard_rows(pairs, statics, p, *, d_safe: float, a_brake: float, v_max: float, u_max: float, dt: float):
+    """The rows of a shard in one table: ``pairs`` (owner, neighbour id, dq, dp, the shard's ids: half the
+    barrier each, reach ``d_safe``), then ``statics`` (owner, dq, dp, reach, fallback n: the whole
+    barrier), then :func:`speed_rows` of ``p``. The same rows as :func:`pair_rows` twice and
+    :func:`speed_rows`, in that order."""
+    p = f64(p).reshape(-1, 2)
+    table = _Table(len(pairs[0]) + len(statics[0]) + len(p))
+    owner, nbr_id, dq, dp, ids = pairs
+    table.barrier(owner, dq, dp, nbr_id, reach=d_safe, a_brake=a_brake, dt=dt, share=0.5, ids=ids)
+    owner, dq, dp, reach, fallback = statics
+    table.barrier(owner, dq, dp, fallback, reach=reach, a_brake=a_brake, dt=dt, share=1.0)
+    table.speed(p, v_max, u_max, dt)
+    return table.rows()
 
 
 def solve_qp(u_nom, g, h, valid, u_max: float) -> tuple[np.ndarray, np.ndarray]:

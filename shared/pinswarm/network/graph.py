@@ -9,13 +9,10 @@ Every function here is pure and vectorised (numpy / scipy), with no I/O.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, shortest_path
-from scipy.spatial import cKDTree
 
 __all__ = [
     "canonical_edges",
@@ -80,37 +77,38 @@ def proximity_edges(q: ArrayLike, r: float, active: ArrayLike | None = None) -> 
 
     Notes
     -----
-    Uses ``cKDTree.query_pairs`` (``<= r``) with a range widened by a relative 1e-12, then re-filters
-    with the strict inequality on ``np.hypot`` lengths, so the result equals a brute-force O(n^2)
-    evaluation of the same strict test. O(n log n + E); about 0.2 s for n = 100 000 at unit density.
+    Compiled (``pk_proximity_edges``, kernels/graph.c): a hashed uniform grid of cell side r, then the
+    strict test on ``hypot`` lengths, so the result equals a brute-force O(n^2) evaluation of the same
+    test, in O(n + E).
     """
     q = np.asarray(q, dtype=np.float64)
     if q.ndim != 2 or q.shape[1] != 2:
         raise ValueError(f"q must have shape (n, 2), got {q.shape}")
+    return _grid_edges(q, r, active, q.shape[0])
+
+
+def _grid_edges(q: FloatArray, r: float, active, block: int) -> IntArray:
+    from pinswarm.kernels import f64, lib, ptr, u8
+
     n = q.shape[0]
-    if active is None:
-        idx = np.arange(n, dtype=np.int64)
-    else:
+    mask = None
+    if active is not None:
         mask = np.asarray(active, dtype=bool)
         if mask.shape != (n,):
             raise ValueError(f"active must have shape ({n},), got {mask.shape}")
-        idx = np.flatnonzero(mask).astype(np.int64)
-    if not r > 0 or idx.size < 2:
+        mask = u8(mask)
+    if not r > 0 or block < 2:
         return _empty_edges()
-    pts = q[idx]
-    if idx.size <= SMALL_GRAPH:
-        return _small_proximity_edges(pts, idx, float(r), n)
-    tree = cKDTree(pts)
-    pairs = tree.query_pairs(float(r) * (1.0 + 1e-12), output_type="ndarray")
-    if pairs.shape[0] == 0:
-        return _empty_edges()
-    pairs = pairs.astype(np.int64)  # query_pairs gives i < j
-    d = pts[pairs[:, 1]] - pts[pairs[:, 0]]
-    keep = np.hypot(d[:, 0], d[:, 1]) < r
-    e = idx[pairs[keep]]  # idx is increasing, so i < j is preserved
-    keys = e[:, 0] * n + e[:, 1]  # one sort on a single key: lexicographic (i, j) order
-    keys.sort()
-    return np.stack([keys // n, keys % n], axis=1)
+    q = f64(q)
+    cap = 4 * n + 64  # about 3 n edges at the lattice density; more room on demand
+    while True:
+        out = np.empty((cap, 2), dtype=np.int64)
+        count = lib().proximity_edges(n, ptr(q), ptr(mask), block, float(r), cap, ptr(out))
+        if count >= 0:
+            return out[:count]
+        if count == -1:
+            raise MemoryError("proximity graph: out of memory")
+        cap *= 4
 
 
 def _keys(edges: IntArray, base: int) -> IntArray:
@@ -183,47 +181,14 @@ def block_proximity_edges(q: ArrayLike, r: float, block: int, active: ArrayLike 
 
     Agent ``a`` belongs to swarm ``a // block``; agents of different swarms are never neighbours. The
     result equals the concatenation, in swarm order, of each swarm's own :func:`proximity_edges`
-    offset by its first id: the same strict test on the same ``np.hypot`` lengths, in the same
+    offset by its first id: the same strict test on the same ``hypot`` lengths, in the same
     (lexicographic) order, so a swarm sees exactly the graph it would see alone.
     """
     q = np.asarray(q, dtype=np.float64)
     n = q.shape[0]
     if block <= 0 or n % block:
         raise ValueError(f"block {block} does not divide the {n} agents")
-    mask = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-    if not r > 0 or block < 2:
-        return _empty_edges()
-    if block > SMALL_GRAPH:
-        parts = [proximity_edges(q[s : s + block], r, mask[s : s + block]) + s for s in range(0, n, block)]
-        return np.concatenate(parts) if parts else _empty_edges()
-    i, j = _upper_pairs(block)
-    qb = q.reshape(-1, block, 2)
-    d = qb[:, j] - qb[:, i]
-    keep = np.hypot(d[..., 0], d[..., 1]) < r
-    mb = mask.reshape(-1, block)
-    keep &= mb[:, i] & mb[:, j]
-    swarm, pair = np.nonzero(keep)
-    base = swarm.astype(np.int64) * block
-    return np.stack([base + i[pair], base + j[pair]], axis=1)
-
-
-@functools.lru_cache(maxsize=SMALL_GRAPH + 1)
-def _upper_pairs(m: int) -> tuple[IntArray, IntArray]:
-    i, j = np.triu_indices(m, k=1)
-    i.flags.writeable = False
-    j.flags.writeable = False
-    return i, j
-
-
-def _small_proximity_edges(pts: FloatArray, idx: IntArray, r: float, n: int) -> IntArray:
-    """All-pairs version of :func:`proximity_edges` for a few points: the same strict test on the same
-    ``np.hypot`` lengths, so the same edges in the same (lexicographic) order."""
-    i, j = _upper_pairs(len(pts))
-    d = pts[j] - pts[i]
-    keep = np.hypot(d[:, 0], d[:, 1]) < r
-    if not keep.any():
-        return _empty_edges()
-    return np.stack([idx[i[keep]], idx[j[keep]]], axis=1)
+    return _grid_edges(q, r, active, block)
 
 
 def _small_components(n: int, e: IntArray, mask: NDArray[np.bool_]) -> IntArray:
