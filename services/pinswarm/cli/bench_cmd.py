@@ -1,4 +1,5 @@
-"""``pinswarm bench [--quick] [--json OUT]``: benchmarks that print figures (never timed tests)."""
+"""``pinswarm bench [--quick] [--json OUT] [--only ENTRY] [--baseline REV]``: benchmarks that print
+figures (never timed tests); ``pinswarm bench --readme BENCH.json`` regenerates the README's speed table."""
 
 from __future__ import annotations
 
@@ -7,10 +8,12 @@ import subprocess
 import sys
 import time
 
+from pinswarm.bench.workloads import COMMAND_NAMES, ENGINE_NAMES
 from pinswarm.cli.errors import UsageError
 from pinswarm.progress import progress_bar
 
 ENTRIES = (
+    "scenarios",
     "engine_scaling",
     "pin_selection",
     "planning",
@@ -21,18 +24,55 @@ ENTRIES = (
 )
 
 
+# The scenarios entry's workloads, engine then whole commands.
+WORKLOADS = ENGINE_NAMES + COMMAND_NAMES
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "bench",
         help="run the benchmarks; print a table and write JSON",
-        description="Benchmarks of the engine, pin selection, planning, the distributed tick "
-        "(beside a bare zenoh barrier measured in the same run), the pin-selection study and the "
-        "mission-control gateway (goal POST -> effect, SSE rate with 5 clients), and a run across three "
-        "network-namespace hosts beside one host (root only).",
+        description="Benchmarks of real workloads (scenarios: paper-navigation, 60- and 100-agent "
+        "generated obstacle maps, a minimal group with delay tables, a 10 000-agent open field under the "
+        "safe model, a 2-tick `simulate` and the mission benchmark's quick set; ticks/s, agent-steps/s, "
+        "real-time factor and the time per tick by phase, optionally beside a baseline commit), of the "
+        "engine's scaling, pin selection, planning, the distributed tick (beside a bare zenoh barrier "
+        "measured in the same run), the pin-selection study and the mission-control gateway (goal POST -> "
+        "effect, SSE rate with 5 clients), and a run across three network-namespace hosts beside one host "
+        "(root only).",
+        epilog="Side by side with an older commit: `pinswarm bench --only scenarios --baseline 0a2b0aa "
+        "--json bench.json` checks REV out in a temporary git worktree, builds its own venv (kept in "
+        "~/.cache/pinswarm/bench-baseline/<sha> for the next run) and alternates the runs current, "
+        "baseline, current, ...; each speed-up is the median of the per-pair ratios. Then `pinswarm bench "
+        "--readme bench.json` rewrites the README's speed table from that JSON (commit and date included).",
     )
     p.add_argument("--quick", action="store_true", help="smaller sizes and fewer repeats (minutes, not tens)")
     p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
     p.add_argument("--only", action="append", choices=ENTRIES, help="run only these entries (repeatable)")
+    p.add_argument(
+        "--baseline",
+        metavar="REV",
+        default=None,
+        help="scenarios entry: also time the git commit REV, built in a temporary worktree and its own venv, "
+        "run for run beside the current tree (A B A B ...), and report each speed-up as the median of the "
+        "per-pair ratios",
+    )
+    p.add_argument(
+        "--workload",
+        action="append",
+        choices=WORKLOADS,
+        help="scenarios entry: time only these workloads (repeatable; default all)",
+    )
+    p.add_argument(
+        "--readme",
+        metavar="BENCH_JSON",
+        default=None,
+        help="run nothing: regenerate the speed table of README.md (--readme-file) from the JSON of a "
+        "`pinswarm bench --only scenarios ... --json BENCH_JSON` run",
+    )
+    p.add_argument(
+        "--readme-file", default="README.md", help="the README that --readme rewrites (default README.md)"
+    )
     p.set_defaults(handler=run)
 
 
@@ -59,12 +99,63 @@ def _experiment_wall(quick: bool) -> dict:
     return {"command": " ".join(cmd[3:]), "runs": runs, "seconds": wall, "exit": proc.returncode}
 
 
+def _readme(args) -> int:
+    from pathlib import Path
+
+    from pinswarm.bench.scenarios import update_readme
+
+    try:
+        doc = json.loads(Path(args.readme).read_text())
+        scen = doc["scenarios"] if "scenarios" in doc else doc
+        scen["engine"], scen["commands"]  # noqa: B018 - a scenarios result has both
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f"--readme {args.readme}: not the JSON of a scenarios run ({exc})") from None
+    path = Path(args.readme_file)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise UsageError(f"--readme-file {path}: {exc.strerror}") from None
+    try:
+        new = update_readme(text, scen)
+    except ValueError as exc:
+        raise UsageError(f"--readme-file {path}: {exc}") from None
+    path.write_text(new)
+    print(f"{path}: speed table regenerated from {args.readme} (commit {scen['current']['commit'][:7]})")
+    return 0
+
+
+def _check_rev(rev: str) -> None:
+    """--baseline REV must name a commit of the current tree's repository (exit 2 otherwise)."""
+    from pinswarm.bench.scenarios import BenchError, _commit_info, current_tree
+
+    root = current_tree().root
+    if root is None:
+        raise UsageError("--baseline: the current tree is not a git checkout")
+    try:
+        _commit_info(root, rev)
+    except BenchError:
+        raise UsageError(f"--baseline {rev}: not a commit of {root}") from None
+
+
 def run(args) -> int:
     from pinswarm.bench import measure
 
+    if args.readme is not None:
+        return _readme(args)
     only = set(args.only or ENTRIES)
+    for flag, value in (("--baseline", args.baseline), ("--workload", args.workload)):
+        if value is not None and "scenarios" not in only:
+            raise UsageError(f"{flag} applies to the scenarios entry (add --only scenarios)")
     quick = args.quick
     results: dict = {"quick": quick}
+
+    if args.baseline is not None:
+        _check_rev(args.baseline)
+
+    def scenarios():
+        from pinswarm.bench.scenarios import scenarios_bench
+
+        return scenarios_bench(quick, args.baseline, only=set(args.workload) if args.workload else None)
 
     def engine_scaling():
         sizes = (10, 100, 1000, 10_000) if quick else (10, 100, 1000, 10_000, 100_000)
@@ -87,6 +178,7 @@ def run(args) -> int:
         return multihost_tick(duration=4.0 if quick else 10.0)
 
     entries = {
+        "scenarios": scenarios,
         "engine_scaling": engine_scaling,
         "pin_selection": lambda: measure.pin_selection(repeats=3 if quick else 5),
         "planning": lambda: measure.planning(seeds=range(4) if quick else range(10)),
@@ -97,11 +189,16 @@ def run(args) -> int:
     }
     chosen = [name for name in entries if name in only]
     bar = progress_bar(len(chosen), unit="benchmark", desc="bench")
+    from pinswarm.bench.scenarios import BenchError
+
     try:
         for name in chosen:
             bar.set_postfix_str(name)
             results[name] = entries[name]()
             bar.update(1)
+    except BenchError as exc:
+        print(f"pinswarm: error: {name}: {exc}", file=sys.stderr)
+        return 1
     finally:
         bar.close()
     print(format_report(results))
@@ -113,6 +210,10 @@ def run(args) -> int:
 
 def format_report(r: dict) -> str:
     lines = []
+    if "scenarios" in r:
+        from pinswarm.bench.scenarios import format_scenarios
+
+        lines.append(format_scenarios(r["scenarios"]))
     if "engine_scaling" in r:
         e = r["engine_scaling"]
         lines.append(

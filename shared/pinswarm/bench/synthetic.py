@@ -10,6 +10,14 @@ from pinswarm.scenario import Scenario, parse_scenario
 def open_field(
     n: int, *, ticks: int = 20, seed: int = 0, operators: int = 2, dt: float = 0.02, model: str = "safe"
 ) -> Scenario:
+    """The scenario of :func:`open_field_mapping`."""
+    mapping = open_field_mapping(n, ticks=ticks, seed=seed, operators=operators, dt=dt, model=model)
+    return parse_scenario(mapping, source="<bench>")
+
+
+def open_field_mapping(
+    n: int, *, ticks: int = 20, seed: int = 0, operators: int = 2, dt: float = 0.02, model: str = "safe"
+) -> dict:
     """N agents at lattice spacing d = 1 (about 1.15 agents/m²) heading for a goal 20 m to the right,
     under ``model`` (``params.model``: the safe default or the literal paper model).
 
@@ -17,7 +25,7 @@ def open_field(
     full split checks every tick, and no virtual-node tables are needed.
     """
     side = 1.2 * math.sqrt(n / 1.15) + 4.0
-    mapping = {
+    return {
         "seed": seed,
         "scenario": {"name": f"open-field-{n}", "description": "benchmark: open field at constant density"},
         "agents": {
@@ -35,4 +43,3 @@ def open_field(
         "control": {"operators": operators, "pin_selection": "degree"},
         "params": {"model": model},
     }
-    return parse_scenario(mapping, source="<bench>")
