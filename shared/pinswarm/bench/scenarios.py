@@ -400,16 +400,8 @@ def _phase_line(label: str, ph: dict) -> str:
     return f"    {label:<9}{cells} {ph['total_ms_per_tick']:>12.3f}"
 
 
-def format_scenarios(doc: dict) -> str:
-    """The plain-text table of a :func:`scenarios_bench` result."""
-    cur, base = doc["current"], doc.get("baseline")
-    head = f"scenarios (real workloads, each tree in its own venv; current {cur['commit'][:7]}"
-    if cur.get("dirty"):
-        head += "+dirty"
-    if base:
-        head += f" vs baseline {base['commit'][:7]}, runs alternating current/baseline"
-    head += f"; load average {_load(doc)})"
-    lines = [head]
+def _engine_lines(doc: dict, base: dict | None) -> list[str]:
+    lines: list[str] = []
     lines.append(
         f"  {'workload':<26} {'N':>6} {'ticks':>6} {'ticks/s':>9} {'agent-steps/s':>14} {'RTF':>7} "
         f"{'ms/tick':>8}" + (f"  {'baseline ms/tick':>16}  speed-up [min, max]" if base else "")
@@ -427,7 +419,7 @@ def format_scenarios(doc: dict) -> str:
         if base:
             row += f"  {e['baseline']['ms_per_tick']['median']:>16.3f}  {_ratio(e['speedup'])}"
         lines.append(row)
-    runs = doc["engine"][0].get("pairs", 0) if doc["engine"] else 0
+    runs = next((e["pairs"] for e in doc["engine"] if "pairs" in e), 0)
     lines.append(f"  RTF: real-time factor (simulated s per wall s); {runs} runs per tree, medians")
     lines.append(
         "  time per tick by phase, ms (one instrumented run per tree; 'instr. total' is that run's tick):"
@@ -443,6 +435,21 @@ def format_scenarios(doc: dict) -> str:
                 missing = e[label]["phases"].get("missing") or {}
                 for phase, why in missing.items():
                     lines.append(f"    {label}: phase {phase} not measured ({why}); its time is in 'other'")
+    return lines
+
+
+def format_scenarios(doc: dict) -> str:
+    """The plain-text table of a :func:`scenarios_bench` result."""
+    cur, base = doc["current"], doc.get("baseline")
+    head = f"scenarios (real workloads, each tree in its own venv; current {cur['commit'][:7]}"
+    if cur.get("dirty"):
+        head += "+dirty"
+    if base:
+        head += f" vs baseline {base['commit'][:7]}, runs alternating current/baseline"
+    head += f"; load average {_load(doc)})"
+    lines = [head]
+    if doc["engine"]:
+        lines += _engine_lines(doc, base)
     for e in doc["commands"]:
         if "error" in e:
             lines.append(f"  command {e['name']}: error: {e['error']}")
@@ -483,7 +490,12 @@ def _load(doc: dict) -> str:
 
 
 def _num(x: float) -> str:
-    return f"{x:,.0f}".replace(",", " ")
+    """A figure as the README writes it: thousands apart by a space, one decimal below 100."""
+    return f"{x:.1f}" if abs(x) < 100 else f"{x:,.0f}".replace(",", " ")
+
+
+def _count(n: int) -> str:
+    return f"{n:,}".replace(",", " ")
 
 
 def readme_rows(doc: dict) -> list[str]:
@@ -521,7 +533,7 @@ def readme_rows(doc: dict) -> list[str]:
         figure = (
             f"{_num(c['ticks_per_s']['median'])} ticks/s, {_num(c['agent_steps_per_s']['median'])} "
             f"agent-steps/s, real-time factor {c['real_time_factor']['median']:.1f} "
-            f"({c['ticks']} ticks)"
+            f"({_count(c['ticks'])} ticks)"
         )
         ph = c.get("phases")
         split = ""

@@ -141,7 +141,8 @@ def engine_workloads(quick: bool, only: set[str] | None = None) -> list[dict]:
     def open_field():
         ticks, warmup = TICKS["open-field-10000-safe"][1 if quick else 0]
         m = open_field_mapping(OPEN_FIELD_N, ticks=ticks + warmup, model="safe")
-        label = f"synthetic open field, N = {OPEN_FIELD_N:,}, safe model, 2 operators"
+        n = f"{OPEN_FIELD_N:,}".replace(",", " ")
+        label = f"synthetic open field, N = {n}, safe model (safety filter on), 2 operators, no obstacles"
         about = {"synthetic": "open_field", "n_agents": OPEN_FIELD_N, "model": "safe"}
         return spec("open-field-10000-safe", label, m, about)
 
