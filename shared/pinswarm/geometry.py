@@ -152,7 +152,7 @@ def sight_blocked(a: np.ndarray, b: np.ndarray, obstacles: ObstacleSet) -> np.nd
     (s, e, a) and (s, e, b) too (products <= 0); a circle is passed through when the segment's closest
     point to its centre lies strictly inside it. Compiled (``pk_sight_blocked``, :mod:`pinswarm.kernels`).
     """
-    from pinswarm.kernels import f64, lib, ptr
+    from pinswarm.kernels import f64, lib
 
     a = f64(a).reshape(-1, 2)
     b = f64(b).reshape(-1, 2)
@@ -160,7 +160,7 @@ def sight_blocked(a: np.ndarray, b: np.ndarray, obstacles: ObstacleSet) -> np.nd
     if len(a) == 0 or obstacles.n_walls + obstacles.n_circles == 0:
         return out
     lib().sight_blocked(
-        len(a), ptr(a), ptr(b), obstacles.n_walls, ptr(obstacles.wall_starts), ptr(obstacles.wall_ends),
-        obstacles.n_circles, ptr(obstacles.circle_centers), ptr(obstacles.circle_radii), ptr(out),
+        len(a), a, b, obstacles.n_walls, obstacles.wall_starts, obstacles.wall_ends,
+        obstacles.n_circles, obstacles.circle_centers, obstacles.circle_radii, out,
     )  # fmt: skip
     return out

@@ -3,7 +3,8 @@
 A refactor or a compiled kernel that must leave every run bit for bit is checked by comparing these
 digests before and after (``python -m pinswarm.bench.digest --json before.json`` on each tree). The
 workloads are the bundled scenarios under both models and a deterministic slice of the mission
-benchmark's generator (every family, N from 10 to 60, 1-4 operators, both starts), cut to ``--seconds``.
+benchmark's generator (every family, N from 10 to 60, 1-4 operators, both starts; the one-operator
+missions, whose swarm is one minimal group, also with 3-tick hops), cut to ``--seconds``.
 Only APIs present since the baseline commit 0a2b0aa are used, so the same module can digest the
 baseline tree (put its folders first on PYTHONPATH).
 """
@@ -46,7 +47,11 @@ def workloads(seconds: float, missions: int):
             task = ms.Task(
                 d.i, model, d.family, d.n_agents, min(mission.duration, seconds), 0.0, mission.scenario, False
             )
-            yield f"mission-{d.i}-{d.family}-n{d.n_agents}-op{d.operators}/{model}", ms.scenario_for(task)
+            sc = ms.scenario_for(task)
+            label = f"mission-{d.i}-{d.family}-n{d.n_agents}-op{d.operators}"
+            yield f"{label}/{model}", sc
+            if d.operators == 1:  # one minimal group: its tables over 3-tick hops too
+                yield f"{label}-delay3/{model}", sc.replace(delay_ticks=3)
 
 
 def main(argv=None) -> int:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from pinswarm.components.messages import TableBatch
+from pinswarm.kernels import f64, i64, lib, u8
 
 
 def concat_batches(batches: list[TableBatch]) -> TableBatch:
@@ -51,13 +52,6 @@ def concat_batches(batches: list[TableBatch]) -> TableBatch:
         ref_stamp=np.concatenate([b.ref_stamp for b in batches]),
         ref=np.concatenate([b.ref for b in batches]),
     )
-
-
-def _expand(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """Concatenated ranges ``[starts[i], starts[i] + counts[i])`` without a Python loop."""
-    total = int(counts.sum())
-    offsets = np.cumsum(counts) - counts
-    return np.repeat(starts - offsets, counts) + np.arange(total)
 
 
 class StateTables:
@@ -140,22 +134,13 @@ class StateTables:
         pm = msg_of[ok]
         if group is not None:
             self._merge_references(b, b.recipients[ok], pm, group)
-        pair_row = self._rows(b.recipients[ok])
-        counts = np.diff(b.entry_start)[pm]
-        entry = _expand(b.entry_start[pm], counts)
-        row = np.repeat(pair_row, counts)
-        col, stamp = b.ids[entry] % self.block, b.stamps[entry]  # tables never cross swarms
-        # Freshest entry per (row, col): a group-wise max of the stamps straight into the table, then
-        # copy the values of the entries that won. Equal stamps carry equal values (an entry is a pure
-        # function of (agent, stamp)), so which of several winners is copied does not matter.
-        cell = row * self.block + col
-        flat = self._stamp.reshape(-1)
-        before = flat[cell]
-        np.maximum.at(flat, cell, stamp)
-        won = (stamp > before) & (stamp == flat[cell])
-        cell, src = cell[won], entry[won]
-        self._q.reshape(-1, 2)[cell] = b.q[src]
-        self._p.reshape(-1, 2)[cell] = b.p[src]
+        self._rows(b.recipients[ok])  # allocate the recipients' rows
+        # Freshest entry per (row, col), pair by pair (``pk_merge_tables``; tables never cross swarms).
+        lib().merge_tables(
+            len(b.senders), i64(b.recipient_start), i64(b.recipients), u8(ok),
+            i64(b.entry_start), i64(b.ids), i64(b.stamps), f64(b.q), f64(b.p),
+            self._row_of, self.block, self._stamp, self._q, self._p,
+        )  # fmt: skip
 
     def _merge_references(self, b: TableBatch, recipients: np.ndarray, msgs: np.ndarray, group) -> None:
         """Each recipient keeps the freshest reference of its own group among those it received."""

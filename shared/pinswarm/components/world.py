@@ -11,7 +11,7 @@ import numpy as np
 
 from pinswarm.components.messages import SenseFrame, WorldState
 from pinswarm.geometry import ObstacleSet, sight_blocked
-from pinswarm.kernels import f64, i64, lib, ptr, u8
+from pinswarm.kernels import f64, i64, lib, u8
 from pinswarm.model import beta_agents_for_params
 from pinswarm.network import block_proximity_edges, proximity_edges
 from pinswarm.params import Params
@@ -159,9 +159,7 @@ def _neighbours(state: WorldState, row_of: np.ndarray):
     owner, nbr_id = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)
     dq, dp = np.empty((size, 2)), np.empty((size, 2))
     q, p = f64(state.q), f64(state.p)
-    k = lib().neighbours(
-        len(e), ptr(e), ptr(row_of), ptr(q), ptr(p), ptr(owner), ptr(nbr_id), ptr(dq), ptr(dp)
-    )
+    k = lib().neighbours(len(e), e, row_of, q, p, owner, nbr_id, dq, dp)
     return owner[:k], nbr_id[:k], dq[:k], dp[:k]
 
 
@@ -203,12 +201,12 @@ def _static_part(q_own, ids, active_rows, obstacles: ObstacleSet, q_all, failed_
     dq, direction = np.empty((size, 2)), np.empty((size, 2))
     failed_q = f64(q_all[failed_ids]) if nf else np.zeros((0, 2))
     count = lib().static_hazards(
-        n, ptr(q_own), ptr(i64(ids)), ptr(u8(active_rows)),
-        obstacles.n_circles, ptr(obstacles.circle_centers), ptr(obstacles.circle_radii),
-        obstacles.n_walls, ptr(obstacles.wall_starts), ptr(obstacles.wall_ends),
-        nf, ptr(failed_q), ptr(i64(failed_ids)), int(swarm),
+        n, q_own, i64(ids), u8(active_rows),
+        obstacles.n_circles, obstacles.circle_centers, obstacles.circle_radii,
+        obstacles.n_walls, obstacles.wall_starts, obstacles.wall_ends,
+        nf, failed_q, i64(failed_ids), int(swarm),
         float(params.r), float(params.clearance), float(params.d_safe),
-        ptr(owner), ptr(dq), ptr(reach), ptr(direction),
+        owner, dq, reach, direction,
     )  # fmt: skip
     return owner[:count], dq[:count], reach[:count], direction[:count]
 

@@ -1,10 +1,11 @@
-"""Compile the tick kernels' C sources once and load them with ctypes.
+"""Compile the tick kernels' C sources once and load them as the CPython module ``_pk``.
 
-The kernels (``*.c`` beside this module) are plain C99 loops over whole arrays. They are compiled with
-the machine's C compiler (``$CC``, else ``cc``/``gcc``) into a shared library cached under
-``$PINSWARM_KERNEL_CACHE`` (default ``~/.cache/pinswarm/kernels``), named by a digest of the sources, the
-flags and the compiler's version, so a changed source or compiler gives a new library and never a stale
-one. ``make setup`` warms the cache (``python -m pinswarm.kernels``); a cold cache compiles at first use
+The kernels (``*.c`` beside this module) are plain C99 loops over whole arrays; ``module.c`` wraps them
+for Python. They are compiled with the machine's C compiler (``$CC``, else ``cc``/``gcc``), against this
+Python's and numpy's headers, into a module cached under ``$PINSWARM_KERNEL_CACHE`` (default
+``~/.cache/pinswarm/kernels``), named by a digest of the sources, the flags, the compiler's version and
+the Python and numpy versions, so a changed source, compiler or ABI gives a new module and never a
+stale one. ``make setup`` warms the cache (``python -m pinswarm.kernels``); a cold cache compiles at first use
 with a line on stderr (about 1 s), and concurrent first uses (test workers, service processes) each
 write a private temporary file and rename it into place, so none sees a half-written library.
 
@@ -16,17 +17,21 @@ expression evaluated by numpy, and the same on every machine of one architecture
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
+import importlib.machinery
+import importlib.util
 import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 import tempfile
 from pathlib import Path
 
-SOURCES = ("graph.c", "sense.c", "terms.c", "safety.c")
-HEADERS = ("common.h",)
+import numpy as np
+
+SOURCES = ("module.c", "graph.c", "sense.c", "terms.c", "safety.c", "tables.c")
+HEADERS = ("common.h", "kernels.h")
 FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
 _HERE = Path(__file__).resolve().parent
 
@@ -52,7 +57,8 @@ def _digest(cc: str) -> str:
     for name in SOURCES + HEADERS:
         h.update(name.encode())
         h.update((_HERE / name).read_bytes())
-    h.update(" ".join(FLAGS).encode())
+    h.update(" ".join(FLAGS + _includes()).encode())
+    h.update(f"{sys.version} {np.__version__} {sysconfig.get_config_var('EXT_SUFFIX')}".encode())
     try:
         version = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30).stdout
     except (OSError, subprocess.SubprocessError) as exc:
@@ -62,9 +68,9 @@ def _digest(cc: str) -> str:
 
 
 def library_path() -> Path:
-    """The cached library of the current sources (compiled now if absent)."""
+    """The cached module of the current sources (compiled now if absent)."""
     cc = compiler()
-    path = cache_dir() / f"pinswarm-kernels-{_digest(cc)}.so"
+    path = cache_dir() / f"pinswarm-kernels-{_digest(cc)}{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
     if not path.exists():
         _compile(cc, path)
     return path
@@ -75,7 +81,7 @@ def _compile(cc: str, path: Path) -> None:
     print("pinswarm: compiling the tick kernels (once per source change, about 1 s) ...", file=sys.stderr)
     fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=path.parent)
     os.close(fd)
-    cmd = [cc, *FLAGS, "-o", tmp, *(str(_HERE / s) for s in SOURCES), "-lm"]
+    cmd = [cc, *FLAGS, *_includes(), "-o", tmp, *(str(_HERE / s) for s in SOURCES), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         if proc.returncode != 0:
@@ -86,5 +92,15 @@ def _compile(cc: str, path: Path) -> None:
             os.unlink(tmp)
 
 
-def load() -> ctypes.CDLL:
-    return ctypes.CDLL(str(library_path()))
+def _includes() -> tuple[str, ...]:
+    return (f"-I{sysconfig.get_paths()['include']}", f"-I{np.get_include()}")
+
+
+def load():
+    """The module ``_pk`` (compiled first if its cache is cold)."""
+    path = str(library_path())
+    loader = importlib.machinery.ExtensionFileLoader("_pk", path)
+    spec = importlib.util.spec_from_file_location("_pk", path, loader=loader)
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    return module

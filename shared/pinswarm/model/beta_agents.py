@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pinswarm.geometry import ObstacleSet
-from pinswarm.kernels import f64, lib, ptr, u8
+from pinswarm.kernels import f64, lib, u8
 from pinswarm.model.functions import phi_beta, sigma_norm_of_distance
 from pinswarm.params import Params
 
@@ -153,9 +153,9 @@ def _sensed(q, p, active, obstacles: ObstacleSet, r_prime: float, s_in: float) -
     q_hat, p_hat = np.empty((size, 2)), np.empty((size, 2))
     inside = np.empty(size, dtype=bool)
     count = lib().beta_agents(
-        n, ptr(q), ptr(p), ptr(active), mc, ptr(obstacles.circle_centers), ptr(obstacles.circle_radii),
-        mw, ptr(obstacles.wall_starts), ptr(obstacles.wall_ends), r_prime, s_in,
-        ptr(agent), ptr(kind), ptr(index), ptr(q_hat), ptr(p_hat), ptr(inside),
+        n, q, p, active, mc, obstacles.circle_centers, obstacles.circle_radii,
+        mw, obstacles.wall_starts, obstacles.wall_ends, r_prime, s_in,
+        agent, kind, index, q_hat, p_hat, inside,
     )  # fmt: skip
     return BetaAgents(
         agent=agent[:count], obstacle_kind=kind[:count], obstacle_index=index[:count],

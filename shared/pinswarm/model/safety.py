@@ -66,7 +66,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pinswarm.kernels import f64, i64, lib, ptr, u8
+from pinswarm.kernels import f64, i64, lib, u8
 
 __all__ = [
     "CONSTRAINED",
@@ -113,7 +113,7 @@ def barrier_min_accel(s, v, reach, brake, dt: float):
         f64(x) for x in np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (s, v, reach, brake)))
     )
     out = np.empty(s.shape)
-    lib().min_accel(s.size, ptr(s), ptr(v), ptr(reach), ptr(brake), float(dt), ptr(out))
+    lib().min_accel(s.size, s, v, reach, brake, float(dt), out)
     return out
 
 
@@ -188,9 +188,9 @@ class _Table:
         else:
             fallback, nbr_id, ids = None, i64(coincident_dir), i64(ids)
         lib().barrier_rows(
-            k, ptr(dq), ptr(dp), ptr(reach_arr), float(reach) if reach_arr is None else 0.0, ptr(fallback),
-            ptr(self.owner[at:]), ptr(nbr_id), ptr(ids), float(a_brake / share), float(dt), float(share),
-            ptr(self.g[at:]), ptr(self.h[at:]),
+            k, dq, dp, reach_arr, float(reach) if reach_arr is None else 0.0, fallback,
+            self.owner[at:], nbr_id, ids, float(a_brake / share), float(dt), float(share),
+            self.g[at:], self.h[at:],
         )  # fmt: skip
         self.used += k
 
@@ -199,7 +199,7 @@ class _Table:
         v_row = np.sqrt(max(v_max * v_max - (u_max * dt) ** 2, 0.0))
         at = self.used
         self.used += lib().speed_rows(
-            len(p), ptr(p), float(v_row), float(dt), ptr(self.owner[at:]), ptr(self.g[at:]), ptr(self.h[at:])
+            len(p), p, float(v_row), float(dt), self.owner[at:], self.g[at:], self.h[at:]
         )
 
     def rows(self) -> SafetyRows:
@@ -237,9 +237,7 @@ def solve_qp(u_nom, g, h, valid, u_max: float) -> tuple[np.ndarray, np.ndarray]:
     width = h.shape[1]
     u, ok = np.empty((m, 2)), np.empty(m, dtype=bool)
     rg, rh = np.empty((max(width, 1), 2)), np.empty(max(width, 1))
-    lib().solve_qp(
-        m, width, ptr(u_nom), ptr(g), ptr(h), ptr(valid), float(u_max), ptr(u), ptr(ok), ptr(rg), ptr(rh)
-    )
+    lib().solve_qp(m, width, u_nom, g, h, valid, float(u_max), u, ok, rg, rh)
     return u, ok
 
 
@@ -255,8 +253,6 @@ def filter_inputs(u_nom, rows: SafetyRows, u_max: float, active=None) -> FilterR
     u, mode = np.empty((n, 2)), np.empty(n, dtype=np.int8)
     owner, g, h = i64(rows.owner), f64(rows.g).reshape(-1, 2), f64(rows.h)
     mask = None if active is None else u8(np.asarray(active, dtype=bool))
-    if lib().filter(
-        n, ptr(u_nom), ptr(mask), len(owner), ptr(owner), ptr(g), ptr(h), float(u_max), ptr(u), ptr(mode)
-    ):
+    if lib().filter(n, u_nom, mask, len(owner), owner, g, h, float(u_max), u, mode):
         raise MemoryError("safety filter: out of memory")
     return FilterResult(u=u, mode=mode)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pinswarm.kernels import ALPHA, BETA, REPULSION, f64, i64, lib, model_constants, ptr, u8
+from pinswarm.kernels import ALPHA, BETA, REPULSION, f64, i64, lib, model_constants, u8
 from pinswarm.model.functions import sigma1_vec
 from pinswarm.params import Params
 
@@ -36,7 +36,7 @@ def _pairs(x, name: str) -> np.ndarray:
 def _rows(term: int, dq, dp, params: Params) -> np.ndarray:
     out = np.empty((len(dq), 2))
     if len(dq):
-        lib().pair_rows(term, len(dq), ptr(dq), ptr(dp), ptr(model_constants(params)), ptr(out))
+        lib().pair_rows(term, len(dq), dq, dp, model_constants(params), out)
     return out
 
 
@@ -93,8 +93,8 @@ def pair_sum(term: int, dq, dp, owner, n: int, params: Params, select=None, repu
     out = np.empty((n, 2))
     scratch = np.empty((n, 2)) if repulse else None
     lib().pair_sum(
-        term, n, len(dq), ptr(owner), ptr(dq), ptr(dp), ptr(None if select is None else u8(select)),
-        int(repulse), ptr(model_constants(params)), ptr(out), ptr(scratch),
+        term, n, len(dq), owner, dq, dp, None if select is None else u8(select),
+        int(repulse), model_constants(params), out, scratch,
     )  # fmt: skip
     return out
 

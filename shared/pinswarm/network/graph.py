@@ -88,7 +88,7 @@ def proximity_edges(q: ArrayLike, r: float, active: ArrayLike | None = None) -> 
 
 
 def _grid_edges(q: FloatArray, r: float, active, block: int) -> IntArray:
-    from pinswarm.kernels import f64, lib, ptr, u8
+    from pinswarm.kernels import f64, lib, u8
 
     n = q.shape[0]
     mask = None
@@ -103,7 +103,7 @@ def _grid_edges(q: FloatArray, r: float, active, block: int) -> IntArray:
     cap = 4 * n + 64  # about 3 n edges at the lattice density; more room on demand
     while True:
         out = np.empty((cap, 2), dtype=np.int64)
-        count = lib().proximity_edges(n, ptr(q), ptr(mask), block, float(r), cap, ptr(out))
+        count = lib().proximity_edges(n, q, mask, block, float(r), cap, out)
         if count >= 0:
             return out[:count]
         if count == -1:
