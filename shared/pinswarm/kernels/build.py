@@ -3,9 +3,9 @@
 The kernels (``*.c`` beside this module) are plain C99 loops over whole arrays; ``module.c`` wraps them
 for Python. They are compiled with the machine's C compiler (``$CC``, else ``cc``/``gcc``), against this
 Python's and numpy's headers, into a module cached under ``$PINSWARM_KERNEL_CACHE`` (default
-``~/.cache/pinswarm/kernels``), named by a digest of the sources, the flags, the compiler's version and
-the Python and numpy versions, so a changed source, compiler or ABI gives a new module and never a
-stale one. ``make setup`` warms the cache (``python -m pinswarm.kernels``); a cold cache compiles at first use
+``~/.cache/pinswarm/kernels``), named by a digest of the sources, the flags, the compiler's name and
+the Python and numpy versions, so a changed source or ABI gives a new module and never a stale one.
+``make setup`` warms the cache (``python -m pinswarm.kernels``); a cold cache compiles at first use
 with a line on stderr (about 1 s), and concurrent first uses (test workers, service processes) each
 write a private temporary file and rename it into place, so none sees a half-written library.
 
@@ -53,25 +53,23 @@ def cache_dir() -> Path:
 
 
 def _digest(cc: str) -> str:
+    """The cache key: the sources, the flags and includes, the compiler's name, Python's and numpy's
+    versions (the ABI). Not the compiler's version (asking it costs a process at every start):
+    ``python -m pinswarm.kernels --rebuild`` recompiles after a compiler upgrade."""
     h = hashlib.sha256()
     for name in SOURCES + HEADERS:
         h.update(name.encode())
         h.update((_HERE / name).read_bytes())
-    h.update(" ".join(FLAGS + _includes()).encode())
+    h.update(" ".join((cc, *FLAGS, *_includes())).encode())
     h.update(f"{sys.version} {np.__version__} {sysconfig.get_config_var('EXT_SUFFIX')}".encode())
-    try:
-        version = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30).stdout
-    except (OSError, subprocess.SubprocessError) as exc:
-        raise KernelBuildError(f"{cc} --version failed: {exc}") from exc
-    h.update(version.encode())
     return h.hexdigest()[:20]
 
 
-def library_path() -> Path:
-    """The cached module of the current sources (compiled now if absent)."""
+def library_path(rebuild: bool = False) -> Path:
+    """The cached module of the current sources (compiled now if absent, or if ``rebuild``)."""
     cc = compiler()
     path = cache_dir() / f"pinswarm-kernels-{_digest(cc)}{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
-    if not path.exists():
+    if rebuild or not path.exists():
         _compile(cc, path)
     return path
 
