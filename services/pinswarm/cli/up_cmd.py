@@ -117,6 +117,7 @@ def _run(args, scenario, out: str, pace) -> int:
         run_id=args.run_id,
         rerun=args.rerun,
         tick_timeout=args.tick_timeout,
+        zygote=True,  # the services fork from one warm interpreter (pinswarm.services.zygote)
     )
     started = time.perf_counter()
     code, died = 1, []

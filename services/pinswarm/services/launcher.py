@@ -123,6 +123,8 @@ class Launcher:
     # Services another host runs (a mission of `pinswarm serve --deploy`): not started here.
     remote_services: frozenset = frozenset()
     start_timeout: float | None = None  # the world's bound on waiting for every service (--start-timeout)
+    # Fork the services from one warm parent (pinswarm.services.zygote) instead of exec'ing each.
+    zygote: bool = False
 
     def __post_init__(self):
         self.out = Path(self.out)
@@ -136,6 +138,11 @@ class Launcher:
         self.work.mkdir(parents=True, exist_ok=True)
         log_path = self.work / f"{name}.log"
         env = child_env(self.extra_env)
+        if self.zygote:
+            from pinswarm.services.zygote import ForkedService
+
+            module = argv[0].removeprefix("pinswarm.services.")
+            return Child(name, ForkedService(module, argv[1:], log_path, env), log_path)  # type: ignore[arg-type]
         fh = open(log_path, "wb")  # noqa: SIM115 - the child owns it until exit
         proc = subprocess.Popen(
             [sys.executable, "-m", *argv],
