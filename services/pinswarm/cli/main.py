@@ -22,6 +22,7 @@ COMMANDS = (
     "up_cmd",
     "experiment_cmd",
     "view_cmd",
+    "export_cmd",
     "bench_cmd",
     "serve_cmd",
     "deploy_cmd",

@@ -11,6 +11,7 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.export_cmd import add_mcap_argument, check_mcap_path, write_mcap_for_run
 from pinswarm.cli.interrupt import Interrupt
 from pinswarm.cli.run_folder import add_out_arguments, claim
 from pinswarm.cli.run_report import add_arrival_argument, report_run
@@ -39,12 +40,14 @@ def register(sub) -> None:
         help="no progress bar (one shows on a terminal when the run lasts more than 2 s)",
     )
     add_rerun_arguments(p)
+    add_mcap_argument(p)
     p.set_defaults(handler=run)
 
 
 def run(args) -> int:
     scenario = scenario_from_args(args)
     out = args.out or f"runs/{scenario.name}"
+    args.mcap_path = check_mcap_path(args.mcap, args.force)
     with claim(out, args.force):
         return _run(args, scenario, out)
 
@@ -93,6 +96,7 @@ def _run(args, scenario, out: str) -> int:
             file=sys.stderr,
         )
         return interrupt.exit_code
+    write_mcap_for_run(out, args.mcap_path)
     if rerun_requested(args):
         arrays, doc = load_run(out)
         write_rerun_for_run(out, arrays, doc, args)

@@ -12,6 +12,7 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.export_cmd import add_mcap_argument, check_mcap_path, write_mcap_for_run
 from pinswarm.cli.interrupt import Interrupt
 from pinswarm.cli.run_folder import add_out_arguments, claim
 from pinswarm.cli.run_report import add_arrival_argument, report_run
@@ -64,6 +65,7 @@ def register(sub) -> None:
         default=10.0,
         help="seconds the world waits for a shard before it is a failed shard",
     )
+    add_mcap_argument(p)
     add_deploy_arguments(p)  # multi-host: pinswarm.cli.up_deploy
     p.set_defaults(handler=run)
 
@@ -86,8 +88,11 @@ def run(args) -> int:
     if args.deploy is not None or args.host is not None:
         if args.deploy is None:
             raise UsageError("--host: only with --deploy FILE")
+        if args.mcap is not None:
+            raise UsageError("--mcap: not with --deploy (export the world host's record: pinswarm export)")
         return run_host(args, scenario, pace)
     out = args.out or f"runs/{scenario.name}-up"
+    args.mcap_path = check_mcap_path(args.mcap, args.force)
     with claim(out, args.force):
         return _run(args, scenario, out, pace)
 
@@ -177,5 +182,6 @@ def _run(args, scenario, out: str, pace) -> int:
     if sum(drops.values()):
         per = ", ".join(f"{name} {n}" for name, n in sorted(drops.items()) if n)
         print(f"  dropped messages: {sum(drops.values())} ({per})")
+    write_mcap_for_run(out, args.mcap_path)
     _, doc = load_run(out)
     return report_run(doc["summary"], scenario.operators, doc["events"], require_arrival=args.require_arrival)
