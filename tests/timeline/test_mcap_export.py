@@ -211,7 +211,8 @@ def test_other_commands_do_not_import_mcap_or_foxglove():
 
     code = (
         "import sys; from pinswarm.cli.main import build_parser; build_parser(); "
-        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('mcap', 'mcap_ros2', 'foxglove', 'rerun')))"
+        "heavy = ('mcap', 'mcap_ros2', 'foxglove', 'rerun'); "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60)
     assert out.stdout.strip() == "[]"
