@@ -258,7 +258,8 @@ def test_a_signalled_view_ends_its_rerun_server(short_run, signum):
         assert proc.poll() is None, "".join(lines)
         children = _children(proc.pid)
         assert children and _connectable(port) and _connectable(port + 1)
-        assert _listening_pids(port) & set(children) and _listening_pids(port + 1) & set(children)
+        # gRPC: the rerun child; the web viewer's page: pinswarm itself, in front of rerun's (web_viewer.py)
+        assert _listening_pids(port) & set(children) and _listening_pids(port + 1) & {proc.pid}
         proc.send_signal(signum)
         proc.wait(timeout=20)
         if signum == signal.SIGTERM:

@@ -1,7 +1,9 @@
 """Where recordings go: a ``.rrd`` file next to ``run.npz``, a native viewer, or a loopback server.
 
 Every server binds 127.0.0.1 only. Serving uses the ``rerun`` executable shipped with ``rerun-sdk``
-(``--bind 127.0.0.1``): the Python SDK's own web-viewer server binds every interface.
+(``--bind 127.0.0.1``): the Python SDK's own web-viewer server binds every interface. The web viewer's
+page is served by :class:`pinswarm.timeline.web_viewer.ViewerPage` in front of rerun's, and no rerun
+child reports analytics, so the viewer makes no request off the host (see that module).
 
 A server never outlives the command that started it: :meth:`Served.wait` stops it on Ctrl-C and on
 SIGTERM / SIGHUP, and on Linux every server child gets ``PR_SET_PDEATHSIG`` so that it ends even when its
@@ -20,7 +22,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -157,9 +159,9 @@ def grpc_url(port: int) -> str:
 
 
 def web_url(web_port: int, grpc_port: int) -> str:
-    return (
-        f"http://{LOOPBACK}:{int(web_port)}/?url=rerun%2Bhttp%3A%2F%2F{LOOPBACK}%3A{int(grpc_port)}%2Fproxy"
-    )
+    from pinswarm.timeline.web_viewer import viewer_url
+
+    return viewer_url(web_port, grpc_port)
 
 
 def _server_popen(cmd: list[str], **kw) -> subprocess.Popen:
@@ -199,13 +201,18 @@ def signals_as_interrupt():
 
 @dataclass
 class Served:
-    """A running loopback server (a ``rerun`` process); ``stop()`` ends it (also on ``with`` exit)."""
+    """A running loopback server (a ``rerun`` process, and the viewer page in front of its web server);
+    ``stop()`` ends them (also on ``with`` exit)."""
 
     processes: list[subprocess.Popen]
     grpc_url: str | None
     web_url: str | None
+    pages: list = field(default_factory=list)  # ViewerPage servers (threads of this process)
 
     def stop(self, timeout: float = 5.0) -> None:
+        for page in self.pages:
+            page.stop()
+        self.pages = []
         for p in self.processes:
             if p.poll() is None:
                 p.terminate()
@@ -235,9 +242,24 @@ class Served:
 
 
 def _server_env() -> dict[str, str]:
-    env = dict(os.environ)
-    env.setdefault("RUST_LOG", "warn")
-    return env
+    """A rerun child's environment: quiet logs, rerun's analytics off for it (``web_viewer.rerun_env``)."""
+    from pinswarm.timeline.web_viewer import rerun_env
+
+    return rerun_env()
+
+
+def start_viewer_page(
+    web_port: int, upstream_port: int, grpc_port: int, proc: subprocess.Popen, timeout: float
+):
+    """Once rerun's web-viewer server listens on the private ``upstream_port``: the page pinswarm serves
+    on ``web_port`` in front of it (``web_viewer.ViewerPage``)."""
+    from pinswarm.timeline.web_viewer import ViewerPage
+
+    _wait_listening(int(upstream_port), proc, timeout)
+    try:
+        return ViewerPage(web_port, upstream_port, grpc_port)
+    except OSError as exc:
+        raise RuntimeError(f"port {web_port} on {LOOPBACK} is in use ({exc.strerror})") from None
 
 
 def serve_rrd(
@@ -259,7 +281,8 @@ def serve_rrd(
     if web:
         web_port = free_port() if web_port is None else int(web_port)
         check_free(web_port)
-        cmd += ["--serve-web", "--web-viewer-port", str(web_port)]
+        upstream = free_port()  # rerun's own web server: private, behind the viewer page
+        cmd += ["--serve-web", "--web-viewer-port", str(upstream)]
     else:
         cmd += ["--serve-grpc"]
     cmd.append(str(path))
@@ -268,7 +291,7 @@ def serve_rrd(
     try:
         _wait_listening(grpc_port, proc, timeout)
         if web:
-            _wait_listening(int(web_port), proc, timeout)
+            served.pages.append(start_viewer_page(web_port, upstream, grpc_port, proc, timeout))
     except BaseException:
         served.stop()
         raise
@@ -370,16 +393,18 @@ def attach_sinks(
         raise ValueError("attach_sinks: no sink asked for")
     rec.set_sinks(*sinks, default_blueprint=default_blueprint(scenario, tick_latency=tick_latency))
     wurl = None
+    pages = []
     if serve_port is not None and web_port is not None:
+        upstream = free_port()
         proc = _server_popen(
-            [rerun_executable(), "--bind", LOOPBACK, "--serve-web", "--web-viewer-port", str(web_port), url]
+            [rerun_executable(), "--bind", LOOPBACK, "--serve-web", "--web-viewer-port", str(upstream), url]
         )
         procs.append(proc)
-        _wait_listening(int(web_port), proc, 20.0)
+        pages.append(start_viewer_page(web_port, upstream, serve_port, proc, 20.0))
         wurl = web_url(web_port, serve_port)
     if not procs and url is None:
         return None
-    return Served(procs, url, wurl)
+    return Served(procs, url, wurl, pages)
 
 
 # ------------------------------------------------------------------------------- pinswarm simulate --rerun
