@@ -43,6 +43,14 @@ def register(sub) -> None:
     p.add_argument("--port", type=int, default=None, help="router port on 127.0.0.1 (default: a free one)")
     p.add_argument("--rerun", action="store_true", help="record the rerun timeline live to OUT/run.rrd")
     p.add_argument(
+        "--foxglove-port",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="serve the run live on a Foxglove WebSocket server on 127.0.0.1:PORT (0: a free port; off by "
+        "default), the channels of the MCAP export; use --pace realtime to watch (docs/foxglove.md)",
+    )
+    p.add_argument(
         "--quiet",
         action="store_true",
         help="no progress bar (one shows on a terminal when the run lasts more than 2 s)",
@@ -71,6 +79,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    if args.foxglove_port is not None and not 0 <= args.foxglove_port <= 65535:
+        raise UsageError(f"--foxglove-port must be in 0..65535 (got {args.foxglove_port})")
     if args.agents_per_process < 1:
         raise UsageError(f"--agents-per-process must be >= 1 (got {args.agents_per_process})")
     try:
@@ -109,6 +119,29 @@ def _record_state(out: str) -> tuple[str, dict | None]:
     return f"the record of {done} ticks is in {out}", doc
 
 
+def _announce_foxglove(launcher, timeout: float = 30.0) -> None:
+    """Print the live Foxglove server's URL once the recorder has started it (``--foxglove-port``)."""
+    if launcher.foxglove_port is None:
+        return
+    deadline = time.monotonic() + timeout
+    info = launcher.foxglove()
+    while info is None and time.monotonic() < deadline and launcher.child("recorder").proc.poll() is None:
+        time.sleep(0.05)
+        info = launcher.foxglove()
+    if info is None:
+        print(
+            "pinswarm up: warning: the live Foxglove server did not start (see the recorder's log)",
+            file=sys.stderr,
+        )
+        return
+    print(
+        f"pinswarm up: live Foxglove server on {info['url']} (127.0.0.1 only; in Foxglove: Open connection, "
+        "Foxglove WebSocket; layout deploy/foxglove/pinswarm-layout.json)",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
 def _run(args, scenario, out: str, pace) -> int:
     from pinswarm.services.launcher import Launcher
 
@@ -121,6 +154,7 @@ def _run(args, scenario, out: str, pace) -> int:
         topology=args.topology,
         run_id=args.run_id,
         rerun=args.rerun,
+        foxglove_port=args.foxglove_port,
         tick_timeout=args.tick_timeout,
     )
     started = time.perf_counter()
@@ -130,6 +164,7 @@ def _run(args, scenario, out: str, pace) -> int:
             launcher.start_routers()
             launcher.start_services()
             launcher.write_manifest()
+            _announce_foxglove(launcher)
             print(
                 f"pinswarm up: run {launcher.run_id} on {launcher.endpoint(0)} with "
                 f"{len(launcher.children)} service processes; loopback only, so no TLS (no link leaves this "

@@ -117,6 +117,7 @@ class Launcher:
     died: list[str] = field(default_factory=list)
     stopping: bool = False
     rerun: bool = False  # start the recorder service (OUT/run.rrd)
+    foxglove_port: int | None = None  # the recorder's live Foxglove server on 127.0.0.1 (0: a free port)
     # The router's principals and passwords: the gateway's (shared by its missions), or drawn for this run
     # when the launcher starts its own routers (None with an existing router: no authentication).
     credentials: ZenohCredentials | None = None
@@ -130,6 +131,21 @@ class Launcher:
         self.work = self.out / ".pinswarm"
         self.ports: list[int] = []
         self._own_credentials = False
+
+    @property
+    def recorder(self) -> bool:
+        """Whether the run has a recorder service (a rerun timeline or a live Foxglove server)."""
+        return self.rerun or self.foxglove_port is not None
+
+    def foxglove(self) -> dict | None:
+        """The live Foxglove server's URL, port and channels, as the recorder last wrote them (None before
+        it started, or without one)."""
+        if self.foxglove_port is None:
+            return None
+        try:
+            return json.loads((self.work / "foxglove.json").read_text())
+        except (OSError, ValueError):
+            return None
 
     # ------------------------------------------------------------------ processes
     def _spawn(self, name: str, argv: list[str]) -> Child:
@@ -160,7 +176,7 @@ class Launcher:
         n = 2 if self.topology == "two-hosts" else 1
         if self.credentials is None:
             n_shards = len(shard_ids(self.scenario.n_agents, self.agents_per_process))
-            principals = run_principals(self.scenario.operators, n_shards, recorder=self.rerun)
+            principals = run_principals(self.scenario.operators, n_shards, recorder=self.recorder)
             self.credentials = ZenohCredentials(principals, run=self.run_id)
             self._own_credentials = True
         self.ports = [self.port or free_port()] + [free_port() for _ in range(n - 1)]
@@ -187,9 +203,12 @@ class Launcher:
         if self.pace_factor:
             world += ["--pace-factor", str(self.pace_factor)]
         plan = []
-        if self.rerun:
+        if self.recorder:
             world += ["--publish-rows"]
-            plan.append(("recorder", "recorder", ["--out", str(self.out)]))
+            rec = ["--out", str(self.out)] + ["--rrd"] * self.rerun
+            if self.foxglove_port is not None:
+                rec += ["--foxglove-port", str(int(self.foxglove_port))]
+            plan.append(("recorder", "recorder", rec))
         plan += [("world", "world", world), ("monitor", "monitor", [])]
         plan += [(f"operator-{op}", "operator", ["--op", str(op)]) for op in range(self.scenario.operators)]
         for s in shard_ids(self.scenario.n_agents, self.agents_per_process):
