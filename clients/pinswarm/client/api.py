@@ -141,6 +141,7 @@ class PinswarmClient:
         overrides: dict | None = None,
         id: str | None = None,
         wait: float | None = 60.0,
+        foxglove: bool = False,
     ) -> MissionInfo:
         """Start a mission; with ``wait`` (s), return once its first state is in (``wait_ready``).
         ``agents_per_process``: None leaves it to the gateway (1, or a deployment's K)."""
@@ -149,6 +150,10 @@ class PinswarmClient:
             scenario=scenario, pace=pace, duration=duration, seed=seed, overrides=overrides or {}, id=id, **k
         )
         doc = body.model_dump(exclude_none=True)
+        if not foxglove:
+            doc.pop("foxglove", None)  # a gateway older than the field accepts the request too
+        else:
+            doc["foxglove"] = True
         if agents_per_process is None:
             doc.pop("agents_per_process", None)
         info = self._call("POST", "/missions", MissionInfo, doc)

@@ -115,6 +115,11 @@ def register(sub) -> None:
         help="default 1 (a gateway of serve --deploy: its deployment's K)",
     )
     s.add_argument("--id", default=None, help="mission id (default: generated)")
+    s.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="also serve it live on a Foxglove WebSocket server on 127.0.0.1 (URL in `mission state --json`)",
+    )
     s.add_argument("--no-wait", action="store_true", help="return at once, not when its first state is in")
 
     add("list", "list the gateway's missions")
@@ -352,6 +357,7 @@ def _call(c, cmd: str, args, scenario):
             agents_per_process=args.agents_per_process,
             id=args.id,
             wait=None if args.no_wait else max(60.0, args.timeout),
+            foxglove=args.foxglove,
         )
         return out, f"{out.id}"
     if cmd == "list":

@@ -224,7 +224,7 @@ def create_app(
         if m.status in ("starting", "running") and not mgr.router_reachable:
             raise ApiError(503, "the zenoh router is not reachable")
         with m.lock:
-            st = m.snapshot.state(m.status, m.paused, dict(m.claims))
+            st = m.state()
         if st is None:
             if m.historical:
                 raise ApiError(

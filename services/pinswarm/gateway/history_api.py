@@ -75,7 +75,7 @@ class HistoryRecorder:
             t = m.snapshot.tick
             if t is None or not h.wants(t):
                 return False
-            st = m.snapshot.state(m.status, m.paused, dict(m.claims))
+            st = m.state()
             k = m.snapshot.metrics(time.monotonic())
         if st is None:
             return False

@@ -56,6 +56,7 @@ from .models import (
     Bounds,
     CircleObstacle,
     ClaimInfo,
+    FoxgloveServer,
     MapInfo,
     MissionCreate,
     MissionHealth,
@@ -218,6 +219,7 @@ class Mission:
         self.map = map_info(scenario)
         self.expected = expected_services(scenario, self.apc)
         self._state_json: tuple[Any, str] | None = None
+        self._foxglove: tuple[float, FoxgloveServer | None] = (0.0, None)
 
     # -- zenoh callbacks (zenoh threads)
     def on_sample(self, sample) -> None:
@@ -300,6 +302,25 @@ class Mission:
                 expected=list(self.expected),
                 tick=self.latest_tick,
             )
+
+    def foxglove_info(self) -> FoxgloveServer | None:
+        """The live Foxglove server (URL, port, channels) the recorder reports, re-read at most every
+        0.5 s; the same object while it is unchanged (the state cache keys on it). None without one."""
+        if not self.req.foxglove or self.launcher is None or self.status not in LIVE:
+            return None  # none asked for, or no longer served (the recorder ended with the mission)
+        now = time.monotonic()
+        if now - self._foxglove[0] < 0.5:
+            return self._foxglove[1]
+        info, old = self.launcher.foxglove(), self._foxglove[1]
+        new = FoxgloveServer.model_validate(info) if info else old
+        if old is not None and new is not None and new == old:
+            new = old
+        self._foxglove = (now, new)
+        return new
+
+    def state(self):
+        """The snapshot's latest consistent state, with the live Foxglove server (under ``lock``)."""
+        return self.snapshot.state(self.status, self.paused, dict(self.claims), self.foxglove_info())
 
     def state_json(self, st) -> str:
         """The JSON of a state object, cached: every SSE client of a tick shares one serialisation."""
@@ -528,6 +549,7 @@ class MissionManager:
             credentials=self.config.credentials,
             remote_services=remote,
             start_timeout=start_timeout,
+            foxglove_port=0 if m.req.foxglove else None,  # a free port on 127.0.0.1, chosen by the server
         )
         m.launcher = launcher
         launcher.work.mkdir(parents=True, exist_ok=True)  # start_services writes there before any spawn

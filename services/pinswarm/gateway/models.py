@@ -111,6 +111,11 @@ class MissionCreate(_Model):
     id: str | None = Field(
         default=None, pattern=MISSION_ID_PATTERN, description="mission id (default: m-<random>)"
     )
+    foxglove: bool = Field(
+        default=False,
+        description="also serve the mission live on a Foxglove WebSocket server on 127.0.0.1 (its URL, port "
+        "and channels appear in the mission's state as `foxglove`; docs/foxglove.md)",
+    )
 
 
 # ----------------------------------------------------------------------------- missions
@@ -209,6 +214,21 @@ class GroupState(BaseModel):
     claimed_by: str | None = None
 
 
+class FoxgloveChannel(BaseModel):
+    topic: str
+    type: str = Field(
+        description="ROS 2 message type, e.g. geometry_msgs/msg/PoseArray (ros2msg schema, cdr)"
+    )
+
+
+class FoxgloveServer(BaseModel):
+    """The mission's live Foxglove WebSocket server (subprotocol foxglove.sdk.v1), on 127.0.0.1 only."""
+
+    url: str
+    port: int
+    channels: list[FoxgloveChannel] = Field(description="the channels advertised so far (groups add theirs)")
+
+
 class MissionState(BaseModel):
     """One consistent tick: the world's state with the assignment and references in force at it."""
 
@@ -221,6 +241,9 @@ class MissionState(BaseModel):
     groups: list[GroupState]
     edges: list[Edge] = Field(description="network links: agents within r, minus the edges splits broke")
     broken: list[Edge]
+    foxglove: FoxgloveServer | None = Field(
+        default=None, description="the live Foxglove server, when the mission was started with foxglove"
+    )
 
 
 class EventModel(BaseModel):
@@ -351,6 +374,8 @@ __all__ = [
     "Bounds",
     "CircleObstacle",
     "ClaimInfo",
+    "FoxgloveChannel",
+    "FoxgloveServer",
     "ClaimList",
     "ConnectivityMetric",
     "ControlAccepted",

@@ -47,6 +47,7 @@ from .models import (
     AgentState,
     ConnectivityMetric,
     EventModel,
+    FoxgloveServer,
     GroupMetrics,
     GroupState,
     Metrics,
@@ -380,14 +381,18 @@ class MissionSnapshot:
 
     # ------------------------------------------------------------------ answers
     def state(
-        self, status: str, paused: bool, claims: dict[int, ClaimView] | None = None
+        self,
+        status: str,
+        paused: bool,
+        claims: dict[int, ClaimView] | None = None,
+        foxglove: FoxgloveServer | None = None,
     ) -> MissionState | None:
         t = self.tick
         if t is None:
             return None
         # Each claim as noted at T (a claim or route the gateway changed after T shows from that tick on).
         routes = {g: (c, r) for g, c in (claims or {}).items() if (r := c.at(t)) is not None}
-        key = (t, status, paused, tuple((g, c.claimant, r) for g, (c, r) in routes.items()))
+        key = (t, status, paused, tuple((g, c.claimant, r) for g, (c, r) in routes.items()), id(foxglove))
         if self._cache is not None and self._cache[0] == key:
             return self._cache[1]
         s = self.states[t]
@@ -452,6 +457,7 @@ class MissionSnapshot:
             groups=groups,
             edges=[(int(i), int(j)) for i, j in edges],
             broken=[(int(i), int(j)) for i, j in broken],
+            foxglove=foxglove,
         )
         self._cache = (key, out)
         return out
