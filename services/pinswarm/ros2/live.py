@@ -9,8 +9,9 @@ map, goals, plans) are sent again when a viewer subscribes to one. ``describe()`
 service writes to ``OUT/.pinswarm/foxglove.json`` and the gateway shows in the mission's state.
 
 The SDK's WebSocket server has no hook to authenticate a viewer (no headers, no connect callback), so
-the gateway's bearer tokens cannot guard it: it listens on loopback only, is off by default, and its port
-is disclosed only by the authenticated mission state (docs/foxglove.md).
+the gateway's bearer tokens cannot guard it: it listens on loopback only, is off by default (an admin
+starts a mission with it), and is read-only (only the ``time`` capability: no client publishing,
+parameters or services). docs/foxglove.md, "The live server".
 """
 
 from __future__ import annotations
