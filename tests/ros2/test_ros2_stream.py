@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from pinswarm.engine import Engine
 from pinswarm.ros2.messages import ROW_KEYS, RosStream, run_messages
@@ -16,12 +17,18 @@ def _key(m):
     return (m.topic, m.time_ns, json.dumps(m.data, sort_keys=True, allow_nan=True))
 
 
-def test_row_by_row_equals_the_batch_through_a_split():
+@pytest.fixture(scope="module")
+def run48():
+    """paper-navigation for 48 s (the split is at 45.3 s): scenario, arrays, doc, the batch messages."""
     sc = load_scenario("paper-navigation", overrides={"world.duration": 48.0})
     result = Engine(sc).run()
     arrays, doc = result.arrays, result.document()
     assert any(e["kind"] == "split" for e in doc["events"])
-    batch = list(run_messages(arrays, doc, scenario=sc))
+    return sc, arrays, doc, list(run_messages(arrays, doc, scenario=sc))
+
+
+def test_row_by_row_equals_the_batch_through_a_split(run48):
+    sc, arrays, doc, batch = run48
 
     live = RosStream(sc)
     got = list(live.static_messages())
