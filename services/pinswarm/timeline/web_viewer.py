@@ -26,6 +26,7 @@ import http.client
 import json
 import os
 import re
+import stat
 import tempfile
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -41,7 +42,15 @@ _PASS_HEADERS = ("content-type", "content-length", "content-encoding", "rerun-fi
 def rerun_config_home() -> Path:
     """A folder to use as ``XDG_CONFIG_HOME`` for rerun children: its ``rerun/analytics.json`` disables
     rerun's analytics (the file ``rerun analytics disable`` writes), for those processes only."""
-    base = Path(tempfile.gettempdir()) / f"pinswarm-rerun-{os.getuid() if hasattr(os, 'getuid') else 'user'}"
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    base = Path(tempfile.gettempdir()) / f"pinswarm-rerun-{uid if uid is not None else 'user'}"
+    try:
+        base.mkdir(mode=0o700, exist_ok=True)
+        st = os.lstat(base)
+        if not stat.S_ISDIR(st.st_mode) or (uid is not None and st.st_uid != uid) or st.st_mode & 0o077:
+            base = Path(tempfile.mkdtemp(prefix="pinswarm-rerun-"))  # not ours alone: a private one
+    except OSError:
+        base = Path(tempfile.mkdtemp(prefix="pinswarm-rerun-"))
     cfg = base / "rerun" / "analytics.json"
     doc = {
         "analytics_enabled": False,
