@@ -33,3 +33,12 @@ def test_up_serves_foxglove_and_its_mcap_equals_simulates(tmp_path):
     pids = json.loads((up / ".pinswarm" / "processes.json").read_text())["pids"].values()
     assert kill_leftovers(pids) == []
     assert cli("up", *args, "--foxglove-port", "70000").returncode == 2
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        proc = cli(
+            "up", *args, "--foxglove-port", str(busy.getsockname()[1]), "--out", str(tmp_path / "busy")
+        )
+        assert proc.returncode == 2 and "--foxglove-port" in proc.stderr and "in use" in proc.stderr

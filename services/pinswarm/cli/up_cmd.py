@@ -79,8 +79,16 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    if args.foxglove_port is not None and not 0 <= args.foxglove_port <= 65535:
-        raise UsageError(f"--foxglove-port must be in 0..65535 (got {args.foxglove_port})")
+    if args.foxglove_port is not None:
+        if not 0 <= args.foxglove_port <= 65535:
+            raise UsageError(f"--foxglove-port must be in 0..65535 (got {args.foxglove_port})")
+        if args.foxglove_port:
+            from pinswarm.timeline.sinks import check_free
+
+            try:
+                check_free(args.foxglove_port)
+            except RuntimeError as exc:
+                raise UsageError(f"--foxglove-port: {exc}") from None
     if args.agents_per_process < 1:
         raise UsageError(f"--agents-per-process must be >= 1 (got {args.agents_per_process})")
     try:
