@@ -12,6 +12,7 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.export_cmd import add_mcap_argument, check_mcap_path, write_mcap_for_run
 from pinswarm.cli.interrupt import Interrupt
 from pinswarm.cli.run_folder import add_out_arguments, claim
 from pinswarm.cli.run_report import add_arrival_argument, report_run
@@ -42,6 +43,14 @@ def register(sub) -> None:
     p.add_argument("--port", type=int, default=None, help="router port on 127.0.0.1 (default: a free one)")
     p.add_argument("--rerun", action="store_true", help="record the rerun timeline live to OUT/run.rrd")
     p.add_argument(
+        "--foxglove-port",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="serve the run live on a Foxglove WebSocket server on 127.0.0.1:PORT (0: a free port; off by "
+        "default), the channels of the MCAP export; use --pace realtime to watch (docs/foxglove.md)",
+    )
+    p.add_argument(
         "--quiet",
         action="store_true",
         help="no progress bar (one shows on a terminal when the run lasts more than 2 s)",
@@ -64,11 +73,22 @@ def register(sub) -> None:
         default=10.0,
         help="seconds the world waits for a shard before it is a failed shard",
     )
+    add_mcap_argument(p)
     add_deploy_arguments(p)  # multi-host: pinswarm.cli.up_deploy
     p.set_defaults(handler=run)
 
 
 def run(args) -> int:
+    if args.foxglove_port is not None:
+        if not 0 <= args.foxglove_port <= 65535:
+            raise UsageError(f"--foxglove-port must be in 0..65535 (got {args.foxglove_port})")
+        if args.foxglove_port:
+            from pinswarm.timeline.sinks import check_free
+
+            try:
+                check_free(args.foxglove_port)
+            except RuntimeError as exc:
+                raise UsageError(f"--foxglove-port: {exc}") from None
     if args.agents_per_process < 1:
         raise UsageError(f"--agents-per-process must be >= 1 (got {args.agents_per_process})")
     try:
@@ -86,8 +106,11 @@ def run(args) -> int:
     if args.deploy is not None or args.host is not None:
         if args.deploy is None:
             raise UsageError("--host: only with --deploy FILE")
+        if args.mcap is not None:
+            raise UsageError("--mcap: not with --deploy (export the world host's record: pinswarm export)")
         return run_host(args, scenario, pace)
     out = args.out or f"runs/{scenario.name}-up"
+    args.mcap_path = check_mcap_path(args.mcap, args.force)
     with claim(out, args.force):
         return _run(args, scenario, out, pace)
 
@@ -104,6 +127,29 @@ def _record_state(out: str) -> tuple[str, dict | None]:
     return f"the record of {done} ticks is in {out}", doc
 
 
+def _announce_foxglove(launcher, timeout: float = 30.0) -> None:
+    """Print the live Foxglove server's URL once the recorder has started it (``--foxglove-port``)."""
+    if launcher.foxglove_port is None:
+        return
+    deadline = time.monotonic() + timeout
+    info = launcher.foxglove()
+    while info is None and time.monotonic() < deadline and launcher.child("recorder").proc.poll() is None:
+        time.sleep(0.05)
+        info = launcher.foxglove()
+    if info is None:
+        print(
+            "pinswarm up: warning: the live Foxglove server did not start (see the recorder's log)",
+            file=sys.stderr,
+        )
+        return
+    print(
+        f"pinswarm up: live Foxglove server on {info['url']} (127.0.0.1 only; in Foxglove: Open connection, "
+        "Foxglove WebSocket; layout deploy/foxglove/pinswarm-layout.json)",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
 def _run(args, scenario, out: str, pace) -> int:
     from pinswarm.services.launcher import Launcher
 
@@ -116,6 +162,7 @@ def _run(args, scenario, out: str, pace) -> int:
         topology=args.topology,
         run_id=args.run_id,
         rerun=args.rerun,
+        foxglove_port=args.foxglove_port,
         tick_timeout=args.tick_timeout,
         zygote=True,  # the services fork from one warm interpreter (pinswarm.services.zygote)
     )
@@ -126,6 +173,7 @@ def _run(args, scenario, out: str, pace) -> int:
             launcher.start_routers()
             launcher.start_services()
             launcher.write_manifest()
+            _announce_foxglove(launcher)
             print(
                 f"pinswarm up: run {launcher.run_id} on {launcher.endpoint(0)} with "
                 f"{len(launcher.children)} service processes; loopback only, so no TLS (no link leaves this "
@@ -178,5 +226,6 @@ def _run(args, scenario, out: str, pace) -> int:
     if sum(drops.values()):
         per = ", ".join(f"{name} {n}" for name, n in sorted(drops.items()) if n)
         print(f"  dropped messages: {sum(drops.values())} ({per})")
+    write_mcap_for_run(out, args.mcap_path)
     _, doc = load_run(out)
     return report_run(doc["summary"], scenario.operators, doc["events"], require_arrival=args.require_arrival)
