@@ -150,6 +150,44 @@ def _announce_foxglove(launcher, timeout: float = 30.0) -> None:
     )
 
 
+class StartClock:
+    """Start-up apart from the steady run: services up, the first tick, then the steady tick rate (and its
+    real-time factor) over the ticks after the first, as the launcher sees the world's progress."""
+
+    def __init__(self, started: float, dt: float):
+        self.started, self.dt = started, dt
+        self.up = self.first = None
+        self._first_at = self._last_at = None
+        self._first_done = self._last_done = 0
+
+    def services_up(self) -> None:
+        self.up = time.perf_counter() - self.started
+
+    def tick(self, done: int) -> bool:
+        """Note progress; True the first time a tick is done."""
+        now = time.perf_counter()
+        if done <= 0:
+            return False
+        if self._first_at is None:
+            self._first_at, self._first_done = now, done
+            self.first = now - self.started
+            self._last_at, self._last_done = now, done
+            return True
+        if done > self._last_done:
+            self._last_at, self._last_done = now, done
+        return False
+
+    def line(self) -> str | None:
+        if self.first is None:
+            return None
+        text = f"first tick after {self.first:.2f} s"
+        ticks, span = self._last_done - self._first_done, (self._last_at or 0) - (self._first_at or 0)
+        if ticks > 0 and span > 0:
+            rate = ticks / span
+            text += f"; steady {rate:.0f} ticks/s ({rate * self.dt:.2f}x real time) over {ticks} ticks"
+        return text
+
+
 def _run(args, scenario, out: str, pace) -> int:
     from pinswarm.services.launcher import Launcher
 
@@ -180,15 +218,26 @@ def _run(args, scenario, out: str, pace) -> int:
                 "host); every session authenticated, writes held to the router ACL",
                 file=sys.stderr,
             )
+            clock = StartClock(started, scenario.dt)
+            clock.services_up()
+            started_line = f"{len(launcher.children)} services started after {clock.up:.2f} s"
+            print(f"pinswarm up: {started_line}", file=sys.stderr)
             bar = None if args.quiet else progress_bar(scenario.n_ticks, unit="tick", desc=scenario.name)
+
+            def on_progress(done: int) -> None:
+                if clock.tick(done) and bar is None:
+                    print(f"pinswarm up: first tick after {clock.first:.2f} s", file=sys.stderr)
+                if bar is not None:
+                    bar.update(max(0, done - bar.n))
+
             try:
-                code, died = launcher.supervise(
-                    on_progress=None if bar is None else (lambda done: bar.update(max(0, done - bar.n)))
-                )
+                code, died = launcher.supervise(on_progress=on_progress)
             finally:
                 if bar is not None:
                     bar.close()
             wall = time.perf_counter() - started
+            if clock.line():
+                print(f"pinswarm up: {clock.line()}", file=sys.stderr)
             if args.keep_running and code == 0 and not interrupt.caught:
                 print("pinswarm up: run done; router kept up (Ctrl-C to stop)", file=sys.stderr)
                 while launcher.routers[0].proc.poll() is None and not interrupt.caught:
