@@ -38,7 +38,14 @@ def register(sub) -> None:
     add_scenario_arguments(p)
     add_arrival_argument(p)
     add_out_arguments(p, "runs/<scenario>-up")
-    p.add_argument("--agents-per-process", type=int, default=1, metavar="K", help="agents per agent process")
+    p.add_argument(
+        "--agents-per-process",
+        type=int,
+        default=None,
+        metavar="K",
+        help="agents per agent process (default: one agent process per core, K = ceil(N / cores); every K "
+        "gives the same run)",
+    )
     p.add_argument("--pace", default="fast", help="fast | realtime | realtime:FACTOR (default fast)")
     p.add_argument("--port", type=int, default=None, help="router port on 127.0.0.1 (default: a free one)")
     p.add_argument("--rerun", action="store_true", help="record the rerun timeline live to OUT/run.rrd")
@@ -89,7 +96,7 @@ def run(args) -> int:
                 check_free(args.foxglove_port)
             except RuntimeError as exc:
                 raise UsageError(f"--foxglove-port: {exc}") from None
-    if args.agents_per_process < 1:
+    if args.agents_per_process is not None and args.agents_per_process < 1:
         raise UsageError(f"--agents-per-process must be >= 1 (got {args.agents_per_process})")
     try:
         pace = parse_pace(args.pace)
@@ -189,12 +196,13 @@ class StartClock:
 
 
 def _run(args, scenario, out: str, pace) -> int:
+    from pinswarm.protocol.shards import default_agents_per_process
     from pinswarm.services.launcher import Launcher
 
     launcher = Launcher(
         scenario,
         out,
-        agents_per_process=args.agents_per_process,
+        agents_per_process=args.agents_per_process or default_agents_per_process(scenario.n_agents),
         pace_factor=pace,
         port=args.port,
         topology=args.topology,

@@ -56,7 +56,7 @@ def run_host(args, scenario, pace) -> int:
         ("--topology", args.topology, "single"),
         ("--port", args.port, None),
         ("--run-id", args.run_id, None),
-        ("--agents-per-process", args.agents_per_process, 1),
+        ("--agents-per-process", args.agents_per_process, None),
         ("--keep-running", args.keep_running, False),
     ):
         if value != default:

@@ -9,7 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["shard_ids", "shard_of"]
+__all__ = ["DEFAULT_LAYOUT_RULE", "default_agents_per_process", "shard_ids", "shard_of"]
+
+DEFAULT_LAYOUT_RULE = "one agent process per core: K = ceil(N / cores)"
+
+
+def default_agents_per_process(n_agents: int, cores: int | None = None) -> int:
+    """The default K (agents per agent process) for N agents on a host of ``cores`` cores (default: this
+    host's): one agent process per core, so the agent shards, the world, the monitor and the operators
+    fit the host's cores (``up``, ``serve`` missions and the client use it when no K is given)."""
+    import os
+
+    cores = max(1, int(cores or os.cpu_count() or 1))
+    return max(1, -(-int(n_agents) // cores))
 
 
 def shard_ids(n_agents: int, per_process: int) -> dict[int, np.ndarray]:
