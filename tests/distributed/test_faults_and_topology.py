@@ -86,7 +86,10 @@ def test_killed_agent_process_becomes_a_failed_agent_and_its_group_gets_a_new_pi
     sc = load_scenario("paper-navigation", overrides={"world.duration": 10.0})
     pin = Engine(sc).assignment.groups[0].pin
     out = tmp_path / "up"
-    proc = start_up("paper-navigation", "--out", str(out), "--port", str(free_port()), "--duration", "10")
+    proc = start_up(  # one agent per process: the kill fails the pin alone
+        "paper-navigation", "--out", str(out), "--port", str(free_port()), "--duration", "10",
+        "--agents-per-process", "1",
+    )  # fmt: skip
     pids = {}
     try:
         pids = manifest(out)["pids"]
