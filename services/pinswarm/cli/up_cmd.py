@@ -134,6 +134,21 @@ def _record_state(out: str) -> tuple[str, dict | None]:
     return f"the record of {done} ticks is in {out}", doc
 
 
+def _pace_line(pace: dict | None) -> str | None:
+    """The closing line of a paced run: its achieved real-time factor, and each spell behind it."""
+    if not pace or pace.get("achieved_real_time_factor") is None:
+        return None
+    asked, got = pace["asked_real_time_factor"], pace["achieved_real_time_factor"]
+    line = f"  pace realtime x{asked:g}: achieved {got:.2f}x real time"
+    spells = pace.get("behind_spells") or []
+    if spells:
+        where = ", ".join(
+            f"ticks {s['from_tick']}-{s['to_tick']} (up to {s['max_lag_s']:.2f} s late)" for s in spells
+        )
+        line = f"warning: behind real time: {where};{line.removeprefix(' ')}"
+    return line
+
+
 def _announce_foxglove(launcher, timeout: float = 30.0) -> None:
     """Print the live Foxglove server's URL once the recorder has started it (``--foxglove-port``)."""
     if launcher.foxglove_port is None:
@@ -285,4 +300,7 @@ def _run(args, scenario, out: str, pace) -> int:
         print(f"  dropped messages: {sum(drops.values())} ({per})")
     write_mcap_for_run(out, args.mcap_path)
     _, doc = load_run(out)
+    pace_line = _pace_line(doc.get("runtime", {}).get("pace"))
+    if pace_line:
+        print(pace_line, file=sys.stderr if "behind" in pace_line else sys.stdout)
     return report_run(doc["summary"], scenario.operators, doc["events"], require_arrival=args.require_arrival)

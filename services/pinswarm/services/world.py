@@ -42,6 +42,7 @@ from pinswarm.protocol.control import world_control
 from pinswarm.record import atomic_write_text
 from pinswarm.services.bus import Bus
 from pinswarm.services.common import Stop, base_parser, run_service, shard_ids
+from pinswarm.services.pacing import PaceWatch
 from pinswarm.services.trace import Trace
 
 log = logging.getLogger("pinswarm.world")
@@ -89,6 +90,7 @@ class WorldService:
         self.stop_requested = False
         self.router_lost = False
         self.tick_latency = array("d")  # 8 bytes a tick: a long mission's memory stays small
+        self.pace_watch = PaceWatch(self.sc.dt)
         self.trace = Trace("world")
         bus = self.bus = Bus.for_service("world", args)
         k = bus.keys
@@ -367,14 +369,28 @@ class WorldService:
                 if self.anchor is None:  # re-anchored on every pace change, resume and step
                     self.anchor = (time.monotonic(), k)
                 due = self.anchor[0] + (k - self.anchor[1]) * self.sc.dt / self.pace
-                if time.monotonic() < due:
-                    self.bus.pump(min(0.05, due - time.monotonic()))
+                now = time.monotonic()
+                if now < due:
+                    self.bus.pump(min(0.05, due - now))
                     continue
+                self._watch_pace(k, now, now - due)
             if self.paused:
                 self.step_budget -= 1
             while self.bus.pump(0.0):
                 pass
             return True
+
+    def _watch_pace(self, k: int, now: float, lag: float) -> None:
+        """Flag the run behind real time (or back on pace): logged, kept in runtime.pace, and sent on
+        the world's status (the gateway's state and the page read it); never a record event."""
+        change = self.pace_watch.observe(k, now, lag, self.pace)
+        if change is None:
+            return
+        text = "behind real time" if change == "behind" else "back on pace"
+        print(f"world: {text} at tick {k} ({lag:.2f} s late)", file=sys.stderr, flush=True)
+        self.runtime_events.append({"tick": k, "kind": f"pace_{change}", "lag_s": round(lag, 3)})
+        state = {"service": "world", "state": "running", "behind_real_time": change == "behind"}
+        self.bus.send(self.bus.keys.status("world"), "status", k, state)
 
     def _write(self, completed: int) -> None:
         if self.stop.requested and completed < self.sc.n_ticks:
@@ -395,6 +411,8 @@ class WorldService:
             "router_lost": self.router_lost,
             "stopped_by": stopped,
         }
+        if self.pace_watch.factor is not None:
+            doc["runtime"]["pace"] = self.pace_watch.summary()
         if stopped and completed < self.sc.n_ticks:
             doc["interrupted"] = {"by": stopped, "completed_ticks": completed}
         self.recorder.sink.finish(doc)
