@@ -133,7 +133,36 @@ def _serve_shard_host(args, dep) -> int:
     return host.serve(Stop())
 
 
+def _data_dir(value: str) -> Path:
+    """``--data-dir`` as a folder that exists (made if need be) and can be written; else bad input."""
+    if not value.strip():
+        raise UsageError("--data-dir: empty; give a folder (default runs/missions)")
+    d = Path(value)
+    if d.exists() and not d.is_dir():
+        raise UsageError(f"--data-dir {d}: is an existing file, not a folder")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--data-dir {d}: cannot create the folder ({exc.strerror})") from exc
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise UsageError(f"--data-dir {d}: the folder is not writable")
+    return d
+
+
 def run(args) -> int:
+    """``serve`` until SIGTERM or SIGINT, which end it like a run (exit 128 + N) after the router, the
+    missions and the identity folder are gone (:class:`~pinswarm.cli.interrupt.ExitOnSignal`)."""
+    from pinswarm.cli.interrupt import ExitOnSignal, Stopped
+
+    try:
+        with ExitOnSignal():
+            return _run(args)
+    except Stopped as stop:
+        print(f"pinswarm serve: stopped by {stop.name}", file=sys.stderr, flush=True)
+        return stop.exit_code
+
+
+def _run(args) -> int:
     import uvicorn
 
     from pinswarm.gateway.app import create_app
@@ -173,10 +202,9 @@ def run(args) -> int:
     except TokenError as exc:
         raise UsageError(str(exc)) from exc
     dep = _deployment(args)
+    data_dir = _data_dir(args.data_dir)
     if dep is not None and (args.deploy_host or dep.world_host) != dep.world_host:
         return _serve_shard_host(args, dep)
-    data_dir = Path(args.data_dir)
-    data_dir.mkdir(parents=True, exist_ok=True)
     router_proc = None
     credentials = None
     try:

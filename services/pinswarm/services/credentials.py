@@ -24,10 +24,12 @@ Every principal may subscribe to (and receive) any ``pinswarm/**`` key; nothing 
 what matters is who may write. Passwords are drawn from ``secrets`` per run (per gateway for the
 gateway's router, whose ACL names the run segment ``*``), and reach each process as an *identity file*:
 a 0600 JSON file in a 0700 folder, whose path (never its content) is on the command line; the folder is
-removed when the run (or the gateway) ends. Between hosts (``pinswarm up --deploy``), the same identity
-files carry a router's TLS material (``transport.link.tls``, :mod:`pinswarm.services.certs`) and the ACL
-grants each linked router, known by its certificate's common name, the keys of the principals behind it
-(:func:`peer_router`). docs/threat-model.md says what this protects.
+removed when the run (or the gateway) ends, and by the next run or gateway when its owner was killed
+before it could (:mod:`pinswarm.services.identity_folder`). Between hosts (``pinswarm up --deploy``),
+the same identity files carry a router's TLS material (``transport.link.tls``,
+:mod:`pinswarm.services.certs`) and the ACL grants each linked router, known by its certificate's
+common name, the keys of the principals behind it (:func:`peer_router`). docs/threat-model.md says what
+this protects.
 """
 
 from __future__ import annotations
@@ -37,11 +39,12 @@ import os
 import secrets
 import shutil
 import stat
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import zenoh
+
+from pinswarm.services.identity_folder import make_folder
 
 ROUTER = "router"
 READ_MESSAGES = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"]
@@ -187,10 +190,8 @@ class ZenohCredentials:
     router_ids: list[str] = field(default_factory=list)
 
     def __post_init__(self):
-        if self.folder is None:
-            base = os.environ.get("XDG_RUNTIME_DIR")
-            base = base if base and os.path.isdir(base) and os.access(base, os.W_OK) else None
-            self.folder = Path(tempfile.mkdtemp(prefix="pinswarm-zenoh-", dir=base))  # mode 0700
+        if self.folder is None:  # mode 0700, with an owner file; stale folders of ended owners swept
+            self.folder = make_folder()
         self.folder = Path(self.folder)
         for p in self.principals:
             self.passwords.setdefault(p, secrets.token_urlsafe(24))
