@@ -1,7 +1,9 @@
 """Durable file writes: a temporary name in the same folder, fsync, rename, fsync the folder.
 
 A reader (or a crash) sees either the old file or the whole new one, never a truncated one; a write that
-fails (a full disk, ENOSPC) removes its temporary file and leaves the old file as it was.
+fails (a full disk, ENOSPC) removes its temporary file and leaves the old file as it was. A process
+killed mid-write cannot remove its own: the next write of the same name does
+(:func:`remove_stale_tmp`, for temporary files whose writer is no longer running).
 """
 
 from __future__ import annotations
@@ -31,9 +33,35 @@ def fsync_dir(folder: str | Path) -> None:
         os.close(fd)
 
 
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: running
+        return True
+    return True
+
+
+def remove_stale_tmp(folder: str | Path, name: str) -> list[Path]:
+    """Remove ``folder/.tmp-NAME.PID`` files whose writer (PID) is no longer running: left by a process
+    killed between writing and renaming. Those of running processes (a write under way) stay."""
+    removed = []
+    with contextlib.suppress(OSError):
+        for tmp in Path(folder).glob(f"{TMP_PREFIX}{name}.*"):
+            pid = tmp.name.rsplit(".", 1)[1]
+            if pid.isdigit() and int(pid) != os.getpid() and not _running(int(pid)):
+                with contextlib.suppress(OSError):
+                    tmp.unlink()
+                    removed.append(tmp)
+    return removed
+
+
 def atomic_write(path: str | Path, write: Callable[[BinaryIO], None]) -> Path:
-    """Call ``write(fh)`` on a temporary file beside ``path``, fsync it and rename it over ``path``."""
+    """Call ``write(fh)`` on a temporary file beside ``path``, fsync it and rename it over ``path``
+    (stale temporary files of the same name are removed first)."""
     path = Path(path)
+    remove_stale_tmp(path.parent, path.name)
     tmp = path.with_name(f"{TMP_PREFIX}{path.name}.{os.getpid()}")
     try:
         with open(tmp, "wb") as fh:

@@ -3,7 +3,8 @@
 ``run.npz`` carries the run id in its zip comment; ``run.json`` carries the same run id and the
 SHA-256 of ``run.npz`` (``npz_digest``). Both are written under temporary names and fsynced first, then
 renamed (``run.npz`` first), so a crash leaves the earlier record, or a pair :func:`load_run` refuses
-(and reads the unfinished run's chunks instead when they are still there).
+(and reads the unfinished run's chunks instead when they are still there). A crash between the renames
+leaves ``.tmp-run.json.PID``; the next record written to the folder removes it.
 """
 
 from __future__ import annotations
@@ -19,7 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from pinswarm.record.files import TMP_PREFIX, dumps_json, file_digest, fsync_dir, write_npz_stream
+from pinswarm.record.files import (
+    TMP_PREFIX,
+    dumps_json,
+    file_digest,
+    fsync_dir,
+    remove_stale_tmp,
+    write_npz_stream,
+)
 from pinswarm.record.rows import ARRAY_ORDER
 
 RECORD_VERSION = 2
@@ -47,6 +55,8 @@ def commit_record(out: Path, members, doc: dict[str, Any], run_id: str) -> Path:
     """Write ``out/run.npz`` from ``members`` (see ``write_npz_stream``) and ``out/run.json`` from
     ``doc`` atomically, tied by ``run_id`` and the npz digest; returns ``out``."""
     out = Path(out)
+    for name in (NPZ, JSON):  # left by a writer killed before or between the renames
+        remove_stale_tmp(out, name)
     pid = os.getpid()
     tmp_npz, tmp_json = out / f"{TMP_PREFIX}{NPZ}.{pid}", out / f"{TMP_PREFIX}{JSON}.{pid}"
     try:
