@@ -17,6 +17,7 @@ import time
 
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.fmt import count
+from pinswarm.cli.run_folder import out_or_default
 from pinswarm.cli.scenario_args import scenario_error
 
 STUDY_HELP = {
@@ -286,8 +287,9 @@ def _check_scenario(args) -> None:
     try:
         sc = load_scenario(name or "paper-navigation", overrides=overrides)
     except ScenarioError as exc:
-        flag = "--duration" if exc.field.startswith("world.duration") else "--scenario"
-        raise UsageError(f"{flag}: {scenario_error(exc, name or 'paper-navigation')}") from exc
+        given = {} if args.duration is None else {"--duration": args.duration}
+        err = scenario_error(exc, name or "paper-navigation", given)
+        raise (err if str(err).startswith("--duration") else UsageError(f"--scenario: {err}")) from exc
     if args.study_name == "fragmentation" and "region" not in sc.spec.get("agents", {}):
         raise UsageError(
             f"--scenario: {name} has explicit agents.positions; the fragmentation study draws random "
@@ -323,7 +325,7 @@ def run(args) -> int:
     mod, cfg = _config(args)
     _check_scenario(args)
     cluster = _check_cluster(args)
-    out = args.out or f"runs/experiments/{args.study_name}"
+    out = out_or_default(args.out, f"runs/experiments/{args.study_name}")
     print(cfg.announce(), flush=True)
     started = time.perf_counter()
     try:

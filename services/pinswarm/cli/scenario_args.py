@@ -68,17 +68,16 @@ def check_flag_values(args) -> None:
 
 
 def scenario_error(exc: ScenarioError, name: str, given: Mapping[str, Any] | None = None) -> UsageError:
-    """A :class:`ScenarioError` as the CLI reports it: with the flag that set the field (when a flag did)
-    and a "did you mean" for a mistyped bundled name."""
+    """A :class:`ScenarioError` as the CLI reports it: with the flag that set the field, only when that
+    flag was given (``given``: flag -> value; a value that came from the file is named by its field
+    alone), and a "did you mean" for a mistyped bundled name."""
     field = getattr(exc, "field", "")
     text = str(exc)
     if "no such bundled scenario" in text:
         return UsageError(text + did_you_mean(str(name), bundled_names()))
     for prefix, flag in FLAG_OF_FIELD.items():
-        if (field == prefix or field.startswith(prefix + ".")) and (given is None or flag in given):
-            value = (given or {}).get(flag)
-            shown = "" if value is None else f" (you gave {flag} {value})"
-            return UsageError(f"{flag}: {text}{shown}")
+        if (field == prefix or field.startswith(prefix + ".")) and flag in (given or {}):
+            return UsageError(f"{flag}: {text} (you gave {flag} {given[flag]})")
     return UsageError(text)
 
 

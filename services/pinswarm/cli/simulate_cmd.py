@@ -12,7 +12,7 @@ import time
 
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.interrupt import Interrupt
-from pinswarm.cli.run_folder import add_out_arguments, claim
+from pinswarm.cli.run_folder import add_out_arguments, claim, out_or_default
 from pinswarm.cli.run_report import add_arrival_argument, report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
 from pinswarm.engine import Engine
@@ -44,7 +44,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     scenario = scenario_from_args(args)
-    out = args.out or f"runs/{scenario.name}"
+    out = out_or_default(args.out, f"runs/{scenario.name}")
     with claim(out, args.force):
         return _run(args, scenario, out)
 

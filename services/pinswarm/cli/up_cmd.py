@@ -13,7 +13,7 @@ import time
 
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.interrupt import Interrupt
-from pinswarm.cli.run_folder import add_out_arguments, claim
+from pinswarm.cli.run_folder import add_out_arguments, claim, out_or_default
 from pinswarm.cli.run_report import add_arrival_argument, report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
 from pinswarm.cli.up_deploy import add_deploy_arguments, run_host
@@ -87,7 +87,7 @@ def run(args) -> int:
         if args.deploy is None:
             raise UsageError("--host: only with --deploy FILE")
         return run_host(args, scenario, pace)
-    out = args.out or f"runs/{scenario.name}-up"
+    out = out_or_default(args.out, f"runs/{scenario.name}-up")
     with claim(out, args.force):
         return _run(args, scenario, out, pace)
 

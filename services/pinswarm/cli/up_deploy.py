@@ -17,6 +17,7 @@ import sys
 import time
 
 from pinswarm.cli.errors import UsageError
+from pinswarm.cli.run_folder import out_or_default
 
 
 def add_deploy_arguments(p) -> None:
@@ -65,7 +66,7 @@ def run_host(args, scenario, pace) -> int:
         dep = load_deployment(args.deploy)
         launcher = HostLauncher(
             scenario,
-            args.out or f"runs/{scenario.name}-{args.host}",
+            out_or_default(args.out, f"runs/{scenario.name}-{args.host}"),
             pace_factor=pace,
             tick_timeout=args.tick_timeout,
             deployment=dep,
