@@ -68,6 +68,7 @@ from .snapshot import ClaimView, MissionSnapshot
 log = logging.getLogger("pinswarm.gateway")
 LIVE = ("starting", "running")
 MAX_AGENTS = 1000
+STOP_GRACE_S = 2.0  # a stopped mission's world has this long to obey the stop command before SIGTERM
 DEPLOY = Path(__file__).resolve().parents[3] / "deploy" / "zenoh"
 
 
@@ -212,6 +213,7 @@ class Mission:
         self.claims: dict[int, ClaimView] = {}
         self.subscribers: list = []
         self.stop_requested = False
+        self.stop_sent: float | None = None  # when the world was sent the stop command (monotonic)
         self.finalizing = False
         self.final_fatal: list[str] | None = None  # set when the mission ended
         self.historical = False
@@ -536,14 +538,22 @@ class MissionManager:
         launcher.write_manifest()
 
     def stop(self, m: Mission) -> None:
+        """Stop a mission on request: the world is sent protocol v2's ``stop`` command, so that its record
+        says ``interrupted.by = "stop request"``; SIGTERM follows only if it is still running
+        :data:`STOP_GRACE_S` later (or at once when the command could not be sent; see :meth:`_tend`)."""
         with m.lock:
             if m.status not in LIVE:
                 return
             m.stop_requested = True
+            m.stop_sent = None
             m.status = "stopping"
             m.snapshot.add_event(m.latest_tick or 0, "mission_stop", {})
         if m.launcher is not None:
-            m.launcher.stop_world()
+            try:
+                self.publish(m, "world", "stop", {})
+                m.stop_sent = time.monotonic()
+            except Exception:  # no session, a closed publisher: the signal will do
+                m.launcher.stop_world()
 
     def _finalize(self, m: Mission, grace: float = 2.0) -> None:
         """The world exited (or must): end every child by PID, fold the exit reports, keep the record.
@@ -624,8 +634,11 @@ class MissionManager:
 
     def _tend(self, m: Mission) -> None:
         launcher = m.launcher
-        if m.stop_requested and not launcher.stopping:  # a stop that came while the services were spawning
-            launcher.stop_world()
+        if m.stop_requested and not launcher.stopping:
+            # The world did not obey the stop command in time, or the stop came while it was spawning.
+            sent = m.stop_sent
+            if sent is None or time.monotonic() - sent > STOP_GRACE_S:
+                launcher.stop_world()
         launcher.check()
         if m.fatal and m.status in LIVE:
             with m.lock:

@@ -385,7 +385,13 @@ class WorldService:
             self.sc, self.recorder, self.events, self.world.state(), wiring="zenoh", summary=self.summary
         )
         doc = result.document()
-        stopped = "signal" if self.stop.requested else "stop request" if self.stop_requested else None
+        # A stop command wins over a signal that came after it (the gateway's fallback SIGTERM).
+        if self.stop_requested and not self.router_lost:
+            stopped = "stop request"
+        elif self.stop.requested:
+            stopped = "signal"
+        else:
+            stopped = "stop request" if self.stop_requested else None  # the router's loss, noticed alone
         doc["runtime"] = {
             "completed_ticks": completed,
             "requested_ticks": self.sc.n_ticks,
