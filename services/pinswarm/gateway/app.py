@@ -43,7 +43,7 @@ from typing import Annotated
 from fastapi import Depends, FastAPI, Query, Request
 from fastapi import Path as PathParam
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
+from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -54,6 +54,7 @@ from .auth import Identity
 from .docs_pages import mount_docs
 from .history_api import HistoryRecorder, add_history_routes, recording
 from .limits import BodyLimit, StreamSlots, held_stream, stream_key
+from .methods import allow_header
 from .missions import ApiError, GatewayConfig, Mission, MissionManager
 from .models import (
     API_PREFIX,
@@ -195,6 +196,12 @@ def create_app(
     async def _http_error(request: Request, exc: StarletteHTTPException):
         if exc.status_code == 400:  # a body FastAPI could not even decode: a malformed body like any other
             return JSONResponse({"detail": f"body: {exc.detail} (expected UTF-8 JSON)"}, status_code=422)
+        if exc.status_code == 405:  # every method of the path, and OPTIONS answered (methods.py)
+            allow = allow_header(app.router.routes, request.url.path)
+            if request.method == "OPTIONS" and allow:
+                return Response(status_code=204, headers=allow)
+            detail = f"method {request.method} not allowed here (allowed: {allow.get('Allow', 'none')})"
+            return JSONResponse({"detail": detail}, status_code=405, headers=allow)
         return JSONResponse({"detail": str(exc.detail)}, status_code=exc.status_code, headers=exc.headers)
 
     # ------------------------------------------------------------------ dependencies
