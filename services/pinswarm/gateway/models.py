@@ -7,6 +7,10 @@ zenoh), so a client can use it without the server's dependencies.
 
 Units: metres, seconds, ticks. A point in a response is ``[x, y]``; a point in a request body is
 ``{"x": .., "y": ..}``. No response ever holds NaN: a value that does not exist is ``null``.
+
+Every number of a request is strict (:data:`Number`, :data:`Integer`): a JSON number, never a boolean
+(pydantic's lax mode took ``true`` as 1) nor a string; an integer field takes no fraction (``2.0``
+neither). The scenario model (``pinswarm.scenario.model``) is strict in the same way.
 """
 
 from __future__ import annotations
@@ -30,6 +34,11 @@ Point = Annotated[list[float], Field(min_length=2, max_length=2)]
 Edge = Annotated[list[int], Field(min_length=2, max_length=2)]
 
 
+# Strict numbers of the request bodies: true/false and "1" are refused (422), not read as 1.
+Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Integer = Annotated[int, Field(strict=True)]
+
+
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -46,8 +55,8 @@ class ErrorModel(BaseModel):
 class PointIn(_Model):
     """A position in metres, in the map's frame."""
 
-    x: float = Field(allow_inf_nan=False)
-    y: float = Field(allow_inf_nan=False)
+    x: Number
+    y: Number
 
     def xy(self) -> tuple[float, float]:
         return (float(self.x), float(self.y))
@@ -60,7 +69,7 @@ class GoalRequest(PointIn):
 class MergeRequest(_Model):
     """Two groups an operator asks to merge into one (the lower id keeps its id and operator)."""
 
-    groups: list[int] = Field(min_length=2, max_length=2, description="[a, b], two different group ids")
+    groups: list[Integer] = Field(min_length=2, max_length=2, description="[a, b], two different group ids")
 
     @model_validator(mode="after")
     def _different(self):
@@ -81,11 +90,11 @@ class WaypointsRequest(_Model):
     one (``pinswarm.planning.WaypointFollower``: a group pushed past a waypoint is not steered back)."""
 
     waypoints: list[PointIn] = Field(min_length=1, max_length=1000)
-    acceptance_radius: float | None = Field(default=None, gt=0, le=100, allow_inf_nan=False)
+    acceptance_radius: Number | None = Field(default=None, gt=0, le=100)
 
 
 class StepRequest(_Model):
-    ticks: int = Field(default=1, ge=1, le=100_000)
+    ticks: Integer = Field(default=1, ge=1, le=100_000)
 
 
 class PaceRequest(_Model):
@@ -102,12 +111,12 @@ class MissionCreate(_Model):
     overrides: dict[str, Any] = Field(
         default_factory=dict, description='dotted-key overrides, e.g. {"world.duration": 30}'
     )
-    seed: int | None = Field(default=None, ge=0, le=2**63 - 1)
-    duration: float | None = Field(default=None, gt=0, le=86_400, allow_inf_nan=False)
+    seed: Integer | None = Field(default=None, ge=0, le=2**63 - 1)
+    duration: Number | None = Field(default=None, gt=0, le=86_400)
     pace: str = Field(
         default="realtime", pattern=PACE_PATTERN, description="fast | realtime | realtime:FACTOR"
     )
-    agents_per_process: int = Field(default=1, ge=1, le=10_000)
+    agents_per_process: Integer = Field(default=1, ge=1, le=10_000)
     id: str | None = Field(
         default=None, pattern=MISSION_ID_PATTERN, description="mission id (default: m-<random>)"
     )
@@ -348,6 +357,8 @@ class Health(BaseModel):
 __all__ = [
     "API_PREFIX",
     "AgentState",
+    "Integer",
+    "Number",
     "Bounds",
     "CircleObstacle",
     "ClaimInfo",
