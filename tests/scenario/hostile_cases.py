@@ -227,5 +227,7 @@ CASES: dict[str, tuple[dict | str, str | set | None]] = {
     "empty file": ("", {"agents", "world"}),
     "deep nesting 40": (f"x = {deep(40)}\n", {"FILE", "x"}),
     "deep nesting 100000": (f"x = {deep(100_000)}\n", "FILE"),
+    "deep dotted key 40000": (".".join(["a"] * 40_000) + " = 1\n", "FILE"),
+    "long key": ("k" * 100_000 + " = 1\n", "FILE"),
     "inline table nesting": ("a = " + "{b = " * 500 + "1" + "}" * 500 + "\n", {"FILE", "a"}),
 }

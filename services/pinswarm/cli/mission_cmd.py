@@ -166,6 +166,7 @@ def scenario_argument(text: str):
     is sent."""
     from pinswarm.cli.scenario_args import load_for_cli, scenario_error
     from pinswarm.scenario import ScenarioError, bundled_names, parse_scenario
+    from pinswarm.scenario.text_limits import check_json_text
 
     path = Path(text)
     if text in bundled_names() and not path.is_file():
@@ -175,7 +176,9 @@ def scenario_argument(text: str):
         mapping = tomllib.loads(path.read_text(encoding="utf-8"))
     else:
         try:
-            mapping = json.loads(path.read_text(encoding="utf-8"))
+            raw = path.read_text(encoding="utf-8")
+            check_json_text(raw, text)  # nesting and key length before the parse
+            mapping = json.loads(raw)
             parse_scenario(mapping, source=text)
         except (ValueError, OSError) as exc:
             if isinstance(exc, ScenarioError):

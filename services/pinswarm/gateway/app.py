@@ -51,6 +51,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from pinswarm.scenario import list_bundled
 
 from .auth import Identity
+from .body_shape import JsonShape
 from .docs_pages import mount_docs
 from .history_api import HistoryRecorder, add_history_routes, recording
 from .limits import BodyLimit, StreamSlots, held_stream, stream_key
@@ -163,6 +164,8 @@ def create_app(
         redoc_url=None,
     )
     app.state.manager = mgr
+    # -- JSON bodies' nesting and keys checked before FastAPI parses them (body_shape.py; innermost)
+    app.add_middleware(JsonShape)
     # -- web page hardening and the offline API docs (web_security.py, docs_pages.py)
     app.add_middleware(
         WebSecurityMiddleware, hosts=LOOPBACK_HOSTS if allowed_hosts is None else allowed_hosts

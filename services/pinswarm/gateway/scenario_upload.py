@@ -7,7 +7,8 @@ duration). The page then starts
 the mission with ``{"scenario": <that mapping>, ...}``. The gateway reads no file: the text is the body.
 
 Admin only (only the admin starts missions), a JSON body (so a foreign web page cannot send it without a
-CORS preflight, which the gateway does not grant), at most :data:`MAX_TEXT` characters.
+CORS preflight, which the gateway does not grant), at most :data:`MAX_TEXT` characters. The text's
+nesting depth and key length are checked before it is parsed (:mod:`pinswarm.scenario.text_limits`).
 """
 
 import json
@@ -16,6 +17,9 @@ from typing import Any, Literal
 
 from fastapi import FastAPI
 from pydantic import BaseModel, ConfigDict, Field
+
+from pinswarm.scenario import ScenarioError
+from pinswarm.scenario.text_limits import check_json_text, check_toml_text
 
 from .missions import ApiError, build_scenario
 from .models import API_PREFIX, MissionCreate
@@ -42,6 +46,11 @@ class ParsedScenario(BaseModel):
 
 def parse_text(body: ScenarioText) -> ParsedScenario:
     label = body.filename or f"<uploaded {body.format}>"
+    try:  # nesting and key length on the raw text, before any parse (a deep dotted key costs GBs)
+        check = check_toml_text if body.format == "toml" else check_json_text
+        check(body.text, label)
+    except ScenarioError as exc:
+        raise ApiError(422, f"scenario: {exc}") from None
     try:
         mapping = tomllib.loads(body.text) if body.format == "toml" else json.loads(body.text)
     except (tomllib.TOMLDecodeError, ValueError) as exc:  # the message carries the line and column

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from pinswarm.scenario.schema import Scenario, ScenarioError, parse_scenario
+from pinswarm.scenario.text_limits import check_toml_text
 
 __all__ = ["BUNDLED_PREFIX", "bundled_names", "list_bundled", "load_scenario", "parse_scenario"]
 
@@ -32,6 +33,9 @@ def bundled_names() -> list[str]:
 
 
 def _parse_toml(text: str, label: str) -> dict[str, Any]:
+    """The TOML text's mapping, once its nesting and keys are within the limits (checked on the text
+    first: :mod:`pinswarm.scenario.text_limits`)."""
+    check_toml_text(text, label)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:  # the message carries "(at line L, column C)"
