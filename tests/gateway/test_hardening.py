@@ -35,6 +35,14 @@ def _raw(port: int, data: bytes, timeout: float = 10.0) -> socket.socket:
     return s
 
 
+def _until_closed(s: socket.socket) -> bytes:
+    """Everything the server sends until it hangs up (socket.timeout if it does not)."""
+    chunks = []
+    while chunk := s.recv(65536):
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
 def _answer(s: socket.socket) -> bytes:
     chunks = []
     with contextlib.suppress(OSError):
@@ -185,8 +193,8 @@ def _router_pid(gw: Gateway) -> int | None:
 
 def test_half_open_connections_do_not_starve_health(tmp_path):
     """More connections that never finish their headers than the soft file limit the gateway was started
-    with: it raises that limit to the hard one, answers /healthz, and hangs up on them after the header
-    timeout (uvicorn alone would keep them forever)."""
+    with: it raises that limit to the hard one, answers /healthz, and answers each of them 408 and hangs
+    up after the header timeout (uvicorn alone would keep them forever)."""
     soft, hard = 200, 4096
 
     def low_file_limit():
@@ -200,13 +208,11 @@ def test_half_open_connections_do_not_starve_health(tmp_path):
             held.append(_raw(gw.port, b"GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ", timeout=30))
         r = httpx.get(f"{gw.url}/healthz", timeout=20)
         assert r.status_code == 200 and r.json()["status"] == "ok", r.text
-        closed = 0
+        answers = []
         for s in held:
             s.settimeout(20)
-            with contextlib.suppress(OSError):
-                if s.recv(1024) == b"":
-                    closed += 1
-        assert closed == len(held)  # the server hung up on every one of them
+            answers.append(_until_closed(s))
+        assert all(a.startswith(b"HTTP/1.1 408 ") for a in answers), {a[:40] for a in answers}
         assert httpx.get(f"{gw.url}/healthz", timeout=20).status_code == 200
     finally:
         for s in held:

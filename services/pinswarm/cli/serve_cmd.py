@@ -82,6 +82,25 @@ def register(sub) -> None:
         help="seconds a client has to send a request's headers (default 10)",
     )
     p.add_argument(
+        "--request-timeout",
+        type=float,
+        default=20.0,
+        help="seconds a client has to send a whole request, body included; later: 408 (default 20)",
+    )
+    p.add_argument(
+        "--max-connections",
+        type=int,
+        default=1024,
+        help="open HTTP connections in all (default 1024; kept below the file limit); past it, and past "
+        "--max-connections-per-client, only GET /healthz is served",
+    )
+    p.add_argument(
+        "--max-connections-per-client",
+        type=int,
+        default=64,
+        help="open HTTP connections from one client address (default 64; raise it behind a proxy)",
+    )
+    p.add_argument(
         "--log-level", default="warning", choices=("critical", "error", "warning", "info", "debug")
     )
     p.add_argument(
@@ -191,8 +210,12 @@ def _run(args) -> int:
         )
     if args.max_body_bytes < 1024 or args.max_streams < 1 or args.max_streams_per_token < 1:
         raise UsageError("--max-body-bytes must be >= 1024, --max-streams and --max-streams-per-token >= 1")
-    if not (0 < args.header_timeout <= 3600):
-        raise UsageError("--header-timeout: expected seconds in (0, 3600]")
+    timeouts = (("--header-timeout", args.header_timeout), ("--request-timeout", args.request_timeout))
+    for flag, value in timeouts:
+        if not (0 < value <= 3600):
+            raise UsageError(f"{flag}: expected seconds in (0, 3600] (got {value:g})")
+    if args.max_connections < 1 or args.max_connections_per_client < 1:
+        raise UsageError("--max-connections and --max-connections-per-client must be >= 1")
     try:
         hosts = allowed_hosts(args.host, [check_host_name(h) for h in args.allowed_host])
     except ValueError as exc:
@@ -282,7 +305,7 @@ def _run(args) -> int:
                 f"{tokens.admin}"
             )
             print(f"    {url}#token={tokens.admin}", flush=True)  # a fragment never reaches a server log
-        raise_file_limit()
+        file_limit = raise_file_limit()
         install_redaction()
         uvicorn.run(
             app,
@@ -291,7 +314,13 @@ def _run(args) -> int:
             log_level=args.log_level,
             timeout_graceful_shutdown=3,
             access_log=args.log_level in ("info", "debug"),
-            **uvicorn_options(args.header_timeout, max_connections=args.max_streams + 256),
+            **uvicorn_options(
+                header_timeout=args.header_timeout,
+                request_timeout=args.request_timeout,
+                max_connections=max(args.max_connections, args.max_streams + 64),
+                per_client=args.max_connections_per_client,
+                file_limit=file_limit,
+            ),
         )
     finally:
         if router_proc is not None:

@@ -251,8 +251,10 @@ def create_app(
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
 
     @app.get("/healthz", response_model=Health, responses={503: {"model": Health, "description": "degraded"}})
-    def healthz():
-        router_ok = mgr._check_router()
+    async def healthz():
+        """On the event loop, no thread and no wait: the router's reachability is the supervisor's last
+        check (once a second), or False at once when the router process has exited."""
+        router_ok = mgr.router_known_reachable()
         missions = [m.health() for m in mgr.list() if m.status in ("starting", "running", "stopping")]
         ok = router_ok and mgr.session is not None
         body = Health(

@@ -396,6 +396,16 @@ class MissionManager:
         with self.lock:
             return list(self.missions.values())
 
+    def router_known_reachable(self) -> bool:
+        """The router's reachability as last checked (the supervisor checks once a second), without
+        waiting: False at once when the router process `serve` started has exited."""
+        proc = self.config.router_proc
+        if proc is not None and proc.poll() is not None:
+            return False
+        if self._thread is None or not self._thread.is_alive():  # no supervisor: check now (bounded 0.3 s)
+            return self._check_router()
+        return self.router_reachable
+
     def _check_router(self, force: bool = False) -> bool:
         now = time.monotonic()
         if not force and now - self._last_router_check < 1.0:
