@@ -216,6 +216,42 @@ def test_trickled_bodies_and_headers_get_408_by_the_deadline(tmp_path):
     assert b"not complete within 4 s" in closed[bodies[0]][1]
 
 
+def test_past_the_cap_only_health_is_served_and_the_rest_refused_after_the_hold(tmp_path):
+    from pinswarm.gateway.slow_clients import OVER_CAP_HOLD_S
+
+    gw = Gateway(tmp_path, extra=("--max-connections-per-client", "2"))
+    held: list[socket.socket] = []
+    try:
+        gw.wait_ready()
+        for _ in range(2):  # the client's whole share, idle
+            held.append(socket.create_connection(("127.0.0.1", gw.port), timeout=10))
+        time.sleep(0.3)
+        status, took = probe_health(gw.port)
+        assert status == 200 and took < PROBE_BOUND_S, (status, took)  # ahead of the cap
+        other = socket.create_connection(("127.0.0.1", gw.port), timeout=OVER_CAP_HOLD_S + 10)
+        held.append(other)
+        started = time.monotonic()
+        other.sendall(b"GET /api/v1/missions HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+        answer = b""
+        while chunk := other.recv(4096):
+            answer += chunk
+        waited = time.monotonic() - started
+        assert answer.startswith(b"HTTP/1.1 503 ") and b"retry-after: 1" in answer.lower(), answer[:300]
+        assert b"at most 2 per client" in answer
+        assert OVER_CAP_HOLD_S - 0.5 <= waited <= OVER_CAP_HOLD_S + 3, waited
+        for s in held[:2]:
+            s.close()
+        time.sleep(0.5)
+        r = socket.create_connection(("127.0.0.1", gw.port), timeout=10)  # a share is free again
+        held.append(r)
+        r.sendall(b"GET /api/v1/missions HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n")
+        assert r.recv(12) == b"HTTP/1.1 200"
+    finally:
+        for s in held:
+            s.close()
+        assert gw.stop() == []
+
+
 def health_ok(port: int) -> bool:
     return probe_health(port, timeout=5)[0] == 200
 

@@ -303,7 +303,7 @@ def create_app(
         tags=["missions"],
     )
     async def stop_mission(who: Admin, m: M):
-        mgr.stop(m)
+        await asyncio.to_thread(mgr.stop, m)  # publishes the stop command: never on the event loop
         for _ in range(80):  # up to 4 s for the world to save its record and the services to end
             if m.status not in ("starting", "running", "stopping"):
                 break
