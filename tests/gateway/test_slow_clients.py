@@ -113,6 +113,7 @@ def test_1100_slow_connections_for_30_s_leave_health_answering(tmp_path):
     assert stats["max_open"] == CONNECTIONS and stats["opened"] > 2 * CONNECTIONS, figures
     assert stats["answered_503"] > 0 and stats["answered_408"] > 0, figures
     lines = _refusal_lines(new_log)
+    print(f"{len(lines)} refusal lines in the log: {lines}")
     assert len(lines) <= REFUSAL_LINES, (len(lines), lines[:5])
     assert any("refused" in line for line in lines), new_log[-2000:]
 
