@@ -82,6 +82,25 @@ def register(sub) -> None:
         help="seconds a client has to send a request's headers (default 10)",
     )
     p.add_argument(
+        "--request-timeout",
+        type=float,
+        default=20.0,
+        help="seconds a client has to send a whole request, body included; later: 408 (default 20)",
+    )
+    p.add_argument(
+        "--max-connections",
+        type=int,
+        default=1024,
+        help="open HTTP connections in all (default 1024; kept below the file limit); past it, and past "
+        "--max-connections-per-client, only GET /healthz is served",
+    )
+    p.add_argument(
+        "--max-connections-per-client",
+        type=int,
+        default=64,
+        help="open HTTP connections from one client address (default 64; raise it behind a proxy)",
+    )
+    p.add_argument(
         "--log-level", default="warning", choices=("critical", "error", "warning", "info", "debug")
     )
     p.add_argument(
@@ -133,7 +152,36 @@ def _serve_shard_host(args, dep) -> int:
     return host.serve(Stop())
 
 
+def _data_dir(value: str) -> Path:
+    """``--data-dir`` as a folder that exists (made if need be) and can be written; else bad input."""
+    if not value.strip():
+        raise UsageError("--data-dir: empty; give a folder (default runs/missions)")
+    d = Path(value)
+    if d.exists() and not d.is_dir():
+        raise UsageError(f"--data-dir {d}: is an existing file, not a folder")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--data-dir {d}: cannot create the folder ({exc.strerror})") from exc
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise UsageError(f"--data-dir {d}: the folder is not writable")
+    return d
+
+
 def run(args) -> int:
+    """``serve`` until SIGTERM or SIGINT, which end it like a run (exit 128 + N) after the router, the
+    missions and the identity folder are gone (:class:`~pinswarm.cli.interrupt.ExitOnSignal`)."""
+    from pinswarm.cli.interrupt import ExitOnSignal, Stopped
+
+    try:
+        with ExitOnSignal():
+            return _run(args)
+    except Stopped as stop:
+        print(f"pinswarm serve: stopped by {stop.name}", file=sys.stderr, flush=True)
+        return stop.exit_code
+
+
+def _run(args) -> int:
     import uvicorn
 
     from pinswarm.gateway.app import create_app
@@ -162,8 +210,12 @@ def run(args) -> int:
         )
     if args.max_body_bytes < 1024 or args.max_streams < 1 or args.max_streams_per_token < 1:
         raise UsageError("--max-body-bytes must be >= 1024, --max-streams and --max-streams-per-token >= 1")
-    if not (0 < args.header_timeout <= 3600):
-        raise UsageError("--header-timeout: expected seconds in (0, 3600]")
+    timeouts = (("--header-timeout", args.header_timeout), ("--request-timeout", args.request_timeout))
+    for flag, value in timeouts:
+        if not (0 < value <= 3600):
+            raise UsageError(f"{flag}: expected seconds in (0, 3600] (got {value:g})")
+    if args.max_connections < 1 or args.max_connections_per_client < 1:
+        raise UsageError("--max-connections and --max-connections-per-client must be >= 1")
     try:
         hosts = allowed_hosts(args.host, [check_host_name(h) for h in args.allowed_host])
     except ValueError as exc:
@@ -173,10 +225,9 @@ def run(args) -> int:
     except TokenError as exc:
         raise UsageError(str(exc)) from exc
     dep = _deployment(args)
+    data_dir = _data_dir(args.data_dir)
     if dep is not None and (args.deploy_host or dep.world_host) != dep.world_host:
         return _serve_shard_host(args, dep)
-    data_dir = Path(args.data_dir)
-    data_dir.mkdir(parents=True, exist_ok=True)
     router_proc = None
     credentials = None
     try:
@@ -254,7 +305,7 @@ def run(args) -> int:
                 f"{tokens.admin}"
             )
             print(f"    {url}#token={tokens.admin}", flush=True)  # a fragment never reaches a server log
-        raise_file_limit()
+        file_limit = raise_file_limit()
         install_redaction()
         uvicorn.run(
             app,
@@ -263,7 +314,13 @@ def run(args) -> int:
             log_level=args.log_level,
             timeout_graceful_shutdown=3,
             access_log=args.log_level in ("info", "debug"),
-            **uvicorn_options(args.header_timeout, max_connections=args.max_streams + 256),
+            **uvicorn_options(
+                header_timeout=args.header_timeout,
+                request_timeout=args.request_timeout,
+                max_connections=max(args.max_connections, args.max_streams + 64),
+                per_client=args.max_connections_per_client,
+                file_limit=file_limit,
+            ),
         )
     finally:
         if router_proc is not None:

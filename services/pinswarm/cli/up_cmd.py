@@ -14,7 +14,7 @@ import time
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.export_cmd import add_mcap_argument, check_mcap_path, write_mcap_for_run
 from pinswarm.cli.interrupt import Interrupt
-from pinswarm.cli.run_folder import add_out_arguments, claim
+from pinswarm.cli.run_folder import add_out_arguments, claim, out_or_default
 from pinswarm.cli.run_report import add_arrival_argument, report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
 from pinswarm.cli.up_deploy import add_deploy_arguments, run_host
@@ -116,7 +116,7 @@ def run(args) -> int:
         if args.mcap is not None:
             raise UsageError("--mcap: not with --deploy (export the world host's record: pinswarm export)")
         return run_host(args, scenario, pace)
-    out = args.out or f"runs/{scenario.name}-up"
+    out = out_or_default(args.out, f"runs/{scenario.name}-up")
     args.mcap_path = check_mcap_path(args.mcap, args.force)
     with claim(out, args.force):
         return _run(args, scenario, out, pace)

@@ -43,7 +43,7 @@ from typing import Annotated
 from fastapi import Depends, FastAPI, Query, Request
 from fastapi import Path as PathParam
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
+from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -51,9 +51,11 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from pinswarm.scenario import list_bundled
 
 from .auth import Identity
+from .body_shape import JsonShape
 from .docs_pages import mount_docs
 from .history_api import HistoryRecorder, add_history_routes, recording
 from .limits import BodyLimit, StreamSlots, held_stream, stream_key
+from .methods import allow_header
 from .missions import ApiError, GatewayConfig, Mission, MissionManager
 from .models import (
     API_PREFIX,
@@ -162,6 +164,8 @@ def create_app(
         redoc_url=None,
     )
     app.state.manager = mgr
+    # -- JSON bodies' nesting and keys checked before FastAPI parses them (body_shape.py; innermost)
+    app.add_middleware(JsonShape)
     # -- web page hardening and the offline API docs (web_security.py, docs_pages.py)
     app.add_middleware(
         WebSecurityMiddleware, hosts=LOOPBACK_HOSTS if allowed_hosts is None else allowed_hosts
@@ -195,6 +199,12 @@ def create_app(
     async def _http_error(request: Request, exc: StarletteHTTPException):
         if exc.status_code == 400:  # a body FastAPI could not even decode: a malformed body like any other
             return JSONResponse({"detail": f"body: {exc.detail} (expected UTF-8 JSON)"}, status_code=422)
+        if exc.status_code == 405:  # every method of the path, and OPTIONS answered (methods.py)
+            allow = allow_header(app.router.routes, request.url.path)
+            if request.method == "OPTIONS" and allow:
+                return Response(status_code=204, headers=allow)
+            detail = f"method {request.method} not allowed here (allowed: {allow.get('Allow', 'none')})"
+            return JSONResponse({"detail": detail}, status_code=405, headers=allow)
         return JSONResponse({"detail": str(exc.detail)}, status_code=exc.status_code, headers=exc.headers)
 
     # ------------------------------------------------------------------ dependencies
@@ -241,8 +251,10 @@ def create_app(
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
 
     @app.get("/healthz", response_model=Health, responses={503: {"model": Health, "description": "degraded"}})
-    def healthz():
-        router_ok = mgr._check_router()
+    async def healthz():
+        """On the event loop, no thread and no wait: the router's reachability is the supervisor's last
+        check (once a second), or False at once when the router process has exited."""
+        router_ok = mgr.router_known_reachable()
         missions = [m.health() for m in mgr.list() if m.status in ("starting", "running", "stopping")]
         ok = router_ok and mgr.session is not None
         body = Health(
@@ -291,7 +303,7 @@ def create_app(
         tags=["missions"],
     )
     async def stop_mission(who: Admin, m: M):
-        mgr.stop(m)
+        await asyncio.to_thread(mgr.stop, m)  # publishes the stop command: never on the event loop
         for _ in range(80):  # up to 4 s for the world to save its record and the services to end
             if m.status not in ("starting", "running", "stopping"):
                 break
