@@ -144,7 +144,8 @@ class PinswarmClient:
         foxglove: bool = False,
     ) -> MissionInfo:
         """Start a mission; with ``wait`` (s), return once its first state is in (``wait_ready``).
-        ``agents_per_process``: None leaves it to the gateway (1, or a deployment's K)."""
+        ``agents_per_process``: None leaves it to the gateway (one agent process per core of its host, or a
+        deployment's K)."""
         k = {} if agents_per_process is None else {"agents_per_process": agents_per_process}
         body = MissionCreate(
             scenario=scenario, pace=pace, duration=duration, seed=seed, overrides=overrides or {}, id=id, **k

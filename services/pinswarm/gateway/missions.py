@@ -46,6 +46,7 @@ import zenoh
 
 from pinswarm.protocol import Keys, encode
 from pinswarm.protocol.control import point_problem
+from pinswarm.protocol.shards import default_agents_per_process
 from pinswarm.record import atomic_write_text, dumps_json
 from pinswarm.scenario import Scenario, ScenarioError, apply_overrides, bundled_names, load_scenario
 from pinswarm.scenario import parse_scenario as _parse_scenario
@@ -463,6 +464,8 @@ class MissionManager:
         sc = build_scenario(req)
         if cfg.deployment is not None:
             req = self._deployed(req, sc)
+        elif req.agents_per_process is None:
+            req = req.model_copy(update={"agents_per_process": default_agents_per_process(sc.n_agents)})
         try:
             parse_pace(req.pace)
         except ValueError as exc:
@@ -527,7 +530,7 @@ class MissionManager:
 
         dep = self.config.deployment
         k = dep.agents_per_process
-        if "agents_per_process" in req.model_fields_set and req.agents_per_process != k:
+        if req.agents_per_process is not None and req.agents_per_process != k:
             raise ApiError(422, f"agents_per_process: the deployment {dep.source} sets {k}; leave it out")
         n_shards, _ = deployment_shards(dep)
         if (sc.n_agents + k - 1) // k != n_shards:

@@ -116,7 +116,13 @@ class MissionCreate(_Model):
     pace: str = Field(
         default="realtime", pattern=PACE_PATTERN, description="fast | realtime | realtime:FACTOR"
     )
-    agents_per_process: Integer = Field(default=1, ge=1, le=10_000)
+    agents_per_process: Integer | None = Field(
+        default=None,
+        ge=1,
+        le=10_000,
+        description="agents per agent process (default: one agent process per core, K = ceil(N / cores), "
+        "or a deployment's K); every K gives the same run",
+    )
     id: str | None = Field(
         default=None, pattern=MISSION_ID_PATTERN, description="mission id (default: m-<random>)"
     )

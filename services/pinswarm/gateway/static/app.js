@@ -555,7 +555,8 @@
   });
 
   function requestBody() {
-    const body = { pace: $('pace-picker').value, agents_per_process: Number($('f-apc').value || 1) };
+    const body = { pace: $('pace-picker').value };
+    if ($('f-apc').value) body.agents_per_process = Number($('f-apc').value);  // else the gateway's default
     if (source() === 'file') {
       if (!S.upload) throw new Error('Pick a scenario file first (or choose a bundled scenario)');
       body.scenario = S.upload.scenario;
