@@ -5,6 +5,21 @@
 
 #define COINCIDENT_TOL 1e-12
 
+/* The closest point (cx, cy) of wall segment j to (qx, qy), its parameter t in [0, 1], and the segment
+ * (gx, gy) = end - start (pinswarm.geometry.closest_point_on_segments, einsum's dot products). */
+static inline double closest_on_wall(const double *starts, const double *ends, int64_t j, double qx, double qy,
+                                     double *cx, double *cy, double *gx, double *gy) {
+    const double sx = starts[2 * j], sy = starts[2 * j + 1];
+    *gx = ends[2 * j] - sx;
+    *gy = ends[2 * j + 1] - sy;
+    double len2 = dot2(*gx, *gy, *gx, *gy);
+    len2 = len2 > 0.0 ? len2 : 1.0;
+    const double t = np_clip(dot2(qx - sx, qy - sy, *gx, *gy) / len2, 0.0, 1.0);
+    *cx = sx + t * *gx;
+    *cy = sy + t * *gy;
+    return t;
+}
+
 /* β-agents of n agents (q, p: n x 2) for m_c circles and m_w walls, rows ordered by (agent, kind,
  * index), circles before walls. Writes at most n * (m_c + m_w) rows; returns the row count.
  * active: NULL, or n bytes (0: the agent senses nothing). */
@@ -50,12 +65,8 @@ int64_t pk_beta_agents(int64_t n, const double *q, const double *p, const uint8_
             k++;
         }
         for (int64_t j = 0; j < mw; j++) {
-            const double sx = starts[2 * j], sy = starts[2 * j + 1];
-            const double gx = ends[2 * j] - sx, gy = ends[2 * j + 1] - sy;
-            double len2 = dot2(gx, gy, gx, gy);
-            len2 = len2 > 0.0 ? len2 : 1.0;
-            const double t = np_clip(dot2(qx - sx, qy - sy, gx, gy) / len2, 0.0, 1.0);
-            const double cx = sx + t * gx, cy = sy + t * gy;
+            double cx, cy, gx, gy;
+            const double t = closest_on_wall(starts, ends, j, qx, qy, &cx, &cy, &gx, &gy);
             const double dx = qx - cx, dy = qy - cy;
             const double dist = sqrt(dot2(dx, dy, dx, dy));
             if (!(dist < r_prime)) continue;
@@ -148,12 +159,9 @@ int64_t pk_static_hazards(int64_t n, const double *q, const int64_t *ids, const 
             k++;
         }
         for (int64_t j = 0; j < mw; j++) {
-            const double sx = starts[2 * j], sy = starts[2 * j + 1];
-            const double gx = ends[2 * j] - sx, gy = ends[2 * j + 1] - sy;
-            double len2 = dot2(gx, gy, gx, gy);
-            len2 = len2 > 0.0 ? len2 : 1.0;
-            const double t = np_clip(dot2(qx - sx, qy - sy, gx, gy) / len2, 0.0, 1.0);
-            const double dx = (sx + t * gx) - qx, dy = (sy + t * gy) - qy;
+            double cx, cy, gx, gy;
+            closest_on_wall(starts, ends, j, qx, qy, &cx, &cy, &gx, &gy);
+            const double dx = cx - qx, dy = cy - qy;
             const double dist = sqrt(dx * dx + dy * dy);
             if (!(dist < rng)) continue;
             const double length = sqrt(gx * gx + gy * gy);
