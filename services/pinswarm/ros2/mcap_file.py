@@ -8,12 +8,12 @@ record (run id, scenario, seed, dt, record_every, wiring). Read it with ``mcap.r
 
 from __future__ import annotations
 
-import contextlib
 import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from pinswarm.record.files import atomic_write
 from pinswarm.ros2.cdr import MESSAGE_ENCODING, SCHEMA_ENCODING, Encoder
 from pinswarm.ros2.messages import Message, run_messages
 from pinswarm.ros2.msgdefs import schema_text
@@ -72,22 +72,18 @@ def run_metadata(doc: Mapping[str, Any], scenario) -> dict[str, str]:
 
 def write_messages(path: str | os.PathLike, messages: Iterable[Message], metadata=None) -> tuple[Path, int]:
     """Write ``messages`` (in time order) to ``path`` atomically; returns (path, message count)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as fh:
-            sink = McapSink(fh, metadata)
-            for m in messages:
-                sink.write(m)
-            sink.finish()
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-    return path, sink.count
+    count = 0
+
+    def write(fh) -> None:
+        nonlocal count
+        sink = McapSink(fh, metadata)
+        for m in messages:
+            sink.write(m)
+        sink.finish()
+        count = sink.count
+
+    path = atomic_write(path, write)
+    return path, count
 
 
 def write_mcap(

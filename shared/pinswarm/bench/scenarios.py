@@ -18,7 +18,6 @@ import fcntl
 import json
 import os
 import shutil
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -28,6 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from pinswarm.bench import harness
+from pinswarm.bench.measure import stats
 from pinswarm.bench.workloads import command_workloads, engine_pairs, engine_workloads
 
 GIT_TIMEOUT = 300.0  # s: one git command (worktree add/remove)
@@ -232,15 +232,6 @@ def run_command(tree: Tree, argv: list[str], out: Path, workdir: Path, timeout: 
     if proc.returncode != 0:
         raise BenchError(f"{tree.label}: `{' '.join(cmd)}` exit {proc.returncode}: {_tail(proc.stderr)}")
     return {"seconds": seconds, "exit": proc.returncode}
-
-
-def stats(values: list[float]) -> dict:
-    return {
-        "median": statistics.median(values),
-        "min": min(values),
-        "max": max(values),
-        "repeats": len(values),
-    }
 
 
 def speedup(current_s: list[float], baseline_s: list[float]) -> dict:
