@@ -207,7 +207,7 @@ def check_toml_text(text: str, label: str) -> None:
     except _Unreadable as stop:
         end = text.find("\n", stop.pos)
         try:
-            tomllib.loads(text if end < 0 else text[:end])
+            tomllib.loads(text if end < 0 else text[: end + 1])  # the line whole: its own line number
         except tomllib.TOMLDecodeError as exc:  # the parser's own words, with line and column
             raise ScenarioError(label, f"TOML syntax error: {exc}") from None
         except RecursionError:
