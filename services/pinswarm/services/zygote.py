@@ -12,7 +12,9 @@ stripped) and PR_SET_PDEATHSIG, here on the zygote, which itself ends when the l
 control pipe closes). The zygote is started from an environment without the tokens too, so no
 service's /proc/PID/environ holds them. :class:`ForkedService` gives the launcher the ``subprocess``
 handle it supervises (``pid``, ``poll``, ``wait``, ``send_signal``, ``terminate``, ``kill``,
-``returncode``); PIDs are real, so every process is still ended by PID.
+``returncode``); PIDs are real, so every process is still ended by PID. Each service retitles itself
+(setproctitle) with the command line an exec'd one would have, so ``ps`` and /proc/PID/cmdline say
+which service it is.
 """
 
 from __future__ import annotations
@@ -25,7 +27,14 @@ import sys
 from pathlib import Path
 
 SERVICES = ("agent", "monitor", "operator", "recorder", "router", "world")
-PRELOAD = ("numpy", "zenoh", "pinswarm.kernels", *(f"pinswarm.services.{m}" for m in SERVICES))
+# setproctitle first: it must see the process's environ before anything changes it
+PRELOAD = (
+    "setproctitle",
+    "numpy",
+    "zenoh",
+    "pinswarm.kernels",
+    *(f"pinswarm.services.{s}" for s in SERVICES),
+)
 
 _context = None
 
@@ -66,9 +75,15 @@ def _run_service(module: str, argv: list[str], log_path: str, env: dict) -> None
     os.close(null)
     sys.stdout = open(1, "w", buffering=1, closefd=False)  # noqa: SIM115 - the process's own stdio
     sys.stderr = open(2, "w", buffering=1, closefd=False)  # noqa: SIM115
+    import importlib
+
+    import setproctitle
+
+    # ps, top and /proc/PID/cmdline name the service as an exec'd one would, not the forkserver (before
+    # the environment is replaced: setproctitle finds the title's room from the process's own environ)
+    setproctitle.setproctitle(" ".join([sys.executable, "-m", f"pinswarm.services.{module}", *argv]))
     os.environ.clear()
     os.environ.update(env)
-    import importlib
 
     main = importlib.import_module(f"pinswarm.services.{module}").main
     sys.exit(main(argv))
