@@ -4,7 +4,9 @@ Conventions (docs/CONTRACTS.md): agent ids are the ints ``0..n-1``; an undirecte
 ``int64`` array of shape ``(E, 2)`` with ``i < j`` in every row, rows unique and sorted
 lexicographically; positions ``q`` are a float array ``(n, 2)``.
 
-Every function here is pure and vectorised (numpy / scipy), with no I/O.
+Every function here is pure and vectorised (numpy / scipy), with no I/O. scipy is imported by the
+functions that use it, on first use: graphs of up to ``SMALL_GRAPH`` nodes never need it, so a small run
+(and a service process) does not pay for loading scipy.sparse / scipy.spatial.
 """
 
 from __future__ import annotations
@@ -13,9 +15,6 @@ import functools
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components, shortest_path
-from scipy.spatial import cKDTree
 
 __all__ = [
     "canonical_edges",
@@ -100,6 +99,8 @@ def proximity_edges(q: ArrayLike, r: float, active: ArrayLike | None = None) -> 
     pts = q[idx]
     if idx.size <= SMALL_GRAPH:
         return _small_proximity_edges(pts, idx, float(r), n)
+    from scipy.spatial import cKDTree
+
     tree = cKDTree(pts)
     pairs = tree.query_pairs(float(r) * (1.0 + 1e-12), output_type="ndarray")
     if pairs.shape[0] == 0:
@@ -170,6 +171,8 @@ def _node_mask(n: int, nodes: ArrayLike | None) -> NDArray[np.bool_]:
 
 
 def _adjacency(n: int, edges: IntArray, data: ArrayLike | None = None):
+    from scipy.sparse import coo_matrix
+
     if data is None:
         data = np.ones(edges.shape[0], dtype=np.float64)
     return coo_matrix((data, (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
@@ -275,6 +278,8 @@ def components(n: int, edges: ArrayLike, nodes: ArrayLike | None = None) -> IntA
     e = e[mask[e[:, 0]] & mask[e[:, 1]]]
     if n <= SMALL_GRAPH:
         return _small_components(n, e, mask)
+    from scipy.sparse.csgraph import connected_components
+
     _, raw = connected_components(_adjacency(n, e), directed=False)
     raw = raw[mask]
     # np.unique(..., return_index) gives the first (= smallest id) position of every raw label.
@@ -299,6 +304,8 @@ def hop_counts(n: int, edges: ArrayLike, sources: ArrayLike) -> FloatArray:
         out = np.full((src.size, n), np.inf)
         out[np.arange(src.size), src] = 0.0
         return out
+    from scipy.sparse.csgraph import shortest_path
+
     dist = shortest_path(_adjacency(n, e), method="D", directed=False, unweighted=True, indices=src)
     return np.asarray(dist, dtype=np.float64).reshape(src.size, n)
 

@@ -16,11 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.special import logsumexp
 
 from pinswarm.registry import Registry
+
+from .graph import SMALL_GRAPH, _small_components
 
 __all__ = [
     "PIN_SELECTIONS",
@@ -73,6 +72,22 @@ def _log_geometric(x: FloatArray, T: int) -> FloatArray:
     return out
 
 
+def _components_of_matrix(a: FloatArray) -> tuple[int, NDArray[np.int64]]:
+    """``(count, labels)`` of the connected components of the graph whose edges are ``a``'s nonzero
+    entries (scipy's ``connected_components`` of ``csr_matrix(a)``). Up to ``SMALL_GRAPH`` nodes a
+    union-find gives the same partition without loading scipy.sparse; each component's traces are
+    computed on their own, so only the partition matters, not the label order."""
+    s = a.shape[0]
+    if s <= SMALL_GRAPH:
+        i, j = np.nonzero(a)
+        labels = _small_components(s, np.stack([i, j], axis=1).astype(np.int64), np.ones(s, dtype=bool))
+        return int(labels.max()) + 1, labels
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    return connected_components(csr_matrix(a), directed=False)
+
+
 def gramian_log_traces(A: ArrayLike, T: int) -> FloatArray:
     """Natural log of ``trace W_j`` (eq 12) for every node ``j``; finite for any horizon ``T >= 1``.
 
@@ -88,7 +103,7 @@ def gramian_log_traces(A: ArrayLike, T: int) -> FloatArray:
     out = np.zeros(s)  # an isolated node's trace is exactly 1 (tau = 0 only)
     if s == 0:
         return out
-    ncomp, labels = connected_components(csr_matrix(a), directed=False)
+    ncomp, labels = _components_of_matrix(a)
     for c in range(ncomp):
         idx = np.flatnonzero(labels == c)
         if idx.size == 1:
@@ -98,6 +113,8 @@ def gramian_log_traces(A: ArrayLike, T: int) -> FloatArray:
         if log_s.max() < _LOG_MAX:  # the series fit in float64: one matrix-vector product
             out[idx] = np.log((vec * vec) @ np.exp(log_s))
             continue
+        from scipy.special import logsumexp
+
         with np.errstate(divide="ignore"):
             log_v2 = 2.0 * np.log(np.abs(vec))
         out[idx] = logsumexp(log_v2 + log_s[None, :], axis=1)

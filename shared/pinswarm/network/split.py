@@ -32,19 +32,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import eigh
-from scipy.sparse import coo_matrix, csr_matrix
-from scipy.sparse.csgraph import (
-    breadth_first_order,
-    connected_components,
-    depth_first_order,
-    minimum_spanning_tree,
-)
-from scipy.sparse.linalg import eigsh
 
 from pinswarm.params import Params
 
-from .graph import edge_lengths, restrict_edges
+from .graph import SMALL_GRAPH, components, edge_lengths, restrict_edges
+
+# scipy (linalg, sparse, csgraph) is imported by the functions below on first use: a split is rare, and a
+# process that never splits a group (a short run, an agent or operator service) does not load it.
 
 __all__ = [
     "DENSE_MAX",
@@ -158,6 +152,11 @@ def _prepare(members: ArrayLike, edges: ArrayLike, q: ArrayLike, params: Params 
 def _is_connected(m: int, local: IntArray) -> bool:
     if m <= 1:
         return True
+    if m <= SMALL_GRAPH:  # the same answer from the union-find of pinswarm.network.graph
+        return int(components(m, local).max()) == 0
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     adj = coo_matrix((np.ones(local.shape[0]), (local[:, 0], local[:, 1])), shape=(m, m))
     return connected_components(adj, directed=False)[0] == 1
 
@@ -194,6 +193,8 @@ def _fiedler(m: int, local: IntArray, w: FloatArray) -> FloatArray:
     i, j = local[:, 0], local[:, 1]
     wdeg = np.bincount(i, w, m) + np.bincount(j, w, m)
     if m <= DENSE_MAX:
+        from scipy.linalg import eigh
+
         lap = np.zeros((m, m))
         lap[i, j] = -w
         lap[j, i] = -w
@@ -201,6 +202,9 @@ def _fiedler(m: int, local: IntArray, w: FloatArray) -> FloatArray:
         _, vecs = eigh(lap, subset_by_index=[0, 1])
         f = vecs[:, 1]
     else:
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.linalg import eigsh
+
         rows = np.concatenate([i, j, np.arange(m)])
         cols = np.concatenate([j, i, np.arange(m)])
         data = np.concatenate([-w, -w, wdeg])
@@ -224,6 +228,9 @@ def _prefix_components(m: int, key: IntArray, local: IntArray) -> IntArray:
     """
     if local.shape[0] == 0:
         return np.arange(m + 1, dtype=np.int64)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import minimum_spanning_tree
+
     g = coo_matrix((key.astype(np.float64), (local[:, 0], local[:, 1])), shape=(m, m))
     mst = minimum_spanning_tree(g).tocoo()
     used = np.bincount(mst.data.astype(np.int64), minlength=m + 1)[: m + 1]
@@ -272,6 +279,9 @@ def _spanning_trees(g: _Group):
     id; then BFS and DFS trees from further roots (every node for ``m <= MAX_ROOTS``, else
     ``MAX_ROOTS`` roots evenly spaced over the ids).
     """
+    from scipy.sparse import coo_matrix, csr_matrix
+    from scipy.sparse.csgraph import breadth_first_order, depth_first_order, minimum_spanning_tree
+
     m = g.ids.size
     i, j = g.local[:, 0], g.local[:, 1]
     graph = csr_matrix((np.ones(i.size), (i, j)), shape=(m, m))
@@ -291,6 +301,8 @@ def _tree_cut_split(g: _Group, nmin: int) -> Split | None:
     offering a cut with both sides ``>= nmin``. The subtree below a node is a contiguous interval of
     the tree's preorder (rooted at the lowest id), which makes every candidate cheap to evaluate.
     """
+    from scipy.sparse.csgraph import depth_first_order
+
     m = g.ids.size
     i, j = g.local[:, 0], g.local[:, 1]
     lo_all, hi_all, tins, weights, counts = [], [], [], [], []

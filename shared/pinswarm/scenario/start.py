@@ -16,8 +16,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from pinswarm.geometry import Bounds, ObstacleSet
 
@@ -52,10 +50,10 @@ def is_connected(q: np.ndarray, r: float) -> bool:
     n = len(np.asarray(q).reshape(-1, 2))
     if n <= 1:
         return True
+    from pinswarm.network import components
+
     e = proximity_edges(q, r)
-    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
-    n_components, _ = connected_components(graph, directed=False)
-    return n_components == 1
+    return int(components(n, e).max()) == 0  # one component: label 0 everywhere
 
 
 def _inside(points: np.ndarray, obstacles: ObstacleSet) -> np.ndarray:
