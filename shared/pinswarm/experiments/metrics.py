@@ -10,7 +10,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.spatial.distance import pdist
 
 from pinswarm.network import components
 
@@ -174,6 +173,8 @@ def network_edges(q: np.ndarray, live: np.ndarray, r: float, broken: np.ndarray 
     ids = np.flatnonzero(live)
     if ids.size < 2:
         return np.zeros((0, 2), dtype=np.int64)
+    from scipy.spatial.distance import pdist
+
     close = pdist(q[ids]) < r
     ii, jj = np.triu_indices(ids.size, k=1)
     a, b = ids[ii[close]], ids[jj[close]]

@@ -20,7 +20,15 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from scipy import stats as sps
+
+
+def _sps():
+    """scipy.stats, imported on first use (it is the slowest import of the package: ~0.5 s), so that
+    the CLI and the study modules load without it until a statistic is computed."""
+    from scipy import stats
+
+    return stats
+
 
 N_BOOT = 10_000
 LEVEL = 0.95
@@ -83,7 +91,7 @@ def _scipy_interval(
 ) -> tuple[float, float]:
     """``scipy.stats.bootstrap`` interval of ``statistic`` over ``x`` by ``method``, resamples drawn from
     ``numpy.random.default_rng(seed)``."""
-    res = sps.bootstrap(
+    res = _sps().bootstrap(
         (x,),
         statistic,
         n_resamples=int(n_boot),
@@ -126,7 +134,7 @@ def wilcoxon_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray)
     d = d[np.isfinite(d)]
     if d.size == 0 or np.all(d == 0):
         return 1.0
-    res = sps.wilcoxon(d, zero_method="wilcox", alternative="two-sided")
+    res = _sps().wilcoxon(d, zero_method="wilcox", alternative="two-sided")
     return float(res.pvalue)
 
 
@@ -186,7 +194,7 @@ def wilson_interval(k: int, n: int, level: float = LEVEL) -> tuple[float, float]
         return (math.nan, math.nan)
     if not 0 <= k <= n:
         raise ValueError(f"need 0 <= k <= n, got k={k}, n={n}")
-    ci = sps.binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="wilson")
+    ci = _sps().binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="wilson")
     return (float(ci.low), float(ci.high))
 
 
@@ -208,7 +216,7 @@ def mcnemar_exact(b: int, c: int) -> float:
     n = int(b) + int(c)
     if n == 0:
         return 1.0
-    return float(sps.binomtest(int(min(b, c)), n, 0.5, alternative="two-sided").pvalue)
+    return float(_sps().binomtest(int(min(b, c)), n, 0.5, alternative="two-sided").pvalue)
 
 
 def paired_rate_difference(
@@ -242,7 +250,7 @@ def fdr_adjust(p_values: Sequence[float | None]) -> list[float | None]:
     idx = [i for i, p in enumerate(p_values) if p is not None]
     out: list[float | None] = [None] * len(p_values)
     if idx:
-        q = sps.false_discovery_control([float(p_values[i]) for i in idx], method="bh")
+        q = _sps().false_discovery_control([float(p_values[i]) for i in idx], method="bh")
         for i, v in zip(idx, np.atleast_1d(q), strict=True):
             out[i] = float(v)
     return out
