@@ -1,20 +1,36 @@
-"""The four components of docs/model.md §1, each a deterministic ``step`` over tick-stamped messages."""
+"""The four components of docs/model.md §1, each a deterministic ``step`` over tick-stamped messages.
 
-from pinswarm.components.controller import AgentController, ControlTerms, compute_terms
-from pinswarm.components.messages import (
-    Assignment,
-    Command,
-    Event,
-    GroupInfo,
-    Reference,
-    SenseFrame,
-    TableBatch,
-    WorldState,
-    merge_commands,
-)
-from pinswarm.components.monitor import MonitorOutput, NetworkMonitor
-from pinswarm.components.operator import Operator, OperatorConfig
-from pinswarm.components.world import World, sense
+The names below load their module on first use (PEP 562), so that a process importing one component
+(an agent service: the controller and the messages) does not load the others (the monitor's network and
+planning layers, the operators' planners).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+# name -> submodule of pinswarm.components that defines it
+_HOME = {
+    "AgentController": "controller",
+    "ControlTerms": "controller",
+    "compute_terms": "controller",
+    "Assignment": "messages",
+    "Command": "messages",
+    "Event": "messages",
+    "GroupInfo": "messages",
+    "Reference": "messages",
+    "SenseFrame": "messages",
+    "TableBatch": "messages",
+    "WorldState": "messages",
+    "merge_commands": "messages",
+    "MonitorOutput": "monitor",
+    "NetworkMonitor": "monitor",
+    "Operator": "operator",
+    "OperatorConfig": "operator",
+    "World": "world",
+    "sense": "world",
+}
 
 __all__ = [
     "AgentController",
@@ -36,3 +52,33 @@ __all__ = [
     "merge_commands",
     "sense",
 ]
+
+if TYPE_CHECKING:
+    from pinswarm.components.controller import AgentController, ControlTerms, compute_terms
+    from pinswarm.components.messages import (
+        Assignment,
+        Command,
+        Event,
+        GroupInfo,
+        Reference,
+        SenseFrame,
+        TableBatch,
+        WorldState,
+        merge_commands,
+    )
+    from pinswarm.components.monitor import MonitorOutput, NetworkMonitor
+    from pinswarm.components.operator import Operator, OperatorConfig
+    from pinswarm.components.world import World, sense
+
+
+def __getattr__(name: str):
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOME))

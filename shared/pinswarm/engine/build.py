@@ -6,16 +6,23 @@ that each wiring runs the same components with the same settings (docs/model.md 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from pinswarm.components import AgentController, NetworkMonitor, Operator, OperatorConfig, World
-from pinswarm.scenario import Scenario
+# Each builder imports its component on first use: a service process builds one kind of component and
+# loads only that one (an agent shard does not load the monitor's network layer or the planners).
+if TYPE_CHECKING:
+    from pinswarm.components import AgentController, NetworkMonitor, Operator, OperatorConfig, World
+    from pinswarm.scenario import Scenario
 
 
 def build_world(scenarios: list[Scenario], *, stacked: bool = False) -> World:
     """The World of one scenario, or (``stacked``, the batched engine) of B runs of one family in blocks
     of N agents: agent ``b·N + i`` is agent i of run b, each run's faults move with its agents, and the
     runs never sense each other."""
+    from pinswarm.components.world import World
+
     first = scenarios[0]
     n = first.n_agents
     faults = tuple((b * n + a, t) for b, sc in enumerate(scenarios) for a, t in sc.faults)
@@ -32,6 +39,8 @@ def build_world(scenarios: list[Scenario], *, stacked: bool = False) -> World:
 
 def build_monitor(scenario: Scenario) -> NetworkMonitor:
     """The scenario's NetworkMonitor (every wiring builds it here)."""
+    from pinswarm.components.monitor import NetworkMonitor
+
     return NetworkMonitor(
         n_agents=scenario.n_agents,
         operators=scenario.operators,
@@ -50,6 +59,8 @@ def build_monitor(scenario: Scenario) -> NetworkMonitor:
 def build_controller(scenario: Scenario, ids, *, batch: int = 1) -> AgentController:
     """The AgentController of the agents ``ids`` (every wiring builds it here); ``batch`` runs of the
     scenario stacked in one controller (the batched engine) give ``batch · N`` agents in blocks of N."""
+    from pinswarm.components.controller import AgentController
+
     n = scenario.n_agents
     return AgentController(
         ids,
@@ -65,11 +76,15 @@ def build_controller(scenario: Scenario, ids, *, batch: int = 1) -> AgentControl
 
 def build_operators(scenario: Scenario, ids=None) -> list[Operator]:
     """The scenario's operators (``ids``: only these, e.g. the one of an operator service)."""
+    from pinswarm.components.operator import Operator
+
     ids = range(scenario.operators) if ids is None else ids
     return [Operator(i, operator_config(scenario)) for i in ids]
 
 
 def operator_config(scenario: Scenario) -> OperatorConfig:
+    from pinswarm.components.operator import OperatorConfig
+
     return OperatorConfig(
         obstacles=scenario.obstacles,
         bounds=scenario.bounds,

@@ -8,22 +8,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pinswarm.components import (
-    AgentController,
-    Assignment,
-    Event,
-    MonitorOutput,
-    NetworkMonitor,
-    Operator,
-    Reference,
-    TableBatch,
-    WorldState,
-    sense,
-)
+from pinswarm.components.messages import Assignment, Event, Reference, TableBatch, WorldState
 from pinswarm.components.schedule import MonitorInputs
+from pinswarm.components.world import sense
+
+if TYPE_CHECKING:  # annotations only: an agent service runs the controller's part without loading these
+    from pinswarm.components import AgentController, MonitorOutput, NetworkMonitor, Operator
 
 
 @dataclass
