@@ -93,7 +93,7 @@ def _name_list(choices: tuple[str, ...]):
 
 def _runner_flags(p) -> None:
     """--jobs, --out, --quiet: how a study runs and where it writes (never what it computes)."""
-    from pinswarm.experiments.common import default_jobs
+    from pinswarm.experiments.defaults import default_jobs
 
     p.add_argument(
         "--jobs",
@@ -133,7 +133,7 @@ def register(sub) -> None:
         "pin-selection", help=STUDY_HELP["pin-selection"], description=STUDY_HELP["pin-selection"]
     )
     _common(s, runs=100, seed_default=0, seed_help="study seed (default 0)")
-    from pinswarm.experiments.pin_selection import DEFAULT_SENSITIVITY_RUNS
+    from pinswarm.experiments.defaults import DEFAULT_SENSITIVITY_RUNS
 
     s.add_argument(
         "--sensitivity-runs",
@@ -147,7 +147,7 @@ def register(sub) -> None:
     s.set_defaults(handler=run, study_name="pin-selection")
 
     s = studies.add_parser("navigation", help=STUDY_HELP["navigation"], description=STUDY_HELP["navigation"])
-    from pinswarm.experiments.navigation import DEFAULT_RUNS
+    from pinswarm.experiments.defaults import NAVIGATION_RUNS as DEFAULT_RUNS
 
     _common(
         s,
@@ -186,8 +186,8 @@ def register(sub) -> None:
 
 
 def _missions_parser(studies) -> None:
-    from pinswarm.experiments.mission_maps import FAMILIES
-    from pinswarm.experiments.missions import DEFAULT_INFORMED, DEFAULT_MISSIONS, MODELS, QUICK_MISSIONS
+    from pinswarm.experiments.defaults import DEFAULT_INFORMED, DEFAULT_MISSIONS, FAMILIES, QUICK_MISSIONS
+    from pinswarm.experiments.defaults import MISSION_MODELS as MODELS
 
     s = studies.add_parser("missions", help=STUDY_HELP["missions"], description=STUDY_HELP["missions"])
     s.add_argument(

@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from pinswarm.experiments.code_version import source_fingerprint
+from pinswarm.experiments.defaults import default_jobs
 from pinswarm.progress import progress_bar
 from pinswarm.record import dumps_json
 from pinswarm.seeding import child_seed
@@ -81,14 +82,6 @@ PAPER_MODEL_NOTE = (
 )
 
 BLAS_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-def default_jobs() -> int:
-    """Every core this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def iteration_seed(seed: int, study: str, i: int) -> int:

@@ -57,6 +57,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pinswarm.arrival import arrival_radius as summary_arrival_radius
+from pinswarm.experiments.defaults import FAMILIES
 
 __all__ = [
     "DURATION_CAP",
@@ -74,7 +75,6 @@ __all__ = [
     "swarm_radius",
 ]
 
-FAMILIES = ("circles", "corridor", "gap", "trap", "slalom", "mixed")
 SIZES = (10, 20, 40, 60)
 START_KINDS = ("lattice", "random-connected")
 MAX_OPERATORS = 4

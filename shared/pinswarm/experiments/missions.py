@@ -43,6 +43,12 @@ from pinswarm.experiments.common import (
     run_batches,
     run_tasks,
 )
+from pinswarm.experiments.defaults import (  # QUICK_MISSIONS: re-exported
+    DEFAULT_INFORMED,
+    DEFAULT_MISSIONS,
+    MISSION_MODELS,
+    QUICK_MISSIONS,  # noqa: F401
+)
 from pinswarm.experiments.mission_maps import (
     DURATION_CAP,
     DURATION_MIN,
@@ -69,7 +75,7 @@ from pinswarm.experiments.missions_report import (
 from pinswarm.experiments.missions_report import bootstrap_seed as bseed
 
 STUDY = "missions"
-MODELS = ("safe", "paper", "informed")
+MODELS = MISSION_MODELS
 MODEL_SETTINGS = {
     "safe": {"params": {"model": "safe"}, "control": {"split": True, "informed": False}},
     "paper": {"params": {"model": "paper"}, "control": {"split": True, "informed": False}},
@@ -80,9 +86,6 @@ LABELS = {
     "paper": "literal paper model",
     "informed": "informed flocking",
 }
-DEFAULT_MISSIONS = 200
-DEFAULT_INFORMED = 48  # informed flocking runs the first this many missions (the time budget; docs)
-QUICK_MISSIONS = 6
 QUICK_N = 10
 QUICK_DURATION_CAP = 60.0  # s: the smoke set's missions are cut to this
 EXAMPLES_PER_FAMILY = 4  # missions per family drawn in its figure

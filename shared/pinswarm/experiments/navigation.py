@@ -28,6 +28,7 @@ import numpy as np
 
 from pinswarm.experiments import metrics, navigation_report, stats
 from pinswarm.experiments.common import Study, StudyConfig, StudyOutput, fmt, omit_default
+from pinswarm.experiments.defaults import NAVIGATION_RUNS
 
 STUDY = "navigation"
 SCENARIO = "paper-navigation"
@@ -35,7 +36,7 @@ STARTS = ("lattice", "random-connected")
 MODELS = ("paper", "safe")  # the literal split rule first: the figures' model
 MODEL_LABEL = {"paper": "literal paper model", "safe": "default (safe) model"}
 PAPER_SPLITS = 2  # Fig 4: "two moments where the network is redesigned"
-DEFAULT_RUNS = 20
+DEFAULT_RUNS = NAVIGATION_RUNS
 TRAIL_S = 12.0  # seconds of trail drawn behind each agent in the snapshots
 FIG5_HALF_WINDOW_S = 5.0
 FIG5_NEAR = 1.0  # m: a minimal group "passes" an obstacle when a member comes within r' + this

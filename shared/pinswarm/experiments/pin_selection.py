@@ -47,6 +47,7 @@ from pinswarm.experiments.common import (
     iteration_seed,
     omit_default,
 )
+from pinswarm.experiments.defaults import DEFAULT_SENSITIVITY_RUNS
 from pinswarm.network.pins import PIN_SELECTIONS
 
 STUDY = "pin-selection"
@@ -89,7 +90,6 @@ READING_METHODS = {"pinned": METHODS, "minimal": METHODS[:2]}
 MAIN = "main"  # the variant name of the protocol runs
 
 # Sensitivity variants (on the first ``sensitivity_runs`` iterations).
-DEFAULT_SENSITIVITY_RUNS = 15  # keeps the default run near 2 minutes on 2 cores (docs/experiments.md)
 HORIZONS = (2, 100)  # Gramian horizon T (protocol: |S|): the degree rule, eigenvector centrality
 REGIONS = (2.0, 5.0)  # side of the square start region [0, a]^2 (protocol: 3 m)
 RADII = (0.25, 1.0)  # acceptance radius (protocol: 0.5 m)
