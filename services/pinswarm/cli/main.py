@@ -39,6 +39,15 @@ def version() -> str:
         return "unknown"
 
 
+class _LazyVersion(argparse._VersionAction):
+    """``--version``, reading the installed distribution's version only when asked (importlib.metadata
+    is slow to import, and every other command would pay for it)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        self.version = f"pinswarm {version()}"
+        super().__call__(parser, namespace, values, option_string)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = CliParser(
         prog="pinswarm",
@@ -46,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Exit codes: 0 success, 1 a run that failed, 2 bad input (the message names the flag or "
         "field).",
     )
-    parser.add_argument("--version", action="version", version=f"pinswarm {version()}")
+    parser.add_argument("--version", action=_LazyVersion, version="pinswarm")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=CliParser)
     for name in COMMANDS:
         importlib.import_module(f"pinswarm.cli.{name}").register(sub)
