@@ -186,9 +186,17 @@ def summarize(
     return acc.finish(events, final)
 
 
+_DENSE_PAIRS_MAX = 64  # up to this many agents, all pairs at once (no scipy.spatial to load)
+
+
 def _min_pair_distance(q: np.ndarray) -> float | None:
     if len(q) < 2:
         return None
+    if len(q) <= _DENSE_PAIRS_MAX:
+        # sqrt(dx² + dy²) in the k-d tree's own order of operations: bit for bit its distances
+        i, j = np.triu_indices(len(q), k=1)
+        d = q[j] - q[i]
+        return float(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2).min())
     from scipy.spatial import cKDTree
 
     d, _ = cKDTree(q).query(q, k=2)
