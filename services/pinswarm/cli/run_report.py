@@ -16,7 +16,6 @@ import sys
 
 from pinswarm.cli.fmt import count, seconds
 from pinswarm.cli.fmt import metres as _m
-from pinswarm.engine.progress_figures import STALL_DISTANCE
 
 EXIT_UNSAFE = 1
 EXIT_NOT_ARRIVED = 1
@@ -105,6 +104,8 @@ def _point(p) -> str:
 def warnings_of(s: dict, events: list[dict]) -> list[str]:
     """What a user should hear about a run that is safe but did not go well: goals without a route,
     stalled groups, replanning of stuck groups, and a swarm that did not arrive."""
+    from pinswarm.engine.progress_figures import STALL_DISTANCE
+
     out = []
     for e in s.get("no_route_goals", []):
         why = f": {e['message']}" if e.get("message") else ""

@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.parser import did_you_mean
-from pinswarm.network import PIN_SELECTIONS
+from pinswarm.network.pins import PIN_SELECTIONS
 from pinswarm.params import MODELS
-from pinswarm.scenario import Scenario, ScenarioError, bundled_names, load_scenario
-from pinswarm.scenario.estimate import check_resources
+
+# pinswarm.scenario (pydantic, the scenario models) loads when a scenario is read, not with the parser.
+if TYPE_CHECKING:
+    from pinswarm.scenario import Scenario, ScenarioError
 
 # Scenario fields an override flag writes, for naming the flag when the schema rejects the value.
 FLAG_OF_FIELD = {
@@ -70,6 +72,8 @@ def check_flag_values(args) -> None:
 def scenario_error(exc: ScenarioError, name: str, given: Mapping[str, Any] | None = None) -> UsageError:
     """A :class:`ScenarioError` as the CLI reports it: with the flag that set the field (when a flag did)
     and a "did you mean" for a mistyped bundled name."""
+    from pinswarm.scenario import bundled_names
+
     field = getattr(exc, "field", "")
     text = str(exc)
     if "no such bundled scenario" in text:
@@ -84,6 +88,8 @@ def scenario_error(exc: ScenarioError, name: str, given: Mapping[str, Any] | Non
 
 def load_for_cli(name: str, overrides: Mapping[str, Any] | None = None) -> Scenario:
     """``load_scenario`` with the CLI's errors (:func:`scenario_error`)."""
+    from pinswarm.scenario import ScenarioError, load_scenario
+
     try:
         return load_scenario(name, overrides=overrides)
     except ScenarioError as exc:
@@ -93,6 +99,9 @@ def load_for_cli(name: str, overrides: Mapping[str, Any] | None = None) -> Scena
 def scenario_from_args(args) -> Scenario:
     """The scenario with the command line's overrides, validated and within the resource estimate
     (:func:`pinswarm.scenario.estimate.check_resources`); bad input raises UsageError (exit 2)."""
+    from pinswarm.scenario import ScenarioError
+    from pinswarm.scenario.estimate import check_resources
+
     check_flag_values(args)
     changes: dict[str, Any] = {}
     given: dict[str, Any] = {}

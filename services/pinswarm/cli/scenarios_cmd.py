@@ -19,13 +19,11 @@ import textwrap
 import tomllib
 from importlib import resources
 
-from pydantic_core import PydanticUndefined
-
 from pinswarm.cli.errors import UsageError
 from pinswarm.cli.fmt import count, table
-from pinswarm.scenario import ScenarioError, bundled_names, list_bundled, load_scenario
-from pinswarm.scenario import model as M
-from pinswarm.scenario.estimate import check_resources
+
+# pinswarm.scenario (pydantic and the scenario models) is imported by the handlers: building the parser of
+# every ``pinswarm`` command reads this module, and only ``pinswarm scenarios`` needs it.
 
 HEADERS = ["name", "agents", "operators (N_min)", "map [m]", "obstacles", "start", "duration [s]", "seed"]
 
@@ -72,6 +70,8 @@ def obstacle_counts(s) -> str:
 
 def scenario_row(name: str) -> list[str]:
     """The table cells of bundled scenario ``name``, each read from its resolved file."""
+    from pinswarm.scenario import load_scenario
+
     s = load_scenario(name)
     b = s.bounds
     obstacles = obstacle_counts(s)
@@ -91,6 +91,8 @@ def scenario_row(name: str) -> list[str]:
 
 
 def markdown_table() -> str:
+    from pinswarm.scenario import list_bundled
+
     rows = [scenario_row(name) for name, _ in list_bundled()]
     lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
     lines += ["| " + " | ".join([f"`{r[0]}`", *r[1:]]) + " |" for r in rows]
@@ -101,6 +103,8 @@ def run_list(args) -> int:
     if args.markdown:
         print(markdown_table())
         return 0
+    from pinswarm.scenario import list_bundled
+
     bundled = list_bundled()
     print(table(HEADERS, [scenario_row(name) for name, _ in bundled]))
     for name, description in bundled:
@@ -121,6 +125,10 @@ def _toml(value) -> str:
 
 def template_defaults(given: dict) -> list[str]:
     """Commented-out lines for every key of a plain table that ``given`` leaves at its default."""
+    from pydantic_core import PydanticUndefined
+
+    from pinswarm.scenario import model as M
+
     lines = []
     for prefix, model_table in M.tables().items():
         if "[]" in prefix or prefix == "resolved":
@@ -143,6 +151,8 @@ def template_defaults(given: dict) -> list[str]:
 
 
 def run_show(args) -> int:
+    from pinswarm.scenario import bundled_names
+
     if args.name not in bundled_names():
         raise UsageError(
             f"scenario: no bundled scenario {args.name!r} (bundled: {', '.join(bundled_names())})"
@@ -157,6 +167,9 @@ def run_show(args) -> int:
 def run_check(args) -> int:
     """Each file's verdict: ``FILE: ok: ...`` and its estimate, or one ``FILE: field: message`` line per
     error. Exit 2 when any file is bad."""
+    from pinswarm.scenario import ScenarioError, load_scenario
+    from pinswarm.scenario.estimate import check_resources
+
     code = 0
     for name in args.scenario:
         try:
@@ -183,6 +196,8 @@ def run_check(args) -> int:
 
 
 def run_schema(args) -> int:
+    from pinswarm.scenario import model as M
+
     if args.markdown:
         print(M.ranges_table(), end="")
     else:

@@ -15,9 +15,7 @@ from pinswarm.cli.interrupt import Interrupt
 from pinswarm.cli.run_folder import add_out_arguments, claim
 from pinswarm.cli.run_report import add_arrival_argument, report_run
 from pinswarm.cli.scenario_args import add_scenario_arguments, scenario_from_args
-from pinswarm.engine import Engine
 from pinswarm.progress import progress_bar
-from pinswarm.record import content_run_id, load_run
 from pinswarm.timeline.sinks import add_rerun_arguments, rerun_requested, write_rerun_for_run
 
 
@@ -50,6 +48,9 @@ def run(args) -> int:
 
 
 def _run(args, scenario, out: str) -> int:
+    from pinswarm.engine import Engine
+    from pinswarm.record import content_run_id, load_run
+
     progress = None if args.quiet else progress_bar(scenario.n_ticks, unit="tick", desc=scenario.name)
     started = time.perf_counter()
     try:
