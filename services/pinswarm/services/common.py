@@ -8,12 +8,15 @@ import logging
 import os
 import signal
 import sys
+from typing import TYPE_CHECKING
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from pinswarm.protocol.shards import shard_ids  # noqa: E402  (the one shard map, re-exported)
-from pinswarm.scenario import Scenario, parse_scenario  # noqa: E402
+
+if TYPE_CHECKING:  # the scenario (pydantic) loads in setup(): the router and barrier never read one
+    from pinswarm.scenario import Scenario
 
 __all__ = ["Stop", "base_parser", "run_service", "setup", "shard_ids", "write_exit_report"]
 
@@ -32,6 +35,8 @@ def base_parser(description: str) -> argparse.ArgumentParser:
 
 
 def setup(args, service: str) -> Scenario:
+    from pinswarm.scenario import parse_scenario
+
     logging.basicConfig(
         level=args.log_level, stream=sys.stderr, format=f"%(levelname)s {service}: %(message)s"
     )
