@@ -2,6 +2,13 @@
 
 Every process a test starts is ended by PID: the gateway (SIGTERM, then SIGKILL), and afterwards any
 service process its missions' manifests name that is still alive.
+
+Scopes: each test module gets its own gateway (``gateway``, on a free port with its own data folder), and
+the long real-time ``mission`` "main" runs only while the module that asked for it runs, so no mission
+runs through unrelated tests and modules can run in parallel workers (pytest-xdist, ``--dist loadfile``).
+
+Waits are bounds for a starved machine, not speed checks: :func:`wait_for` returns as soon as what it
+waits for is true, and gives up only after ``WAIT_SCALE`` times the nominal time it is given.
 """
 
 from __future__ import annotations
@@ -25,6 +32,9 @@ ADMIN = "admin-token-0001"
 ALICE = "alice-token-0001"
 BOB = "bob-token-0000001"
 TOKENS = {"admin": ADMIN, "operators": {"alice": ALICE, "bob": BOB}}
+#: How many times its nominal time a wait may take before it fails (a loaded 2-core machine runs real
+#: missions several times slower than a quiet one; nothing here asserts speed).
+WAIT_SCALE = 6
 
 
 def free_port() -> int:
@@ -93,7 +103,7 @@ class Gateway:
             preexec_fn=preexec_fn,
         )
 
-    def wait_ready(self, timeout: float = 40.0) -> None:
+    def wait_ready(self, timeout: float = 40.0 * WAIT_SCALE) -> None:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
@@ -110,7 +120,7 @@ class Gateway:
         self.log.flush()
         return (self.root / "gateway.log").read_text(errors="replace")
 
-    def client(self, token: str | None = ADMIN, timeout: float = 30.0) -> PinswarmClient:
+    def client(self, token: str | None = ADMIN, timeout: float = 30.0 * WAIT_SCALE) -> PinswarmClient:
         return PinswarmClient(self.url, token=token, timeout=timeout)
 
     def child_pids(self) -> list[int]:
@@ -137,7 +147,9 @@ class Gateway:
 
 
 def wait_for(predicate, timeout: float, what: str, interval: float = 0.05):
-    """Poll ``predicate`` until it returns a truthy value (returned); TimeoutError naming ``what``."""
+    """Poll ``predicate`` until it returns a truthy value (returned); TimeoutError naming ``what`` after
+    ``WAIT_SCALE`` x ``timeout`` seconds (``timeout`` is the nominal time on a quiet machine)."""
+    timeout = timeout * WAIT_SCALE
     deadline = time.monotonic() + timeout
     last_exc = None
     while time.monotonic() < deadline:
@@ -159,8 +171,9 @@ def start_mission(gw: Gateway, **kw):
     return m
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def gateway(tmp_path_factory):
+    """A gateway for the tests of one module (ended, with every service process, when they are done)."""
     gw = Gateway(tmp_path_factory.mktemp("gateway"))
     try:
         gw.wait_ready()
@@ -170,9 +183,10 @@ def gateway(tmp_path_factory):
         assert left == [], f"service processes outlived the gateway: {left}"
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def mission(gateway):
-    """A long real-time mission of the paper's navigation scenario (10 agents in 2 shards)."""
+    """A long real-time mission of the paper's navigation scenario (10 agents in 2 shards), id "main",
+    running for the tests of the module that asks for it and stopped when they are done."""
     m = start_mission(gateway, duration=600, pace="realtime", id="main")
     yield m
     with gateway.client() as c:

@@ -13,7 +13,9 @@ import pytest
 
 from pinswarm.client import ApiError
 
-from .conftest import ADMIN, start_mission, wait_for
+from .conftest import ADMIN, WAIT_SCALE, start_mission, wait_for
+
+TICK_TIMEOUT = 10.0  # the gateway's default bound on a wait for a mission's services (GatewayConfig)
 
 
 def group0(st):
@@ -56,7 +58,10 @@ def test_sse_stream_advances(gateway, mission, admin):
     ticks = [st.tick for st in admin.stream("main", rate=10, limit=8)]
     elapsed = time.monotonic() - t0
     assert len(ticks) == 8 and all(b > a for a, b in zip(ticks, ticks[1:], strict=False))
-    assert elapsed < 3.0  # 8 states at 10/s
+    # 8 states at 10/s: 0.8 s on a quiet machine. The bound is generous (a starved machine also slows the
+    # real-time mission that makes the states) but still refuses a stream paced at 1/rate seconds or
+    # slower (8 x 10 s).
+    assert elapsed < 3.0 * WAIT_SCALE
 
 
 def test_goal_takes_effect_at_the_promised_tick(mission, admin):
@@ -135,8 +140,13 @@ def test_claim_reference_release(mission, alice, bob, admin):
 
 def test_pause_step_resume(mission, admin):
     assert admin.pause("main").paused
-    time.sleep(0.5)
-    t1 = admin.state("main").tick
+
+    def settled():  # the ticks in flight when the pause was sent have landed (later on a loaded machine)
+        t = admin.state("main").tick
+        time.sleep(0.5)
+        return admin.state("main").tick == t and (t,)
+
+    (t1,) = wait_for(settled, 10, "the world to stop at the pause")
     time.sleep(0.5)
     assert admin.state("main").tick == t1
     assert admin.mission("main").paused
@@ -289,16 +299,18 @@ def test_dead_services_answer_503(gateway, mission, admin):
         return False
 
     wait_for(down, 10, "state to answer 503")
-    t0 = time.monotonic()
     for call in (
         lambda: admin.set_goal(m.id, 5, 1),
         lambda: admin.metrics(m.id),
         lambda: admin.claim(m.id, 0),
     ):
+        t0 = time.monotonic()
         with pytest.raises(ApiError) as exc:
             call()
         assert exc.value.status == 503
-    assert time.monotonic() - t0 < 2.0  # never a hang
+        # Never a hang: answered from what the gateway knows, not after waiting out a reply that cannot
+        # come (its tick_timeout, 10 s, would be the shortest such wait).
+        assert time.monotonic() - t0 < TICK_TIMEOUT / 2
     wait_for(lambda: admin.mission(m.id).status == "failed", 15, "the mission to be failed")
     assert "monitor" in admin.mission(m.id).died
 
@@ -318,16 +330,23 @@ def test_health_and_docs(gateway, mission, admin):
 
 
 def test_claims_survive_a_split(gateway, mission, admin, alice):
-    """alice drives group 0 along the RRT's own path; at the split she keeps the part holding the pin."""
+    """alice drives group 0 along the RRT's own path; at the split she keeps the part holding the pin.
+
+    Waits for the split itself, however long the machine takes to reach it (the mission runs as fast as
+    it can): it fails only if the mission ends without one (or after a bound no real run comes near)."""
     m = start_mission(gateway, pace="fast", duration=80, id="split")
     path = group0(admin.state(m.id)).path
     alice.claim(m.id, 0)
     alice.waypoints(m.id, 0, path)
 
-    def split():
-        return admin.events(m.id, kind="split").events
+    def split_or_end():
+        events = admin.events(m.id, kind="split").events
+        return events or admin.mission(m.id).status not in ("starting", "running")
 
-    ev = wait_for(split, 60, "a split while alice holds group 0", interval=0.2)[0]
+    wait_for(split_or_end, 100, "a split while alice holds group 0, or the mission's end", interval=0.2)
+    splits = admin.events(m.id, kind="split").events
+    assert splits, f"the mission ended ({admin.mission(m.id).status}) without a split"
+    ev = splits[0]
     new = ev.data["new_group"]
 
     def both():

@@ -121,9 +121,9 @@ def test_spacing(spacing):
 def test_no_path_walled_off_goal(planner, backend):
     obs, goal = walled_off_goal()
     req = _request(obs, planner, seed=1, goal=goal, max_iterations=1500, backend=backend)
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: the work done, whatever else the machine is running
     res = plan(req)
-    assert time.perf_counter() - t0 < 5.0
+    assert time.process_time() - t0 < 5.0
     assert res.status == "no_path", res.message
     assert res.waypoints.shape == (0, 2) and res.raw_path.shape == (0, 2)
     assert res.iterations == 1500 and res.length == 0.0

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import signal
 import subprocess
-import time
 
 import pytest
 
@@ -19,14 +19,22 @@ from .mounts import tmpfs
 SHORT = ("--duration", "2", "--quiet")
 
 
+def children_cpu() -> float:
+    """User + system CPU seconds of this process's ended children."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def test_existing_file_is_refused_before_the_run(tmp_path):
     target = tmp_path / "file"
     target.write_text("x")
-    started = time.monotonic()
+    started = children_cpu()
     proc = cli("simulate", "paper-navigation", "--out", str(target), "--quiet")
     assert proc.returncode == 2, proc.stderr
     assert "--out" in proc.stderr and "existing file" in proc.stderr and "Traceback" not in proc.stderr
-    assert time.monotonic() - started < 60  # refused up front, not after a 4000-tick run
+    # Refused up front, not after a 4000-tick run: the command's CPU time (its work, which a loaded
+    # machine does not inflate the way it stretches wall time).
+    assert children_cpu() - started < 60
     assert target.read_text() == "x"
 
 
