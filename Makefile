@@ -19,11 +19,12 @@ setup: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/pinswarm simulate paper-navigation --out runs/demo --force --rerun
 
-## Lint, then the whole test suite.
+## Lint, then the whole test suite: two worker processes (pytest-xdist), each test module on one worker
+## (--dist loadfile: a module's gateway, mission and recorded runs are made once, by the worker running it).
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(VENV)/bin/pytest -q
+	$(VENV)/bin/pytest -q -n 2 --dist loadfile
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
