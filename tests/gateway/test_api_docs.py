@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from .conftest import CHROMIUM
+from .conftest import CHROMIUM, WAIT_SCALE
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed")
 
@@ -40,7 +40,9 @@ def offline_page(gateway, browser):
 def test_swagger_ui_renders_the_operations_offline(gateway, offline_page):
     page = offline_page
     page.goto(f"{gateway.url}/docs")
-    page.wait_for_function("() => document.querySelectorAll('.opblock').length >= 20", timeout=30_000)
+    page.wait_for_function(
+        "() => document.querySelectorAll('.opblock').length >= 20", timeout=30_000 * WAIT_SCALE
+    )
     summaries = page.locator(".opblock-summary-path").all_inner_texts()
     assert any(
         s.replace("\u200b", "") == "/api/v1/missions/{mission_id}/groups/{gid}/goal" for s in summaries

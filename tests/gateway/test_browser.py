@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from .conftest import ADMIN, CHROMIUM, wait_for
+from .conftest import ADMIN, CHROMIUM, WAIT_SCALE, wait_for
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed")
 
@@ -31,7 +31,9 @@ def test_page_draws_the_mission_and_a_click_sets_a_goal(gateway, mission, admin,
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(f"{gateway.url}/?mission=main#token={ADMIN}")
     # Functions, not expressions: the page's CSP forbids eval, which playwright uses for a bare expression.
-    page.wait_for_function("() => document.getElementById('map').dataset.agents === '10'", timeout=20_000)
+    page.wait_for_function(
+        "() => document.getElementById('map').dataset.agents === '10'", timeout=20_000 * WAIT_SCALE
+    )
     # The canvas really holds the agents: the pixel under agent 0 is its group's colour, not the map's.
     rgba = page.evaluate(
         """() => {
@@ -53,7 +55,7 @@ def test_page_draws_the_mission_and_a_click_sets_a_goal(gateway, mission, admin,
     )
     sx, sy = page.evaluate(f"window.pinswarm.toScreen({x}, {y})")
     page.locator("#map").click(position={"x": sx, "y": sy})  # a group target: no confirmation
-    page.wait_for_function("() => window.pinswarm.lastGoal !== null", timeout=10_000)
+    page.wait_for_function("() => window.pinswarm.lastGoal !== null", timeout=10_000 * WAIT_SCALE)
     goal = page.evaluate("window.pinswarm.lastGoal")
     assert goal["group"] == 0 and math.dist(goal["goal"], (x, y)) < 0.05
 
@@ -65,7 +67,7 @@ def test_page_draws_the_mission_and_a_click_sets_a_goal(gateway, mission, admin,
     wait_for(shown, 15, "the clicked goal in the mission's state")
     page.wait_for_function(
         f"() => window.pinswarm.state && window.pinswarm.state.tick > {goal['effective_tick']}",
-        timeout=10_000,
+        timeout=10_000 * WAIT_SCALE,
     )
     time.sleep(0.5)  # the metrics / events panels refresh every second
     shot = tmp_path / "mission-control.png"

@@ -8,7 +8,7 @@ import pytest
 from pinswarm.gateway.missions import ApiError, build_scenario, check_point, map_info
 from pinswarm.gateway.models import MissionCreate
 
-from .conftest import ADMIN, CHROMIUM, start_mission
+from .conftest import ADMIN, CHROMIUM, WAIT_SCALE, start_mission
 
 SCENARIO = {
     "agents": {"count": 4, "positions": [[1, 1], [1.9, 1], [1, 1.9], [1.9, 1.9]]},
@@ -52,7 +52,9 @@ def test_the_page_fills_a_filled_shape(gateway, browser):
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(f"{gateway.url}/?mission={m.id}#token={ADMIN}")
-    page.wait_for_function("() => document.getElementById('map').dataset.agents === '4'", timeout=20_000)
+    page.wait_for_function(
+        "() => document.getElementById('map').dataset.agents === '4'", timeout=20_000 * WAIT_SCALE
+    )
 
     def pixel(x, y):
         return page.evaluate(

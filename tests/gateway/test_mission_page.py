@@ -15,7 +15,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from .conftest import ADMIN, CHROMIUM, wait_for
+from .conftest import ADMIN, CHROMIUM, WAIT_SCALE, wait_for
 from .test_browser import free_point
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed")
@@ -36,7 +36,9 @@ def page(gateway, mission, browser):
     pg.errors = []
     pg.on("pageerror", lambda e: pg.errors.append(str(e)))
     pg.goto(f"{gateway.url}/?mission=main#token={ADMIN}")
-    pg.wait_for_function("() => document.getElementById('map').dataset.agents === '10'", timeout=20_000)
+    pg.wait_for_function(
+        "() => document.getElementById('map').dataset.agents === '10'", timeout=20_000 * WAIT_SCALE
+    )
     yield pg
     assert pg.errors == []
     pg.close()
@@ -69,7 +71,7 @@ def test_layout_holds_at_1280_and_the_plots_fill(page, tmp_path):
     page.wait_for_function(
         "() => ['plot-conn', 'plot-track', 'plot-safe', 'plot-rate'].every("
         "(id) => Number(document.getElementById(id).dataset.points) >= 5)",
-        timeout=15_000,
+        timeout=15_000 * WAIT_SCALE,
     )
     assert "/ 0.4" in page.locator("#p-conn").inner_text()
     h = page.evaluate("window.pinswarm.hist")
@@ -77,10 +79,14 @@ def test_layout_holds_at_1280_and_the_plots_fill(page, tmp_path):
     assert all(b > a for a, b in zip(h["tick"], h["tick"][1:], strict=False))
     assert min(v for v in h["min_separation"] if v is not None) >= 0.3 - 1e-6  # the safe default holds
     # Metrics and tick agree: no "—" tick while the metrics are filled in.
-    page.wait_for_function("() => document.getElementById('k-rate').textContent !== '—'", timeout=5_000)
+    page.wait_for_function(
+        "() => document.getElementById('k-rate').textContent !== '—'", timeout=5_000 * WAIT_SCALE
+    )
     assert page.locator("#m-tick").inner_text() != "—"
     # Trails are drawn behind the agents once a few states are in.
-    page.wait_for_function("() => Number(document.getElementById('map').dataset.trail) >= 10", timeout=10_000)
+    page.wait_for_function(
+        "() => Number(document.getElementById('map').dataset.trail) >= 10", timeout=10_000 * WAIT_SCALE
+    )
     assert shot(page, tmp_path, "mission-page-1280.png").stat().st_size > 20_000
 
 
@@ -99,7 +105,7 @@ def test_zoom_and_pan_move_the_view(page):
     page.mouse.move(400, 300)
     under = page.evaluate(world_under)
     page.mouse.wheel(0, -300)
-    page.wait_for_function(f"() => window.pinswarm.view.s > {s0 * 1.45}", timeout=5_000)
+    page.wait_for_function(f"() => window.pinswarm.view.s > {s0 * 1.45}", timeout=5_000 * WAIT_SCALE)
     assert math.dist(under, page.evaluate(world_under)) < 1e-6
     # Drag pans by the mouse's offset; it does not send a goal.
     ox = page.evaluate("window.pinswarm.view.ox")
@@ -120,7 +126,9 @@ def test_a_click_outside_the_map_is_refused_with_a_message(page):
     assert x < 0 or y > 14
     page.locator("#map").click(position={"x": 6, "y": 6})
     toast = page.locator("#toast")
-    page.wait_for_function("() => document.getElementById('toast').dataset.kind === 'error'", timeout=3_000)
+    page.wait_for_function(
+        "() => document.getElementById('toast').dataset.kind === 'error'", timeout=3_000 * WAIT_SCALE
+    )
     assert "outside the map" in toast.inner_text() and "x 0…30 m" in toast.inner_text()
     assert page.evaluate("window.pinswarm.lastGoal") is None and page.locator("#confirm").is_hidden()
 
@@ -138,7 +146,7 @@ def test_a_whole_swarm_goal_asks_first(page, admin):
     goals_before = [g.goal for g in admin.state("main").groups]
     page.locator("#map").click(position={"x": sx, "y": sy})
     page.click("#confirm-yes")
-    page.wait_for_function("() => window.pinswarm.lastGoal !== null", timeout=10_000)
+    page.wait_for_function("() => window.pinswarm.lastGoal !== null", timeout=10_000 * WAIT_SCALE)
     goal = page.evaluate("window.pinswarm.lastGoal")
     assert goal["group"] is None and math.dist(goal["goal"], (x, y)) < 0.05
 
@@ -164,9 +172,11 @@ def test_scrubbing_replays_the_recorded_past(page, gateway, tmp_path):
     )
     page.wait_for_function(
         "() => window.pinswarm.frame !== null && document.getElementById('map').dataset.mode === 'replay'",
-        timeout=5_000,
+        timeout=5_000 * WAIT_SCALE,
     )
-    page.wait_for_function("() => document.getElementById('map').dataset.agents === '10'", timeout=5_000)
+    page.wait_for_function(
+        "() => document.getElementById('map').dataset.agents === '10'", timeout=5_000 * WAIT_SCALE
+    )
     frame = page.evaluate("window.pinswarm.frame")
     assert frame["tick"] < live_tick and len(frame["q"]) == 10
     assert (
@@ -185,10 +195,14 @@ def test_scrubbing_replays_the_recorded_past(page, gateway, tmp_path):
     shot(page, tmp_path, "mission-page-replay.png")
     # No goals while replaying; "live" returns to the live state.
     page.locator("#map").click(position={"x": 300, "y": 300})
-    page.wait_for_function("() => document.getElementById('toast').dataset.kind === 'error'", timeout=3_000)
+    page.wait_for_function(
+        "() => document.getElementById('toast').dataset.kind === 'error'", timeout=3_000 * WAIT_SCALE
+    )
     assert "Replaying" in page.locator("#toast").inner_text()
     page.click("#live")
-    page.wait_for_function("() => document.getElementById('map').dataset.mode === 'live'", timeout=3_000)
+    page.wait_for_function(
+        "() => document.getElementById('map').dataset.mode === 'live'", timeout=3_000 * WAIT_SCALE
+    )
     assert page.evaluate("window.pinswarm.frame") is None
 
 
@@ -232,13 +246,17 @@ def test_start_form_uploads_a_scenario_shows_progress_and_a_group_with_no_route(
     bad = tmp_path / "broken.toml"
     bad.write_text(BOXED.replace("count = 6", "count = six"))
     page.set_input_files("#scenario-file", str(bad))
-    page.wait_for_function("() => document.getElementById('form-error').textContent !== ''", timeout=10_000)
+    page.wait_for_function(
+        "() => document.getElementById('form-error').textContent !== ''", timeout=10_000 * WAIT_SCALE
+    )
     assert "TOML syntax error" in page.locator("#form-error").inner_text()
     assert "line" in page.locator("#form-error").inner_text()
     good = tmp_path / "boxed.toml"
     good.write_text(BOXED)
     page.set_input_files("#scenario-file", str(good))
-    page.wait_for_function("() => document.getElementById('file-info').textContent !== ''", timeout=10_000)
+    page.wait_for_function(
+        "() => document.getElementById('file-info').textContent !== ''", timeout=10_000 * WAIT_SCALE
+    )
     assert page.locator("#file-info").inner_text() == "boxed-goal: 6 agents, 1 operator, 30 s"
     assert page.locator("#form-error").inner_text() == ""
     page.fill("#f-seed", "7")
@@ -255,8 +273,10 @@ def test_start_form_uploads_a_scenario_shows_progress_and_a_group_with_no_route(
     )
     page.click("#new-mission-submit")
     assert page.locator("#progress").is_visible()
-    page.wait_for_function("() => document.getElementById('map').dataset.agents === '6'", timeout=90_000)
-    page.wait_for_function("() => document.getElementById('progress').hidden", timeout=5_000)
+    page.wait_for_function(
+        "() => document.getElementById('map').dataset.agents === '6'", timeout=90_000 * WAIT_SCALE
+    )
+    page.wait_for_function("() => document.getElementById('progress').hidden", timeout=5_000 * WAIT_SCALE)
     seen = page.evaluate("window.__progress")
     assert seen and seen[0].startswith("Starting"), seen
     assert any("services up" in s for s in seen), seen
@@ -270,7 +290,7 @@ def test_start_form_uploads_a_scenario_shows_progress_and_a_group_with_no_route(
     page.wait_for_function(
         "() => Array.from(document.querySelectorAll('#groups .gstatus'))"
         ".some((e) => e.textContent === 'no route')",
-        timeout=30_000,
+        timeout=30_000 * WAIT_SCALE,
     )
     page.wait_for_function(
         "() => document.getElementById('events').innerText.includes('no_route')", timeout=30_000

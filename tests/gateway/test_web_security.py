@@ -12,7 +12,7 @@ import pytest
 
 from pinswarm.cli import serve_cmd
 
-from .conftest import ADMIN, ALLOWED_HOST, CHROMIUM
+from .conftest import ADMIN, ALLOWED_HOST, CHROMIUM, WAIT_SCALE
 
 STATIC = Path(__file__).resolve().parents[2] / "services" / "pinswarm" / "gateway" / "static"
 PAYLOADS = [
@@ -186,7 +186,7 @@ def test_hostile_strings_are_shown_as_text_and_never_run(gateway, mission, brows
     page.wait_for_function(
         "() => document.querySelector('#groups tbody tr')"
         " && document.getElementById('events').children.length >= 6",
-        timeout=20_000,
+        timeout=20_000 * WAIT_SCALE,
     )
     page.wait_for_timeout(1500)  # a few refreshes of every panel
     assert page.evaluate("window.__xss") is None
@@ -205,7 +205,7 @@ def test_hostile_strings_are_shown_as_text_and_never_run(gateway, mission, brows
     assert page.evaluate("window.__csp") == []
     # ...and had it done so, the policy would have stopped it: a control injection through innerHTML.
     page.evaluate("document.body.insertAdjacentHTML('beforeend', '<img src=x onerror=\"window.__xss=9\">')")
-    page.wait_for_function("() => window.__csp.length > 0", timeout=5_000)
+    page.wait_for_function("() => window.__csp.length > 0", timeout=5_000 * WAIT_SCALE)
     assert page.evaluate("window.__xss") is None
     assert any("script-src" in v for v in page.evaluate("window.__csp"))
     assert errors == []
@@ -223,11 +223,15 @@ def test_the_token_never_reaches_the_access_log(logged_gateway, browser):
     start_mission(lg, scenario="paper-pin-selection", duration=120, pace="realtime", id="logged")
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     page.goto(f"{lg.url}/?mission=logged#token={ADMIN}")
-    page.wait_for_function("() => document.getElementById('map').dataset.agents === '9'", timeout=20_000)
+    page.wait_for_function(
+        "() => document.getElementById('map').dataset.agents === '9'", timeout=20_000 * WAIT_SCALE
+    )
     assert page.evaluate("location.href") == f"{lg.url}/?mission=logged"  # the fragment is gone at once
     assert page.evaluate("localStorage.getItem('pinswarm.token')") == ADMIN
     page.click("#pause")  # a write: the token goes in the Authorization header
-    page.wait_for_function("() => document.getElementById('status').textContent === 'paused'", timeout=10_000)
+    page.wait_for_function(
+        "() => document.getElementById('status').textContent === 'paused'", timeout=10_000 * WAIT_SCALE
+    )
     page.click("#resume")
     page.wait_for_function(
         "() => document.getElementById('status').textContent === 'running'", timeout=10_000
