@@ -285,8 +285,18 @@ class Launcher:
         with contextlib.suppress(ProcessLookupError, StopIteration):  # StopIteration: not started yet
             self.child("world").proc.send_signal(signal.SIGTERM)
 
-    def shutdown(self, grace: float = 5.0) -> None:
-        """End every child by PID: services first, routers last; SIGKILL after ``grace`` seconds."""
+    def shutdown(self, grace: float = 5.0, recorder_wait: float = 120.0) -> None:
+        """End every child by PID: services first, routers last; SIGKILL after ``grace`` seconds.
+
+        After a run that ended by itself the recorder is first given ``recorder_wait`` seconds to end on
+        its own (it ends once the world's ``done`` status and the rows queued before it are logged, and
+        then writes the recording's footer): on a loaded machine that takes longer than ``grace``, and
+        a recorder killed before it is done leaves a run.rrd without its footer."""
+        recorder = next((c for c in self.children if c.name == "recorder"), None)
+        world = next((c for c in self.children if c.name == "world"), None)
+        if recorder is not None and world is not None and world.proc.poll() == 0 and not self.stopping:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                recorder.proc.wait(timeout=recorder_wait)
         for group in (self.children, self.routers):
             for c in group:
                 if c.proc.poll() is None:
