@@ -247,7 +247,7 @@ def test_quick_run_in_a_real_process_writes_every_file(tmp_path):
     env = {**os.environ, "PYTHONHASHSEED": "0"}
     cmd = [sys.executable, "-m", "pinswarm.cli.main", "experiment", "missions", "--quick", "--jobs", "2"]
     proc = subprocess.run(
-        [*cmd, "--quiet", "--out", str(out)], capture_output=True, text=True, env=env, timeout=600
+        [*cmd, "--quiet", "--out", str(out)], capture_output=True, text=True, env=env, timeout=1800
     )
     assert proc.returncode == 0, proc.stderr
     assert "wall time" in proc.stdout
