@@ -48,8 +48,19 @@ def compiler() -> str:
 
 
 def cache_dir() -> Path:
+    """``$PINSWARM_KERNEL_CACHE``, else ``~/.cache/pinswarm/kernels``, else (a home that cannot be
+    written) a folder of this user's in the temporary directory."""
     root = os.environ.get("PINSWARM_KERNEL_CACHE")
-    return Path(root) if root else Path.home() / ".cache" / "pinswarm" / "kernels"
+    if root:
+        return Path(root)
+    home = Path.home() / ".cache" / "pinswarm" / "kernels"
+    try:
+        home.mkdir(parents=True, exist_ok=True)
+        if os.access(home, os.W_OK):
+            return home
+    except OSError:
+        pass
+    return Path(tempfile.gettempdir()) / f"pinswarm-kernels-{os.getuid()}"
 
 
 def _digest(cc: str) -> str:
