@@ -226,6 +226,9 @@ position = [18.0, 5.0]
 
 [control]
 operators = 1
+# A fifth of the default samples: the first plan (no route: every sample drawn) must answer within the
+# world's 10 s wait for tick 0's references even on a starved machine.
+planner_max_iterations = 4000
 """ + "".join(
     f"\n[[obstacles.wall]]\nstart = [{a[0]}, {a[1]}]\nend = [{b[0]}, {b[1]}]\n"
     for a, b in [((15, 2), (21, 2)), ((21, 2), (21, 8)), ((21, 8), (15, 8)), ((15, 8), (15, 2))]
@@ -293,7 +296,7 @@ def test_start_form_uploads_a_scenario_shows_progress_and_a_group_with_no_route(
         timeout=30_000 * WAIT_SCALE,
     )
     page.wait_for_function(
-        "() => document.getElementById('events').innerText.includes('no_route')", timeout=30_000
+        "() => document.getElementById('events').innerText.includes('no_route')", timeout=30_000 * WAIT_SCALE
     )
     shot(page, tmp_path, "mission-page-no-route.png")
     assert errors == []
