@@ -9,7 +9,6 @@ TOML constructs whose brackets, dots or ``#`` are not structure.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import tomllib
@@ -160,17 +159,24 @@ def test_scenarios_check_refuses_a_40000_level_key_with_exit_2_in_little_memory(
     path = tmp_path / "deep.toml"
     path.write_text(load_text("paper-navigation") + deep_key(DEEP_LEVELS))
     assert path.stat().st_size > 80_000
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "pinswarm.cli.main", "scenarios", "check", str(path)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
+    # The check runs as the child of a small Python process that reports its wait4 peak RSS: Linux keeps
+    # a process's peak across exec, so a child forked straight from this (large) test process would
+    # carry the test process's RSS into its own ru_maxrss.
+    report = (
+        "import os, subprocess, sys\n"
+        "p = subprocess.Popen(sys.argv[1:], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)\n"
+        "out = p.stdout.read()\n"
+        "_, status, usage = os.wait4(p.pid, 0)\n"
+        "sys.stdout.buffer.write(out)\n"
+        "print(f'\\nPEAK_KIB {usage.ru_maxrss} EXIT {os.waitstatus_to_exitcode(status)}')\n"
     )
-    _, status, usage = os.wait4(proc.pid, 0)  # this child's own peak RSS (ru_maxrss, KiB)
-    out = proc.stdout.read().decode()
-    proc.stdout.close()
-    assert os.waitstatus_to_exitcode(status) == 2, out
+    cmd = [sys.executable, "-m", "pinswarm.cli.main", "scenarios", "check", str(path)]
+    done = subprocess.run([sys.executable, "-c", report, *cmd], capture_output=True, text=True, timeout=300)
+    out, _, tail = done.stdout.rpartition("\nPEAK_KIB ")
+    peak_kib, _, code = tail.split()
+    assert int(code) == 2, out
     assert f"nested deeper than {MAX_DEPTH} levels, the limit" in out and "Traceback" not in out, out
-    assert usage.ru_maxrss / 1024 < PEAK_RSS_MB, usage.ru_maxrss
+    assert int(peak_kib) / 1024 < PEAK_RSS_MB, peak_kib
 
 
 def test_mission_start_refuses_the_file_before_anything_is_sent(tmp_path, capsys):
