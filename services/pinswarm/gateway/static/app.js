@@ -603,6 +603,9 @@
       if (S.state && S.id === id) break;
       try {
         const h = await api('GET', `/missions/${encodeURIComponent(id)}/health`);
+        // the first state may have come (and ended the progress) while the request was out: never show
+        // the box again over the running map
+        if (!(S.starting && S.starting.id === id) || (S.state && S.id === id)) break;
         const n = h.expected.length;
         const up = h.alive.filter((a) => h.expected.includes(a)).length;
         if (h.status === 'failed' || h.status === 'stopped' || h.status === 'finished') {
