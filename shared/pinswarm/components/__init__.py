@@ -7,8 +7,9 @@ planning layers, the operators' planners).
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from pinswarm.lazy import lazy_getattr
 
 # name -> submodule of pinswarm.components that defines it
 _HOME = {
@@ -71,14 +72,4 @@ if TYPE_CHECKING:
     from pinswarm.components.world import World, sense
 
 
-def __getattr__(name: str):
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))
+__getattr__ = lazy_getattr(__name__, {name: f".{module}" for name, module in _HOME.items()}, globals())

@@ -8,8 +8,9 @@ and its record writer.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from pinswarm.lazy import lazy_getattr
 
 # name -> module that defines it
 _HOME = {
@@ -61,14 +62,4 @@ if TYPE_CHECKING:
     from pinswarm.record import Recorder
 
 
-def __getattr__(name: str):
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(home), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))
+__getattr__ = lazy_getattr(__name__, _HOME, globals())
