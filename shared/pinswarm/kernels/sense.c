@@ -5,6 +5,17 @@
 
 #define COINCIDENT_TOL 1e-12
 
+/* The inside-obstacle rule (pinswarm.model.beta_agents): the β-agent mirrored through q at ``depth``
+ * along -a, moving with the tangential velocity t and the outward normal part max(pn, 0) a. */
+static inline void mirrored(double qx, double qy, double ax, double ay, double depth, double tx, double ty,
+                            double pn, double *q_hat, double *p_hat) {
+    const double push = np_max(pn, 0.0);
+    q_hat[0] = qx - depth * ax;
+    q_hat[1] = qy - depth * ay;
+    p_hat[0] = tx + push * ax;
+    p_hat[1] = ty + push * ay;
+}
+
 /* The closest point (cx, cy) of wall segment j to (qx, qy), its parameter t in [0, 1], and the segment
  * (gx, gy) = end - start (pinswarm.geometry.closest_point_on_segments, einsum's dot products). */
 static inline double closest_on_wall(const double *starts, const double *ends, int64_t j, double qx, double qy,
@@ -45,12 +56,7 @@ int64_t pk_beta_agents(int64_t n, const double *q, const double *p, const uint8_
             const double pn = dot2(px, py, ax, ay);
             const double tx = px - pn * ax, ty = py - pn * ay;
             if (in) {
-                const double depth = np_min(R - dd, s_in);
-                const double push = np_max(pn, 0.0);
-                q_hat[2 * k] = qx - depth * ax;
-                q_hat[2 * k + 1] = qy - depth * ay;
-                p_hat[2 * k] = tx + push * ax;
-                p_hat[2 * k + 1] = ty + push * ay;
+                mirrored(qx, qy, ax, ay, np_min(R - dd, s_in), tx, ty, pn, q_hat + 2 * k, p_hat + 2 * k);
             } else {
                 const double mu = coincident ? 0.0 : R / safe;
                 q_hat[2 * k] = yx + R * ax;
@@ -82,11 +88,7 @@ int64_t pk_beta_agents(int64_t n, const double *q, const double *p, const uint8_
             const double pn = dot2(px, py, ax, ay);
             const double tx = px - pn * ax, ty = py - pn * ay;
             if (on) {
-                const double push = np_max(pn, 0.0);
-                q_hat[2 * k] = qx - s_in * ax;
-                q_hat[2 * k + 1] = qy - s_in * ay;
-                p_hat[2 * k] = tx + push * ax;
-                p_hat[2 * k + 1] = ty + push * ay;
+                mirrored(qx, qy, ax, ay, s_in, tx, ty, pn, q_hat + 2 * k, p_hat + 2 * k);
             } else {
                 q_hat[2 * k] = cx;
                 q_hat[2 * k + 1] = cy;
